@@ -1,0 +1,175 @@
+//! The experiment configuration: flags, an optional `--config FILE.toml` with the same keys, and
+//! the documented defaults — merged in that order of precedence and validated once.
+
+use crate::cli::RunArgs;
+use crate::error::bad_input;
+use crate::odometry::{InputMode, Integrator};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+pub const DEFAULT_ROT_DEG: f64 = 90.0;
+pub const DEFAULT_TX: f64 = 2.0;
+pub const DEFAULT_TY: f64 = 3.0;
+pub const DEFAULT_DURATION_S: f64 = 60.0;
+
+/// A fully resolved `run` configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunConfig {
+    pub scene: String,
+    pub duration: f64,
+    pub integrator: Integrator,
+    pub input: InputMode,
+    pub rot_deg: f64,
+    pub tx: f64,
+    pub ty: f64,
+    pub seed: Option<u64>,
+    pub summary: Option<PathBuf>,
+}
+
+/// The keys a config file may hold (the flags' names, with `-` or `_`).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+struct FileConfig {
+    scene: Option<String>,
+    duration: Option<f64>,
+    integrator: Option<Integrator>,
+    input: Option<InputMode>,
+    rot_deg: Option<f64>,
+    tx: Option<f64>,
+    ty: Option<f64>,
+    seed: Option<u64>,
+    summary: Option<PathBuf>,
+}
+
+impl RunConfig {
+    /// Flags over file over defaults.
+    pub fn resolve(args: &RunArgs) -> anyhow::Result<RunConfig> {
+        let file = match &args.config {
+            Some(path) => load_file(path)?,
+            None => FileConfig::default(),
+        };
+        let cfg = RunConfig {
+            scene: args
+                .scene
+                .clone()
+                .or(file.scene)
+                .unwrap_or_else(|| crate::sim::builtin::scene::DEFAULT_SCENE.to_string()),
+            duration: args
+                .duration
+                .or(file.duration)
+                .unwrap_or(DEFAULT_DURATION_S),
+            integrator: args.integrator.or(file.integrator).unwrap_or_default(),
+            input: args.input.or(file.input).unwrap_or_default(),
+            rot_deg: args.rot_deg.or(file.rot_deg).unwrap_or(DEFAULT_ROT_DEG),
+            tx: args.tx.or(file.tx).unwrap_or(DEFAULT_TX),
+            ty: args.ty.or(file.ty).unwrap_or(DEFAULT_TY),
+            seed: args.seed.or(file.seed),
+            summary: args.summary.clone().or(file.summary),
+        };
+        Ok(cfg)
+    }
+}
+
+fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad_input(format!("config {shown}: cannot read it ({e})")))?;
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        bad_input(format!("config {shown}: {}", one_line(e.message())))
+    })?;
+    // Accept `rot_deg` as well as the flag spelling `rot-deg`.
+    let normalized: toml::Table = table
+        .into_iter()
+        .map(|(k, v)| (k.replace('_', "-"), v))
+        .collect();
+    let file: FileConfig = serde_path_to_error::deserialize(normalized).map_err(|e| {
+        let key = e.path().to_string();
+        bad_input(format!(
+            "config {shown}: key `{key}`: {}",
+            one_line(&e.into_inner().to_string())
+        ))
+    })?;
+    for (key, value) in [("rot-deg", file.rot_deg), ("tx", file.tx), ("ty", file.ty)] {
+        if let Some(v) = value
+            && !v.is_finite()
+        {
+            return Err(bad_input(format!(
+                "config {shown}: key `{key}`: {v} is not finite; accepted: a finite decimal number"
+            )));
+        }
+    }
+    if let Some(d) = file.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(bad_input(format!(
+            "config {shown}: key `duration`: {d} is out of range; accepted: a finite number of seconds > 0"
+        )));
+    }
+    Ok(file)
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn file(text: &str) -> tempfile::NamedTempFile {
+        let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+        f.write_all(text.as_bytes()).unwrap();
+        f
+    }
+
+    #[test]
+    fn defaults_are_the_reference_experiment() {
+        let cfg = RunConfig::resolve(&RunArgs::default()).unwrap();
+        assert_eq!((cfg.rot_deg, cfg.tx, cfg.ty), (90.0, 2.0, 3.0));
+        assert_eq!(cfg.integrator, Integrator::Euler);
+        assert_eq!(cfg.scene, "arena");
+        assert_eq!(cfg.duration, 60.0);
+    }
+
+    #[test]
+    fn flags_override_the_file_which_overrides_defaults() {
+        let f = file("rot_deg = 45\ntx = -1.5\nintegrator = \"rk2\"\nduration = 10\n");
+        let args = RunArgs {
+            config: Some(f.path().to_path_buf()),
+            tx: Some(0.5),
+            ..Default::default()
+        };
+        let cfg = RunConfig::resolve(&args).unwrap();
+        assert_eq!(cfg.rot_deg, 45.0);
+        assert_eq!(cfg.tx, 0.5);
+        assert_eq!(cfg.ty, 3.0);
+        assert_eq!(cfg.integrator, Integrator::Rk2);
+        assert_eq!(cfg.duration, 10.0);
+    }
+
+    #[test]
+    fn bad_files_name_the_key() {
+        for (text, needle) in [
+            ("rot-deg = nan\n", "`rot-deg`"),
+            ("duration = -3\n", "`duration`"),
+            ("integrator = \"rk4\"\n", "`integrator`"),
+            ("tx = \"two\"\n", "`tx`"),
+            ("speling = 1\n", "speling"),
+            ("tx = = 1\n", "config"),
+        ] {
+            let f = file(text);
+            let args = RunArgs {
+                config: Some(f.path().to_path_buf()),
+                ..Default::default()
+            };
+            let err = RunConfig::resolve(&args).unwrap_err();
+            let msg = format!("{err:#}");
+            assert!(
+                msg.contains(needle) && !msg.contains('\n'),
+                "{text:?} → {msg}"
+            );
+            assert_eq!(crate::error::exit_code_of(&err), 2);
+        }
+    }
+}

@@ -1,0 +1,17 @@
+//! odolab: the classic differential-drive odometry experiment on a Pioneer P3DX — wheel
+//! odometry against ground truth, and three homogeneous transforms that show rotation and
+//! translation do not commute — on CoppeliaSim or the built-in simulator, streamed to Rerun.
+//!
+//! Data flows one way (see `DESIGN.md`): a [`sim::Simulator`] yields [`sim::Sample`]s, the
+//! [`estimator`] turns each into a [`estimator::StepRecord`], and [`pipeline`] feeds the sinks.
+
+pub mod cli;
+pub mod config;
+pub mod error;
+pub mod estimator;
+pub mod frames;
+pub mod metrics;
+pub mod odometry;
+pub mod pipeline;
+pub mod run;
+pub mod sim;

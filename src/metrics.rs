@@ -1,0 +1,296 @@
+//! The run summary: how far the robot went, how wrong odometry got, and how constant the
+//! measured E3 − E2 offset stayed. Pure math over [`StepRecord`]s; formatting as a table is here
+//! too because it is a pure function of the numbers.
+
+use crate::estimator::StepRecord;
+use crate::frames::PoseError;
+use glam::DVec2;
+use serde::Serialize;
+use std::fmt;
+
+/// Folds step records into a [`RunSummary`] without keeping them.
+#[derive(Debug, Clone)]
+pub struct SummaryAccumulator {
+    predicted_offset: DVec2,
+    steps: u64,
+    started: bool,
+    sim_time: f64,
+    last_gt: Option<DVec2>,
+    distance: f64,
+    sum_sq: f64,
+    sum: f64,
+    max: f64,
+    last_error: PoseError,
+    offset_sum: DVec2,
+    offset_count: u64,
+    offset_max_dev: f64,
+}
+
+/// The figures printed at the end of a run (and written as JSON by `--summary`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Integration steps (records after the initial one).
+    pub steps: u64,
+    /// Simulated seconds covered (the sum of the steps' Δt, so restarts do not count back).
+    pub sim_time_s: f64,
+    /// Ground-truth path length, metres.
+    pub distance_m: f64,
+    pub final_error_x_m: f64,
+    pub final_error_y_m: f64,
+    pub final_error_yaw_deg: f64,
+    pub final_position_error_m: f64,
+    /// Final position error as a percentage of the distance travelled (0 if it did not move).
+    pub final_error_pct_of_distance: f64,
+    pub rms_position_error_m: f64,
+    pub mean_position_error_m: f64,
+    pub max_position_error_m: f64,
+    /// The predicted E3 − E2 = (R − I)·t.
+    pub predicted_offset: [f64; 2],
+    /// The mean of the measured E3 − E2 over every record.
+    pub measured_offset_mean: [f64; 2],
+    /// The largest |measured E3 − E2 − predicted| over every record, metres.
+    pub measured_offset_max_deviation_m: f64,
+}
+
+impl SummaryAccumulator {
+    pub fn new(predicted_offset: DVec2) -> Self {
+        Self {
+            predicted_offset,
+            steps: 0,
+            started: false,
+            sim_time: 0.0,
+            last_gt: None,
+            distance: 0.0,
+            sum_sq: 0.0,
+            sum: 0.0,
+            max: 0.0,
+            last_error: PoseError::default(),
+            offset_sum: DVec2::ZERO,
+            offset_count: 0,
+            offset_max_dev: 0.0,
+        }
+    }
+
+    /// Adds one record. The first record of a run (step 0, error 0 by construction) counts for
+    /// time, path and offset but not as an integration step.
+    pub fn add(&mut self, rec: &StepRecord) {
+        let gt = rec.gt.position();
+        if self.started {
+            self.steps += 1;
+            self.sim_time += rec.dt;
+            let e = rec.error.position_norm();
+            self.sum_sq += e * e;
+            self.sum += e;
+            self.max = self.max.max(e);
+        }
+        self.started = true;
+        if let Some(prev) = self.last_gt {
+            self.distance += gt.distance(prev);
+        }
+        self.last_gt = Some(gt);
+        self.last_error = rec.error;
+        let offset = rec.experiments.e3_minus_e2();
+        self.offset_sum += offset;
+        self.offset_count += 1;
+        self.offset_max_dev = self
+            .offset_max_dev
+            .max(offset.distance(self.predicted_offset));
+    }
+
+    /// Starts a new segment of the path after a simulator restart: the GT path length does not
+    /// jump from the old end to the new start.
+    pub fn break_path(&mut self) {
+        self.last_gt = None;
+    }
+
+    pub fn summary(&self) -> RunSummary {
+        let n = self.steps.max(1) as f64;
+        let final_pos = self.last_error.position_norm();
+        let mean_offset = if self.offset_count > 0 {
+            self.offset_sum / self.offset_count as f64
+        } else {
+            DVec2::ZERO
+        };
+        RunSummary {
+            steps: self.steps,
+            sim_time_s: self.sim_time,
+            distance_m: self.distance,
+            final_error_x_m: self.last_error.x,
+            final_error_y_m: self.last_error.y,
+            final_error_yaw_deg: self.last_error.yaw.to_degrees(),
+            final_position_error_m: final_pos,
+            final_error_pct_of_distance: if self.distance > 0.0 {
+                100.0 * final_pos / self.distance
+            } else {
+                0.0
+            },
+            rms_position_error_m: (self.sum_sq / n).sqrt(),
+            mean_position_error_m: self.sum / n,
+            max_position_error_m: self.max,
+            predicted_offset: self.predicted_offset.to_array(),
+            measured_offset_mean: mean_offset.to_array(),
+            measured_offset_max_deviation_m: self.offset_max_dev,
+        }
+    }
+}
+
+impl RunSummary {
+    /// The summary as rows of (label, value) — shared by the terminal table and the markdown
+    /// table logged into the recording.
+    pub fn rows(&self) -> Vec<(&'static str, String)> {
+        let v2 = |v: [f64; 2]| format!("({:+.6}, {:+.6}) m", v[0], v[1]);
+        vec![
+            ("steps", self.steps.to_string()),
+            ("sim time", format!("{:.2} s", self.sim_time_s)),
+            (
+                "distance travelled (GT)",
+                format!("{:.3} m", self.distance_m),
+            ),
+            (
+                "final error x, y",
+                format!(
+                    "{:+.4} m, {:+.4} m",
+                    self.final_error_x_m, self.final_error_y_m
+                ),
+            ),
+            (
+                "final error yaw",
+                format!("{:+.3} deg", self.final_error_yaw_deg),
+            ),
+            (
+                "final position error",
+                format!(
+                    "{:.4} m ({:.2} % of distance)",
+                    self.final_position_error_m, self.final_error_pct_of_distance
+                ),
+            ),
+            (
+                "RMS position error",
+                format!("{:.4} m", self.rms_position_error_m),
+            ),
+            (
+                "mean position error",
+                format!("{:.4} m", self.mean_position_error_m),
+            ),
+            (
+                "max position error",
+                format!("{:.4} m", self.max_position_error_m),
+            ),
+            ("predicted E3 - E2 = (R - I)t", v2(self.predicted_offset)),
+            ("measured E3 - E2 (mean)", v2(self.measured_offset_mean)),
+            (
+                "measured E3 - E2, max deviation",
+                format!("{:.3e} m", self.measured_offset_max_deviation_m),
+            ),
+        ]
+    }
+
+    /// The summary as a markdown table.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::from("| quantity | value |\n|---|---|\n");
+        for (k, v) in self.rows() {
+            s.push_str(&format!("| {k} | {v} |\n"));
+        }
+        s
+    }
+}
+
+impl fmt::Display for RunSummary {
+    /// A plain two-column table for the terminal.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let rows = self.rows();
+        let w = rows.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
+        for (k, v) in rows {
+            writeln!(f, "  {k:<w$}  {v}")?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::{ExperimentPoints, Experiments, Pose2};
+
+    fn record(step: u64, t: f64, odo: Pose2, gt: Pose2, ex: &Experiments) -> StepRecord {
+        StepRecord {
+            step,
+            t,
+            dt: if step == 0 { 0.0 } else { 0.5 },
+            odo,
+            gt,
+            error: PoseError::between(odo, gt),
+            omega_l: 0.0,
+            omega_r: 0.0,
+            experiments: ex.apply(odo.position()),
+        }
+    }
+
+    #[test]
+    fn summary_of_a_hand_made_run() {
+        let ex = Experiments::new(90.0, 2.0, 3.0);
+        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        // GT moves 3 m then 4 m (a 3-4-5 corner: 7 m travelled). Odometry errs by 0, 0.3, 0.4 m.
+        acc.add(&record(0, 1.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
+        acc.add(&record(
+            1,
+            1.5,
+            Pose2::new(3.3, 0.0, 0.0),
+            Pose2::new(3.0, 0.0, 0.0),
+            &ex,
+        ));
+        acc.add(&record(
+            2,
+            2.0,
+            Pose2::new(3.0, 4.4, 0.1),
+            Pose2::new(3.0, 4.0, 0.0),
+            &ex,
+        ));
+        let s = acc.summary();
+        assert_eq!(s.steps, 2);
+        assert!((s.sim_time_s - 1.0).abs() < 1e-12);
+        assert!((s.distance_m - 7.0).abs() < 1e-12);
+        assert!((s.final_position_error_m - 0.4).abs() < 1e-12);
+        assert!((s.final_error_pct_of_distance - 100.0 * 0.4 / 7.0).abs() < 1e-9);
+        assert!((s.max_position_error_m - 0.4).abs() < 1e-12);
+        assert!((s.mean_position_error_m - 0.35).abs() < 1e-12);
+        assert!((s.rms_position_error_m - ((0.09 + 0.16) / 2.0f64).sqrt()).abs() < 1e-12);
+        assert!((s.final_error_yaw_deg - 0.1f64.to_degrees()).abs() < 1e-9);
+        assert!((s.measured_offset_mean[0] + 5.0).abs() < 1e-9);
+        assert!((s.measured_offset_mean[1] + 1.0).abs() < 1e-9);
+        assert!(s.measured_offset_max_deviation_m < 1e-9);
+    }
+
+    #[test]
+    fn offset_deviation_is_measured_not_assumed() {
+        let ex = Experiments::new(90.0, 2.0, 3.0);
+        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        let mut rec = record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex);
+        rec.experiments = ExperimentPoints {
+            e1: [0.0, 0.0],
+            e2: [1.0, 1.0],
+            e3: [-4.0, 0.5],
+        };
+        acc.add(&rec);
+        // measured (−5, −0.5) vs predicted (−5, −1): 0.5 m off.
+        assert!((acc.summary().measured_offset_max_deviation_m - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn table_names_every_quantity() {
+        let ex = Experiments::new(90.0, 2.0, 3.0);
+        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
+        let table = acc.summary().to_string();
+        for label in [
+            "steps", "sim time", "distance", "RMS", "mean", "max", "(R - I)t",
+        ] {
+            assert!(table.contains(label), "{label} missing from\n{table}");
+        }
+        assert!(
+            acc.summary()
+                .to_markdown()
+                .starts_with("| quantity | value |")
+        );
+    }
+}

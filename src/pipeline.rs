@@ -1,0 +1,257 @@
+//! The stepping loop: simulator → estimator → sinks, in one direction.
+//!
+//! Acquisition (stepping the simulator and estimating) runs on the calling thread; presenting
+//! (logging to Rerun, …) runs on a second thread fed through a bounded crossbeam channel, so a
+//! slow viewer never stalls the simulator for longer than the channel's depth. When the channel
+//! is full the acquisition waits (nothing is dropped) and says so once.
+
+use crate::estimator::{Estimator, EstimatorConfig, StepRecord};
+use crate::metrics::{RunSummary, SummaryAccumulator};
+use crate::sim::{SimEvent, Simulator};
+use crossbeam_channel::{Sender, TrySendError, bounded};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Records buffered between acquisition and logging: 512 steps, 25.6 s at 20 Hz.
+pub const CHANNEL_DEPTH: usize = 512;
+
+/// Something that presents step records. Runs on the logging thread.
+pub trait Sink: Send {
+    /// One step (step 0 is the initial state).
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()>;
+    /// The simulation restarted: the next record starts a new path segment.
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// The run is over (normally, interrupted or after a fault): flush everything.
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()>;
+}
+
+/// How fast the loop steps the simulator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pacing {
+    /// As fast as the simulator allows.
+    Fast,
+    /// Sim time advances `speed` times as fast as wall-clock time.
+    RealTime { speed: f64 },
+}
+
+/// What ended a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ending {
+    /// `--duration` was reached.
+    Duration,
+    /// The simulator stopped (a user pressed Stop, `--stop-after`, …).
+    SimulatorStopped,
+    /// Ctrl-C.
+    Interrupted,
+    /// The simulator failed mid-run; what was acquired is kept.
+    Fault,
+}
+
+/// The result of a run: always a summary of what was acquired, and the fault if any.
+#[derive(Debug)]
+pub struct Outcome {
+    pub summary: RunSummary,
+    pub ending: Ending,
+    pub fault: Option<anyhow::Error>,
+    /// How often acquisition had to wait for a full channel (warned about when paced).
+    pub backpressure_waits: u64,
+}
+
+/// Loop settings.
+#[derive(Debug, Clone)]
+pub struct LoopOptions {
+    pub duration: Option<f64>,
+    pub pacing: Pacing,
+    pub stop: Arc<AtomicBool>,
+}
+
+enum Msg {
+    Record(StepRecord),
+    SegmentBreak,
+}
+
+/// Runs the loop until the duration, a simulator stop, Ctrl-C or a fault; the sink is flushed in
+/// every case. Errors before the first step (the initial read) are returned as errors.
+pub fn run(
+    sim: &mut dyn Simulator,
+    config: EstimatorConfig,
+    options: &LoopOptions,
+    sink: Box<dyn Sink>,
+) -> anyhow::Result<Outcome> {
+    let geometry = sim.geometry();
+    let first = sim.initial()?;
+    let (est, rec0) = Estimator::start(config, geometry, &first);
+    let mut acc = SummaryAccumulator::new(config.experiments.predicted_offset());
+
+    let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
+    let logger = std::thread::Builder::new()
+        .name("odolab-logger".into())
+        .spawn(move || -> (Box<dyn Sink>, Option<anyhow::Error>) {
+            let mut sink = sink;
+            let mut error = None;
+            for msg in rx {
+                // After a sink error keep draining so acquisition is never blocked by it.
+                if error.is_some() {
+                    continue;
+                }
+                let r = match msg {
+                    Msg::Record(rec) => sink.record(&rec),
+                    Msg::SegmentBreak => sink.segment_break(),
+                };
+                error = r.err();
+            }
+            (sink, error)
+        })?;
+
+    let mut feed = Feed {
+        tx,
+        waits: 0,
+        // Unpaced, the logger setting the pace is the normal state of things, not news.
+        warned: options.pacing == Pacing::Fast,
+    };
+    acc.add(&rec0);
+    feed.send(Msg::Record(rec0));
+    let (ending, fault) = acquire(sim, est, first.t, options, &mut acc, &mut feed);
+    let waits = feed.waits;
+    drop(feed);
+
+    let summary = acc.summary();
+    let (mut sink, sink_error) = logger
+        .join()
+        .map_err(|_| anyhow::anyhow!("the logging thread panicked"))?;
+    let finish_error = sink.finish(&summary).err();
+    let fault = fault.or(sink_error).or(finish_error);
+    if !matches!(ending, Ending::Fault | Ending::SimulatorStopped) {
+        // Stopping is best effort: the run's data is already safe.
+        if let Err(e) = sim.finish() {
+            eprintln!("odolab: warning: could not stop the simulator cleanly: {e:#}");
+        }
+    }
+    Ok(Outcome {
+        summary,
+        ending,
+        fault,
+        backpressure_waits: waits,
+    })
+}
+
+/// The acquisition side of the channel.
+struct Feed {
+    tx: Sender<Msg>,
+    waits: u64,
+    warned: bool,
+}
+
+impl Feed {
+    fn send(&mut self, msg: Msg) {
+        match self.tx.try_send(msg) {
+            Ok(()) => {}
+            Err(TrySendError::Full(msg)) => {
+                self.waits += 1;
+                if !self.warned {
+                    self.warned = true;
+                    eprintln!(
+                        "odolab: warning: the viewer/recorder is {CHANNEL_DEPTH} steps behind; \
+                         the simulation now waits for it to keep up (no step is dropped)"
+                    );
+                }
+                // The logger only ends when we drop the sender, so this cannot fail.
+                let _ = self.tx.send(msg);
+            }
+            Err(TrySendError::Disconnected(_)) => {}
+        }
+    }
+}
+
+fn acquire(
+    sim: &mut dyn Simulator,
+    mut est: Estimator,
+    mut t0: f64,
+    options: &LoopOptions,
+    acc: &mut SummaryAccumulator,
+    feed: &mut Feed,
+) -> (Ending, Option<anyhow::Error>) {
+    let wall0 = Instant::now();
+    // Sim time already covered by finished segments (restarts), for pacing and duration.
+    let mut elapsed_before = 0.0;
+    let mut last_t = t0;
+    loop {
+        if options.stop.load(Ordering::SeqCst) {
+            return (Ending::Interrupted, None);
+        }
+        let event = match sim.step() {
+            Ok(ev) => ev,
+            Err(e) => {
+                // Ctrl-C may interrupt a blocking call: report it as an interruption.
+                if options.stop.load(Ordering::SeqCst) {
+                    return (Ending::Interrupted, None);
+                }
+                return (Ending::Fault, Some(e));
+            }
+        };
+        let rec = match event {
+            SimEvent::Sample(s) => est.update(&s),
+            SimEvent::Restarted(s) => {
+                elapsed_before += last_t - t0;
+                t0 = s.t;
+                feed.send(Msg::SegmentBreak);
+                acc.break_path();
+                est.restart(&s)
+            }
+            SimEvent::Stopped => return (Ending::SimulatorStopped, None),
+        };
+        acc.add(&rec);
+        feed.send(Msg::Record(rec));
+        last_t = rec.t;
+        let sim_elapsed = elapsed_before + (rec.t - t0);
+        if let Some(d) = options.duration
+            && sim_elapsed >= d - 1e-9
+        {
+            return (Ending::Duration, None);
+        }
+        if let Pacing::RealTime { speed } = options.pacing {
+            let due = wall0 + Duration::from_secs_f64((sim_elapsed / speed).max(0.0));
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+    }
+}
+
+/// A sink that does nothing (headless runs that only want the summary).
+pub struct NullSink;
+
+impl Sink for NullSink {
+    fn record(&mut self, _: &StepRecord) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn finish(&mut self, _: &RunSummary) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+/// Several sinks fed the same records.
+pub struct Fanout(pub Vec<Box<dyn Sink>>);
+
+impl Sink for Fanout {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        self.0.iter_mut().try_for_each(|s| s.record(rec))
+    }
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        self.0.iter_mut().try_for_each(|s| s.segment_break())
+    }
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        // Finish every sink even if one fails, then report the first failure.
+        let mut first = None;
+        for s in &mut self.0 {
+            if let Err(e) = s.finish(summary) {
+                first.get_or_insert(e);
+            }
+        }
+        first.map_or(Ok(()), Err)
+    }
+}

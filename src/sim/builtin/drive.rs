@@ -1,0 +1,348 @@
+//! Drive programs: what wheel speeds the robot is told to turn at, once per simulation step.
+//!
+//! The scripted programs (straight, square, circle, figure8) are open-loop schedules planned with
+//! the *nominal* geometry — like a real controller, they do not know the robot's true wheel
+//! radii or track — so the same schedule drives the built-in simulator and a CoppeliaSim robot
+//! (`--drive`). Braitenberg is the stock P3DX child script, reacting to the 16 sonars.
+
+use super::scene::{Drive, Turn};
+use super::sonar::SonarReadings;
+use crate::odometry::WheelGeometry;
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// The stock P3DX Braitenberg weights for sensors 1..16 (the rear ring does not steer).
+const BRAITENBERG_L: [f64; 16] = [
+    -0.2, -0.4, -0.6, -0.8, -1.0, -1.2, -1.4, -1.6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+];
+const BRAITENBERG_R: [f64; 16] = [
+    -1.6, -1.4, -1.2, -1.0, -0.8, -0.6, -0.4, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+];
+
+/// The stock obstacle avoidance: `wheel = v0 + Σ w·detect`, with
+/// `detect = 1 − (d − max)/(no − max)` for d < no (d clamped at max), else 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Braitenberg {
+    pub v0: f64,
+    pub no_detection_dist: f64,
+    pub max_detection_dist: f64,
+}
+
+impl Braitenberg {
+    /// (left, right) wheel target speeds in rad/s.
+    pub fn command(&self, sonar: &SonarReadings) -> (f64, f64) {
+        let (mut left, mut right) = (self.v0, self.v0);
+        for (i, reading) in sonar.iter().enumerate() {
+            let detect = match *reading {
+                Some(d) if d < self.no_detection_dist => {
+                    let d = d.max(self.max_detection_dist);
+                    1.0 - (d - self.max_detection_dist)
+                        / (self.no_detection_dist - self.max_detection_dist)
+                }
+                _ => 0.0,
+            };
+            left += BRAITENBERG_L[i] * detect;
+            right += BRAITENBERG_R[i] * detect;
+        }
+        (left, right)
+    }
+}
+
+/// One phase of a scripted program: hold these wheel speeds for `duration` seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    pub duration: f64,
+    pub left: f64,
+    pub right: f64,
+}
+
+/// A cyclic schedule of phases (repeats forever).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Schedule {
+    phases: Vec<Phase>,
+    period: f64,
+}
+
+impl Schedule {
+    pub fn new(phases: Vec<Phase>) -> Self {
+        let period = phases.iter().map(|p| p.duration).sum();
+        Self { phases, period }
+    }
+
+    /// The wheel speeds to hold over the step [t, t + dt]: the schedule's time average over the
+    /// step, so that phase boundaries that fall inside a step are honoured exactly on average
+    /// (a square's legs come out the planned length, not rounded to whole steps).
+    pub fn command(&self, t: f64, dt: f64) -> (f64, f64) {
+        if dt <= 0.0 {
+            return self.at(t);
+        }
+        let (l, r) = (self.integral(t + dt), self.integral(t));
+        ((l.0 - r.0) / dt, (l.1 - r.1) / dt)
+    }
+
+    /// The wheel speeds in force at time `t`.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let mut tau = t.rem_euclid(self.period);
+        for p in &self.phases {
+            if tau < p.duration {
+                return (p.left, p.right);
+            }
+            tau -= p.duration;
+        }
+        let last = self.phases.last().expect("a schedule has phases");
+        (last.left, last.right)
+    }
+
+    /// ∫₀ᵗ wheel speeds (left, right) — wheel angle commanded by time t.
+    fn integral(&self, t: f64) -> (f64, f64) {
+        let cycles = (t / self.period).floor();
+        let per_cycle = self.phases.iter().fold((0.0, 0.0), |a, p| {
+            (a.0 + p.left * p.duration, a.1 + p.right * p.duration)
+        });
+        let mut acc = (cycles * per_cycle.0, cycles * per_cycle.1);
+        let mut tau = t - cycles * self.period;
+        for p in &self.phases {
+            let span = tau.min(p.duration);
+            if span <= 0.0 {
+                break;
+            }
+            acc.0 += p.left * span;
+            acc.1 += p.right * span;
+            tau -= span;
+        }
+        acc
+    }
+
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+}
+
+/// A drive program ready to run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Program {
+    Braitenberg(Braitenberg),
+    Scripted(Schedule),
+}
+
+impl Program {
+    /// Builds the program a scene asks for, planned with the nominal `geometry`.
+    pub fn from_drive(drive: &Drive, geometry: WheelGeometry) -> Program {
+        let (r, l) = (geometry.wheel_radius, geometry.half_track);
+        // Wheel speeds for a body twist (v m/s, ω rad/s).
+        let wheels = |v: f64, w: f64| ((v - w * l) / r, (v + w * l) / r);
+        let arc = |radius: f64, speed: f64, turn: f64, duration: f64| {
+            let v = speed * r;
+            let (left, right) = wheels(v, turn * v / radius);
+            Phase {
+                duration,
+                left,
+                right,
+            }
+        };
+        match *drive {
+            Drive::Braitenberg {
+                v0,
+                no_detection_dist,
+                max_detection_dist,
+            } => Program::Braitenberg(Braitenberg {
+                v0,
+                no_detection_dist,
+                max_detection_dist,
+            }),
+            Drive::Straight { speed } => Program::Scripted(Schedule::new(vec![Phase {
+                duration: 1.0,
+                left: speed,
+                right: speed,
+            }])),
+            Drive::Square {
+                side,
+                direction,
+                speed,
+                turn_speed,
+                pause,
+            } => {
+                let forward = Phase {
+                    duration: side / (speed * r),
+                    left: speed,
+                    right: speed,
+                };
+                // Turning in place: ω = R·turn_speed/L, a quarter turn takes (π/2)·L/(R·turn_speed).
+                let s = direction.sign();
+                let turn = Phase {
+                    duration: FRAC_PI_2 * l / (r * turn_speed),
+                    left: -s * turn_speed,
+                    right: s * turn_speed,
+                };
+                let still = Phase {
+                    duration: pause,
+                    left: 0.0,
+                    right: 0.0,
+                };
+                let leg = [forward, still, turn, still];
+                Program::Scripted(Schedule::new(
+                    leg.iter()
+                        .cycle()
+                        .take(16)
+                        .copied()
+                        .filter(|p| p.duration > 0.0)
+                        .collect(),
+                ))
+            }
+            Drive::Circle {
+                radius,
+                speed,
+                direction,
+            } => {
+                let lap = TAU * radius / (speed * r);
+                Program::Scripted(Schedule::new(vec![arc(
+                    radius,
+                    speed,
+                    direction.sign(),
+                    lap,
+                )]))
+            }
+            Drive::Figure8 { radius, speed } => {
+                let lap = TAU * radius / (speed * r);
+                Program::Scripted(Schedule::new(vec![
+                    arc(radius, speed, Turn::Ccw.sign(), lap),
+                    arc(radius, speed, Turn::Cw.sign(), lap),
+                ]))
+            }
+        }
+    }
+
+    pub fn needs_sonar(&self) -> bool {
+        matches!(self, Program::Braitenberg(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::Pose2;
+    use crate::odometry::{InputMode, Integrator, Odometry, WheelReading};
+
+    const GEOM: WheelGeometry = WheelGeometry {
+        wheel_radius: 0.0975,
+        half_track: 0.1655,
+    };
+
+    /// Runs a scripted program through ideal odometry (exact arcs) for exactly `duration`
+    /// seconds (the last step is shortened to land on it).
+    fn ideal_path(program: &Program, duration: f64, dt: f64) -> Pose2 {
+        let Program::Scripted(s) = program else {
+            panic!("scripted")
+        };
+        let mut odo = Odometry::new(
+            GEOM,
+            Integrator::Exact,
+            InputMode::Velocity,
+            WheelReading::default(),
+        );
+        let mut t = 0.0;
+        while t < duration - 1e-12 {
+            let next = (t + dt).min(duration);
+            let (l, r) = s.command(t, next - t);
+            odo.update(WheelReading {
+                t: next,
+                omega_l: l,
+                omega_r: r,
+                ..Default::default()
+            });
+            t = next;
+        }
+        odo.pose()
+    }
+
+    #[test]
+    fn braitenberg_with_nothing_in_sight_drives_straight_at_v0() {
+        let b = Braitenberg {
+            v0: 2.0,
+            no_detection_dist: 0.5,
+            max_detection_dist: 0.2,
+        };
+        assert_eq!(b.command(&[None; 16]), (2.0, 2.0));
+        // An obstacle at 0.35 m on sensor 1 (left side): detect = 1 − 0.15/0.3 = 0.5; the right
+        // wheel slows by 1.6·0.5 and the left by 0.2·0.5, so the robot turns right, away from it.
+        let mut s = [None; 16];
+        s[0] = Some(0.35);
+        let (l, r) = b.command(&s);
+        assert!(
+            (l - 1.9).abs() < 1e-12 && (r - 1.2).abs() < 1e-12,
+            "{l} {r}"
+        );
+        // Closer than max_detection_dist counts as fully detected; beyond 0.5 m as nothing.
+        s[0] = Some(0.05);
+        assert!((b.command(&s).1 - 0.4).abs() < 1e-12);
+        s[0] = Some(0.6);
+        assert_eq!(b.command(&s), (2.0, 2.0));
+    }
+
+    #[test]
+    fn ideal_square_closes_on_itself() {
+        for direction in [Turn::Ccw, Turn::Cw] {
+            let drive = Drive::Square {
+                side: 4.0,
+                direction,
+                speed: 4.0,
+                turn_speed: 1.0,
+                pause: 0.5,
+            };
+            let p = Program::from_drive(&drive, GEOM);
+            let Program::Scripted(s) = &p else { panic!() };
+            // Planned with the same geometry that integrates it, the square is exact: after one
+            // period the robot is back at the start, heading unchanged.
+            let end = ideal_path(&p, s.period(), 0.05);
+            assert!(
+                end.x.abs() < 1e-9 && end.y.abs() < 1e-9 && end.yaw.abs() < 1e-9,
+                "{end:?}"
+            );
+            // Half a period later it is at the opposite corner (4, ±4).
+            let half = ideal_path(&p, s.period() / 2.0, 0.05);
+            let y = 4.0 * direction.sign();
+            assert!(
+                (half.x - 4.0).abs() < 1e-6 && (half.y - y).abs() < 1e-6,
+                "{half:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn ideal_circle_has_the_planned_radius() {
+        let drive = Drive::Circle {
+            radius: 1.5,
+            speed: 2.0,
+            direction: Turn::Cw,
+        };
+        let p = Program::from_drive(&drive, GEOM);
+        let Program::Scripted(s) = &p else { panic!() };
+        // A quarter lap clockwise from the origin ends at (r, −r).
+        let q = ideal_path(&p, s.period() / 4.0, 0.05);
+        assert!(
+            (q.x - 1.5).abs() < 1e-6 && (q.y + 1.5).abs() < 1e-6,
+            "{q:?}"
+        );
+    }
+
+    #[test]
+    fn step_average_honours_boundaries_inside_a_step() {
+        let s = Schedule::new(vec![
+            Phase {
+                duration: 0.125,
+                left: 1.0,
+                right: 1.0,
+            },
+            Phase {
+                duration: 0.125,
+                left: 3.0,
+                right: -1.0,
+            },
+        ]);
+        // [0.1, 0.15]: 0.025 s at (1, 1), 0.025 s at (3, −1).
+        let (l, r) = s.command(0.1, 0.05);
+        assert!((l - 2.0).abs() < 1e-12 && r.abs() < 1e-12, "{l} {r}");
+        // Periodic: the same one period later.
+        let (l2, _) = s.command(0.35, 0.05);
+        assert!((l2 - 2.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,84 @@
+//! What a simulator gives odolab: the geometry read once, then one [`Sample`] per step.
+//!
+//! Two sources implement [`Simulator`]: the embedded P3DX simulator ([`builtin`]) and the
+//! CoppeliaSim ZMQ Remote API backend (`crate::coppelia`).
+
+pub mod builtin;
+
+use crate::frames::Pose2;
+use crate::odometry::{WheelGeometry, WheelReading};
+use serde::Serialize;
+
+/// Geometry read from the simulator once, before the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Geometry {
+    /// Wheel radius R, metres.
+    pub wheel_radius: f64,
+    /// Half-track L_half, metres.
+    pub half_track: f64,
+    /// Nominal simulation step, seconds.
+    pub dt: f64,
+}
+
+impl Geometry {
+    pub fn wheels(&self) -> WheelGeometry {
+        WheelGeometry {
+            wheel_radius: self.wheel_radius,
+            half_track: self.half_track,
+        }
+    }
+}
+
+/// One simulation step as the simulator reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Sample {
+    /// Simulation time, seconds.
+    pub t: f64,
+    /// Measured wheel angular velocities, rad/s.
+    pub omega_l: f64,
+    pub omega_r: f64,
+    /// Wheel joint angles, rad.
+    pub angle_l: f64,
+    pub angle_r: f64,
+    /// Ground-truth pose of the robot base in the world frame.
+    pub gt_world: Pose2,
+}
+
+impl Sample {
+    pub fn wheel_reading(&self) -> WheelReading {
+        WheelReading {
+            t: self.t,
+            omega_l: self.omega_l,
+            omega_r: self.omega_r,
+            angle_l: self.angle_l,
+            angle_r: self.angle_r,
+        }
+    }
+}
+
+/// What asking a simulator for the next step can bring.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimEvent {
+    /// One more step.
+    Sample(Sample),
+    /// The simulation was restarted (its time went back): a new segment starts at this sample.
+    Restarted(Sample),
+    /// The simulation ended (stopped by the user or the simulator).
+    Stopped,
+}
+
+/// Anything that can be stepped and read like the P3DX in a simulator.
+pub trait Simulator: Send {
+    /// The geometry odometry will use (read from the simulator, never hard-coded).
+    fn geometry(&self) -> Geometry;
+    /// A one-line description of the source for the experiment text ("built-in: arena", …).
+    fn describe(&self) -> String;
+    /// The state at the start of the run, before the first step.
+    fn initial(&mut self) -> anyhow::Result<Sample>;
+    /// Advances one step and reads it.
+    fn step(&mut self) -> anyhow::Result<SimEvent>;
+    /// Ends the run on the simulator side (stop the simulation); called once at the end.
+    fn finish(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
