@@ -3,7 +3,11 @@
 
 use crate::odometry::{InputMode, Integrator};
 use clap::{Args, Parser, Subcommand};
+use std::net::IpAddr;
 use std::path::PathBuf;
+
+/// Where `--connect` streams when no URL is given: a viewer started with plain `rerun`.
+pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
 
 #[derive(Debug, Parser)]
 #[command(
@@ -20,8 +24,26 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the experiment (built-in simulator by default) and print the summary.
-    Run(RunArgs),
+    /// Run the experiment (built-in simulator by default): stream it to Rerun and print the
+    /// summary.
+    Run(Box<RunArgs>),
+    /// Write the four-window layout as a Rerun blueprint file (.rbl).
+    Blueprint(BlueprintArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct BlueprintArgs {
+    /// Where to write the layout; apply it with `rerun recording.rrd FILE.rbl`
+    #[arg(
+        long,
+        value_name = "FILE.rbl",
+        default_value = "blueprints/four_windows.rbl"
+    )]
+    pub out: PathBuf,
+
+    /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay)
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=4))]
+    pub tab: u8,
 }
 
 #[derive(Debug, Clone, Default, Args)]
@@ -68,6 +90,83 @@ pub struct RunArgs {
     /// Also write the summary as JSON to this file
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
+
+    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the four windows
+    /// [default when no other output is chosen: odolab.rrd]
+    #[arg(
+        long,
+        value_name = "FILE.rrd",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub save: Option<PathBuf>,
+
+    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub spawn: bool,
+
+    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_CONNECT_URL,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub connect: Option<String>,
+
+    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub web: bool,
+
+    /// Address --web listens on; a LAN address (or 0.0.0.0) lets a whole class connect
+    /// [default: 127.0.0.1]
+    #[arg(
+        long,
+        value_name = "ADDR",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub bind: Option<IpAddr>,
+
+    /// HTTP port of the --web viewer page [default: 9090]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_port: Option<u16>,
+
+    /// gRPC port of the --web live stream [default: 9877]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub grpc_port: Option<u16>,
+
+    /// With --web: exit when the run ends instead of serving the viewer until Ctrl-C
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub no_linger: bool,
+
+    /// Pace: simulated seconds per wall-clock second with a live viewer (2 = twice real time)
+    /// [default: 1]
+    #[arg(long, value_name = "FACTOR", value_parser = positive_factor, allow_negative_numbers = true, help_heading = "Pacing")]
+    pub speed: Option<f64>,
+
+    /// Run as fast as possible even with a live viewer (without one, runs are always unpaced)
+    #[arg(long, help_heading = "Pacing")]
+    pub fast: bool,
+}
+
+/// A finite speed factor greater than zero.
+pub fn positive_factor(s: &str) -> Result<f64, String> {
+    let v = finite(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{s}` is not positive; accepted: a finite factor > 0 (1 = real time)"
+        ))
+    }
 }
 
 /// A finite number (rejects NaN and ±inf).

@@ -4,7 +4,9 @@
 use crate::cli::RunArgs;
 use crate::error::bad_input;
 use crate::odometry::{InputMode, Integrator};
+use crate::viz::outputs::OutputOptions;
 use serde::Deserialize;
+use std::net::IpAddr;
 use std::path::{Path, PathBuf};
 
 pub const DEFAULT_ROT_DEG: f64 = 90.0;
@@ -24,6 +26,11 @@ pub struct RunConfig {
     pub ty: f64,
     pub seed: Option<u64>,
     pub summary: Option<PathBuf>,
+    pub outputs: OutputOptions,
+    /// `--speed`, if given.
+    pub speed: Option<f64>,
+    pub fast: bool,
+    pub linger: bool,
 }
 
 /// The keys a config file may hold (the flags' names, with `-` or `_`).
@@ -39,6 +46,16 @@ struct FileConfig {
     ty: Option<f64>,
     seed: Option<u64>,
     summary: Option<PathBuf>,
+    save: Option<PathBuf>,
+    spawn: Option<bool>,
+    connect: Option<String>,
+    web: Option<bool>,
+    bind: Option<IpAddr>,
+    web_port: Option<u16>,
+    grpc_port: Option<u16>,
+    no_linger: Option<bool>,
+    speed: Option<f64>,
+    fast: Option<bool>,
 }
 
 impl RunConfig {
@@ -65,6 +82,25 @@ impl RunConfig {
             ty: args.ty.or(file.ty).unwrap_or(DEFAULT_TY),
             seed: args.seed.or(file.seed),
             summary: args.summary.clone().or(file.summary),
+            outputs: {
+                let defaults = OutputOptions::default();
+                OutputOptions {
+                    save: args.save.clone().or(file.save),
+                    spawn: args.spawn || file.spawn.unwrap_or(false),
+                    connect: args.connect.clone().or(file.connect),
+                    web: args.web || file.web.unwrap_or(false),
+                    bind: args.bind.or(file.bind).unwrap_or(defaults.bind),
+                    web_port: args.web_port.or(file.web_port).unwrap_or(defaults.web_port),
+                    grpc_port: args
+                        .grpc_port
+                        .or(file.grpc_port)
+                        .unwrap_or(defaults.grpc_port),
+                    viewer_port: defaults.viewer_port,
+                }
+            },
+            speed: args.speed.or(file.speed),
+            fast: args.fast || file.fast.unwrap_or(false),
+            linger: !(args.no_linger || file.no_linger.unwrap_or(false)),
         };
         Ok(cfg)
     }
@@ -97,6 +133,13 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
                 "config {shown}: key `{key}`: {v} is not finite; accepted: a finite decimal number"
             )));
         }
+    }
+    if let Some(v) = file.speed
+        && !(v.is_finite() && v > 0.0)
+    {
+        return Err(bad_input(format!(
+            "config {shown}: key `speed`: {v} is out of range; accepted: a finite factor > 0 (1 = real time)"
+        )));
     }
     if let Some(d) = file.duration
         && !(d.is_finite() && d > 0.0)

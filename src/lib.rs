@@ -15,3 +15,4 @@ pub mod odometry;
 pub mod pipeline;
 pub mod run;
 pub mod sim;
+pub mod viz;

@@ -51,13 +51,14 @@ pub enum Ending {
 }
 
 /// The result of a run: always a summary of what was acquired, and the fault if any.
-#[derive(Debug)]
 pub struct Outcome {
     pub summary: RunSummary,
     pub ending: Ending,
     pub fault: Option<anyhow::Error>,
     /// How often acquisition had to wait for a full channel (warned about when paced).
     pub backpressure_waits: u64,
+    /// The sink, finished; the caller decides when it goes (a web viewer serves while it lives).
+    pub sink: Box<dyn Sink>,
 }
 
 /// Loop settings.
@@ -135,6 +136,7 @@ pub fn run(
         ending,
         fault,
         backpressure_waits: waits,
+        sink,
     })
 }
 

@@ -6,18 +6,30 @@ use crate::config::RunConfig;
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
 use crate::frames::Experiments;
-use crate::pipeline::{self, Ending, LoopOptions, NullSink, Pacing};
+use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::sim::Simulator;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::Scene;
+use crate::viz::bounds::track_bounds;
+use crate::viz::experiment_doc::RunDescription;
+use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
+use crate::viz::sink::RerunSink;
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// Where `run` saves when no output is chosen.
+pub const DEFAULT_SAVE: &str = "odolab.rrd";
+
 /// Runs the experiment; returns the process exit code.
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
-    let cfg = RunConfig::resolve(args)?;
+    let mut cfg = RunConfig::resolve(args)?;
     let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
     let mut sim = BuiltinSim::new(scene, cfg.seed);
+    if !cfg.outputs.has_live_sink() && cfg.outputs.save.is_none() {
+        cfg.outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
+    }
+    let pacing = pacing(&cfg);
     let estimator = EstimatorConfig {
         integrator: cfg.integrator,
         input: cfg.input,
@@ -37,12 +49,43 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         cfg.tx,
         cfg.ty
     );
+
+    let description = RunDescription {
+        source: sim.describe(),
+        geometry,
+        estimator,
+        rot_deg: cfg.rot_deg,
+        tx: cfg.tx,
+        ty: cfg.ty,
+    };
+    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {}", sim.scene().name))?;
+    for notice in &outputs.notices {
+        println!("{notice}");
+    }
+    match pacing {
+        Pacing::Fast => println!(
+            "running {} s of simulation as fast as possible…",
+            cfg.duration
+        ),
+        Pacing::RealTime { speed } => println!(
+            "running {} s of simulation at {speed}× real time (Ctrl-C stops and keeps what was recorded)…",
+            cfg.duration
+        ),
+    }
+    let start = sim.current().gt_world;
+    let bounds = sim
+        .world()
+        .floor
+        .map(|floor| track_bounds(floor, start, &estimator.experiments));
+    let sink = RerunSink::new(outputs, &description, bounds.as_ref())?;
+    let saved = sink.saved_file();
     let options = LoopOptions {
         duration: Some(cfg.duration),
-        pacing: Pacing::Fast,
+        pacing,
         stop: stop.clone(),
     };
-    let outcome = pipeline::run(&mut sim, estimator, &options, Box::new(NullSink))?;
+    let outcome = pipeline::run(&mut sim, estimator, &options, Box::new(sink))?;
+
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &cfg.summary {
         let json = serde_json::to_string_pretty(&outcome.summary)?;
@@ -50,16 +93,45 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
+    if let Some(file) = saved.lock().expect("not poisoned").as_ref() {
+        println!(
+            "saved {} steps to {} ({:.1} KB, {:.0} B/step); open it with `rerun {}` \
+             (Rerun viewer {RERUN_VERSION}: `{VIEWER_INSTALL}`)",
+            file.steps,
+            file.path.display(),
+            file.bytes as f64 / 1024.0,
+            file.bytes as f64 / file.steps.max(1) as f64,
+            file.path.display()
+        );
+    }
     if let Some(fault) = outcome.fault {
         return Err(fault);
     }
-    Ok(match outcome.ending {
-        Ending::Interrupted => {
-            eprintln!("odolab: interrupted; everything acquired so far was kept");
-            EXIT_INTERRUPTED
+    if outcome.ending == Ending::Interrupted {
+        eprintln!("odolab: interrupted; everything acquired so far was kept");
+        return Ok(EXIT_INTERRUPTED);
+    }
+    if cfg.outputs.web && cfg.linger {
+        println!("the run is over; still serving the web viewer for late joiners — Ctrl-C to stop");
+        while !stop.load(Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(200));
         }
-        _ => 0,
-    })
+    }
+    drop(outcome.sink);
+    Ok(0)
+}
+
+/// Real time with a live viewer (or an explicit `--speed`), unless `--fast`; otherwise unpaced.
+fn pacing(cfg: &RunConfig) -> Pacing {
+    if cfg.fast {
+        Pacing::Fast
+    } else if cfg.outputs.has_live_sink() || cfg.speed.is_some() {
+        Pacing::RealTime {
+            speed: cfg.speed.unwrap_or(1.0),
+        }
+    } else {
+        Pacing::Fast
+    }
 }
 
 /// Ctrl-C (and SIGTERM) set a flag the loop checks every step; a second Ctrl-C exits at once.

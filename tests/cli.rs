@@ -88,8 +88,11 @@ fn run_prints_the_summary_and_writes_json_and_config_is_honoured() {
     let json = dir.path().join("summary.json");
     let cfg = dir.path().join("exp.toml");
     std::fs::write(&cfg, "rot_deg = 0\ntx = 1\nintegrator = \"exact\"\n").unwrap();
+    let rrd = dir.path().join("run.rrd");
     let o = odolab(&[
         "run",
+        "--save",
+        rrd.to_str().unwrap(),
         "--scene",
         "circle",
         "--duration",

@@ -1,0 +1,443 @@
+//! The four windows of the reference experiment as one Rerun blueprint, the same for every sink
+//! (saved `.rrd`, native viewer, web viewer) and for the `.rbl` file.
+//!
+//! rerun 0.36's high-level blueprint API cannot set view properties, and without a visible time
+//! range a 2D view shows only the latest path segment. So the blueprint archetypes are logged
+//! directly into a blueprint store, exactly where the SDK itself writes them: `container/<id>`,
+//! `view/<id>`, `view/<id>/ViewContents`, `view/<id>/<Property>`, the per-entity override base
+//! `view/<id>/ViewContents/overrides/<entity>/visualizers`, `time_panel` and `viewport`.
+//! Every id is fixed, so the generated layout is reproducible (and checked against the committed
+//! `blueprints/four_windows.rbl`).
+
+use super::bounds::Rect;
+use super::paths::{self, APP_ID, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use rerun::blueprint::components::{
+    ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, PanelState, PlayState,
+    QueryExpression, RootContainer, RowShare, TimelineName, ViewClass,
+};
+use rerun::external::re_log_types::{BlueprintActivationCommand, EntityPath, LogMsg};
+use rerun::external::re_sdk_types::blueprint::archetypes::{
+    ContainerBlueprint, PanelBlueprint, PlotLegend, TimePanelBlueprint, ViewBlueprint,
+    ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
+};
+use rerun::external::re_sdk_types::components::{Name, Visible};
+use rerun::external::re_sdk_types::datatypes::{
+    self as dt, Bool, Float32, TimeInt, TimeRange, TimeRangeBoundary,
+};
+use rerun::{RecordingStream, RecordingStreamBuilder};
+use uuid::Uuid;
+
+/// Tab titles, in order.
+pub const TAB_NAMES: [&str; 4] = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay"];
+
+/// The blueprint store's id: fixed, so every sink and the `.rbl` carry the same layout.
+const BLUEPRINT_ID: &str = "odolab-four-windows";
+
+/// A pose marker is shown for the samples in (cursor − 50 ms, cursor]: exactly the latest one at
+/// the P3DX's 50 ms step, whether the cursor sits on a sample or between two.
+const POSE_WINDOW_NS: i64 = 50_000_000 - 1;
+
+/// A fixed, valid (version 4 layout) uuid per container and view.
+const fn id(n: u128) -> Uuid {
+    Uuid::from_u128(0x0d01_ab00_0000_4000_8000_0000_0000_0000 | n)
+}
+
+/// What a view shows and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewSpec {
+    pub id: Uuid,
+    /// Rerun view class: `TimeSeries`, `2D` or `TextDocument`.
+    pub class: &'static str,
+    pub name: &'static str,
+    /// Entity query expressions, e.g. `+ /world/odo/**`.
+    pub contents: Vec<String>,
+    /// The paths a 2D view draws (empty for other views).
+    pub tracks: Vec<Track>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Node {
+    Container {
+        id: Uuid,
+        kind: ContainerKind,
+        name: &'static str,
+        /// Relative sizes of the children (columns of a Horizontal, rows of a Vertical).
+        shares: Vec<f32>,
+        children: Vec<Node>,
+        /// Index of the child shown first (Tabs only).
+        active: usize,
+    },
+    View(ViewSpec),
+}
+
+impl Node {
+    fn path(&self) -> String {
+        match self {
+            Node::Container { id, .. } => format!("container/{id}"),
+            Node::View(v) => format!("view/{}", v.id),
+        }
+    }
+
+    /// Every view below (and including) this node, depth first.
+    pub fn views(&self) -> Vec<&ViewSpec> {
+        match self {
+            Node::View(v) => vec![v],
+            Node::Container { children, .. } => children.iter().flat_map(Node::views).collect(),
+        }
+    }
+}
+
+fn include(paths: &[&str]) -> Vec<String> {
+    paths.iter().map(|p| format!("+ /{p}/**")).collect()
+}
+
+fn series(n: u128, name: &'static str, paths: &[&str]) -> Node {
+    Node::View(ViewSpec {
+        id: id(n),
+        class: "TimeSeries",
+        name,
+        contents: include(paths),
+        tracks: Vec::new(),
+    })
+}
+
+fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
+    let roots: Vec<&str> = tracks.iter().map(|t| t.root()).collect();
+    Node::View(ViewSpec {
+        id: id(n),
+        class: "2D",
+        name,
+        contents: include(&roots),
+        tracks: tracks.to_vec(),
+    })
+}
+
+fn container(
+    n: u128,
+    kind: ContainerKind,
+    name: &'static str,
+    shares: &[f32],
+    children: Vec<Node>,
+) -> Node {
+    Node::Container {
+        id: id(n),
+        kind,
+        name,
+        shares: shares.to_vec(),
+        children,
+        active: 0,
+    }
+}
+
+/// The four windows: the root Tabs container, opening on tab `active_tab` (0-based).
+pub fn four_windows(active_tab: usize) -> Node {
+    use ContainerKind::{Horizontal, Tabs, Vertical};
+    let odo_vs_gt = container(
+        10,
+        Horizontal,
+        TAB_NAMES[0],
+        &[1.0, 1.0],
+        vec![
+            container(
+                11,
+                Vertical,
+                "x, y, yaw over time",
+                &[],
+                vec![
+                    series(12, "x(t): ODO vs GT [m]", &["plots/x"]),
+                    series(13, "y(t): ODO vs GT [m]", &["plots/y"]),
+                    series(14, "yaw(t): ODO vs GT [deg]", &["plots/yaw"]),
+                ],
+            ),
+            xy(
+                15,
+                "XY path: ODO vs GT (initial frame)",
+                &[Track::Gt, Track::Odo],
+            ),
+        ],
+    );
+    let error = container(
+        20,
+        Vertical,
+        TAB_NAMES[1],
+        &[],
+        vec![
+            series(21, "e_x = x_odo − x_gt [m]", &[paths::ERROR_X]),
+            series(22, "e_y = y_odo − y_gt [m]", &[paths::ERROR_Y]),
+            series(
+                23,
+                "e_yaw = wrap(yaw_odo − yaw_gt) [deg]",
+                &[paths::ERROR_YAW],
+            ),
+        ],
+    );
+    let experiments = container(
+        30,
+        Vertical,
+        TAB_NAMES[2],
+        &[3.0, 1.0],
+        vec![
+            container(
+                31,
+                Horizontal,
+                "E1, E2, E3 over ODO",
+                &[],
+                vec![
+                    xy(32, "E1 = R·p over ODO", &[Track::Odo, Track::E1]),
+                    xy(33, "E2 = T·R·p over ODO", &[Track::Odo, Track::E2]),
+                    xy(34, "E3 = R·T·p over ODO", &[Track::Odo, Track::E3]),
+                ],
+            ),
+            series(
+                35,
+                "E3 − E2 at every point = (R − I)·t [m]",
+                &[paths::OFFSET],
+            ),
+        ],
+    );
+    let overlay = container(
+        40,
+        Horizontal,
+        TAB_NAMES[3],
+        &[2.0, 1.0],
+        vec![
+            xy(41, "Overlay: GT, ODO, E1, E2, E3", &Track::ALL),
+            container(
+                42,
+                Vertical,
+                "about this run",
+                &[2.0, 1.0],
+                vec![
+                    Node::View(ViewSpec {
+                        id: id(43),
+                        class: "TextDocument",
+                        name: "The experiment",
+                        contents: include(&[paths::EXPERIMENT_DOC]),
+                        tracks: Vec::new(),
+                    }),
+                    series(44, "wheel speeds [rad/s]", &["wheels"]),
+                ],
+            ),
+        ],
+    );
+    let mut root = container(
+        1,
+        Tabs,
+        "odolab",
+        &[],
+        vec![odo_vs_gt, error, experiments, overlay],
+    );
+    if let Node::Container { active, .. } = &mut root {
+        *active = active_tab.min(TAB_NAMES.len() - 1);
+    }
+    root
+}
+
+/// "Whole history up to the time cursor", on each timeline (a range applies only on the
+/// timeline it names).
+fn whole_history() -> VisibleTimeRanges {
+    let range = TimeRange {
+        start: TimeRangeBoundary::Infinite,
+        end: TimeRangeBoundary::AT_CURSOR,
+    };
+    VisibleTimeRanges::new([TIMELINE_SIM_TIME, TIMELINE_STEP].map(|timeline| {
+        dt::VisibleTimeRange {
+            timeline: timeline.into(),
+            range,
+        }
+    }))
+}
+
+/// Only the latest pose: the samples in (cursor − one step, cursor].
+fn latest_pose() -> VisibleTimeRanges {
+    VisibleTimeRanges::new([
+        dt::VisibleTimeRange {
+            timeline: TIMELINE_SIM_TIME.into(),
+            range: TimeRange {
+                start: TimeRangeBoundary::CursorRelative(TimeInt(-POSE_WINDOW_NS)),
+                end: TimeRangeBoundary::AT_CURSOR,
+            },
+        },
+        dt::VisibleTimeRange {
+            timeline: TIMELINE_STEP.into(),
+            range: TimeRange::AT_CURSOR,
+        },
+    ])
+}
+
+/// The rectangle a 2D view frames, in view coordinates (the world is mirrored in y for display,
+/// see `style::log_styling`).
+fn visual_bounds(tracks: &[Track], bounds: &[Rect; 5]) -> Option<VisualBounds2D> {
+    let rect = tracks
+        .iter()
+        .map(|t| bounds[Track::ALL.iter().position(|a| a == t).expect("a track")])
+        .reduce(Rect::union)?;
+    Some(VisualBounds2D::new(
+        rerun::blueprint::components::VisualBounds2D(dt::Range2D {
+            x_range: [rect.min.x, rect.max.x].into(),
+            y_range: [-rect.max.y, -rect.min.y].into(),
+        }),
+    ))
+}
+
+fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> anyhow::Result<()> {
+    match node {
+        Node::Container {
+            kind,
+            name,
+            shares,
+            children,
+            active,
+            ..
+        } => {
+            for child in children {
+                log_node(rec, child, bounds)?;
+            }
+            let mut arch = ContainerBlueprint::new(*kind)
+                .with_display_name(Name((*name).into()))
+                .with_contents(
+                    children
+                        .iter()
+                        .map(|c| IncludedContent(c.path().as_str().into())),
+                );
+            match kind {
+                ContainerKind::Horizontal if !shares.is_empty() => {
+                    arch = arch.with_col_shares(shares.iter().map(|&s| ColumnShare(Float32(s))));
+                }
+                ContainerKind::Vertical if !shares.is_empty() => {
+                    arch = arch.with_row_shares(shares.iter().map(|&s| RowShare(Float32(s))));
+                }
+                ContainerKind::Tabs => {
+                    let shown = children.get(*active).map(Node::path).unwrap_or_default();
+                    arch = arch.with_active_tab(ActiveTab(dt::EntityPath::from(shown.as_str())));
+                }
+                _ => {}
+            }
+            rec.log(node.path(), &arch)?;
+        }
+        Node::View(v) => {
+            let base = node.path();
+            rec.log(
+                format!("{base}/ViewContents"),
+                &ViewContents::new(
+                    v.contents
+                        .iter()
+                        .map(|q| QueryExpression(q.as_str().into())),
+                ),
+            )?;
+            rec.log(
+                base.as_str(),
+                &ViewBlueprint::new(ViewClass(v.class.into()))
+                    .with_display_name(Name(v.name.into()))
+                    .with_space_origin("/"),
+            )?;
+            match v.class {
+                "TimeSeries" => rec.log(
+                    format!("{base}/PlotLegend"),
+                    &PlotLegend::new()
+                        .with_corner(Corner2D::LeftTop)
+                        .with_visible(Visible(Bool(true))),
+                )?,
+                "2D" => {
+                    rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
+                    if let Some(vb) = bounds.and_then(|b| visual_bounds(&v.tracks, b)) {
+                        rec.log(format!("{base}/VisualBounds2D"), &vb)?;
+                    }
+                    // The pose markers override the view's range with "latest only".
+                    for track in Track::ALL {
+                        let entity = EntityPath::from(track.pose());
+                        if v.contents.iter().any(|q| q.contains(track.root())) {
+                            rec.log(
+                                ViewContents::blueprint_base_visualizer_path_for_entity(
+                                    v.id, &entity,
+                                ),
+                                &latest_pose(),
+                            )?;
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The blueprint as messages of a blueprint store, and the command that activates it (as the
+/// active and the default layout). Opens on tab `active_tab` (0-based; 0 everywhere but in
+/// screenshots of the other tabs). With `bounds` (per track, see [`super::bounds`]) the 2D views
+/// frame the whole arena from the start; without, the viewer frames them itself.
+pub fn messages(
+    active_tab: usize,
+    bounds: Option<&[Rect; 5]>,
+) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
+    let (rec, storage) = RecordingStreamBuilder::new(APP_ID)
+        .recording_id(BLUEPRINT_ID)
+        .blueprint()
+        .memory()?;
+    // The viewer identifies blueprint data by this timeline.
+    rec.set_time_sequence("blueprint", 0);
+    let root = four_windows(active_tab);
+    log_node(&rec, &root, bounds)?;
+    // Room for the plots: the side panels start collapsed (one click opens them).
+    for panel in ["blueprint_panel", "selection_panel"] {
+        rec.log(
+            panel,
+            &PanelBlueprint::new().with_state(PanelState::Collapsed),
+        )?;
+    }
+    rec.log(
+        "time_panel",
+        &TimePanelBlueprint::new()
+            .with_state(PanelState::Collapsed)
+            .with_timeline(TimelineName(TIMELINE_SIM_TIME.into()))
+            .with_play_state(PlayState::Following),
+    )?;
+    let Node::Container { id: root_id, .. } = root else {
+        unreachable!("the root is the Tabs container")
+    };
+    rec.log(
+        "viewport",
+        &ViewportBlueprint::new()
+            .with_root_container(RootContainer(root_id.into()))
+            .with_auto_layout(false)
+            .with_auto_views(false),
+    )?;
+    let msgs = storage.take();
+    let blueprint_id = msgs
+        .iter()
+        .find_map(|m| match m {
+            LogMsg::SetStoreInfo(info) => Some(info.info.store_id.clone()),
+            _ => None,
+        })
+        .ok_or_else(|| anyhow::anyhow!("the blueprint stream produced no store info"))?;
+    let activation = BlueprintActivationCommand {
+        blueprint_id,
+        make_active: true,
+        make_default: true,
+    };
+    Ok((msgs, activation))
+}
+
+/// Sends the blueprint into a recording stream (before any data, so a saved file opens with it).
+pub fn send(rec: &RecordingStream, bounds: Option<&[Rect; 5]>) -> anyhow::Result<()> {
+    let (msgs, activation) = messages(0, bounds)?;
+    rec.send_blueprint(msgs, activation);
+    Ok(())
+}
+
+/// Writes the blueprint as an `.rbl` file that `rerun recording.rrd layout.rbl` applies: the
+/// blueprint messages followed by the activation command.
+pub fn write_rbl(path: &std::path::Path, active_tab: usize) -> anyhow::Result<()> {
+    let (msgs, activation) = messages(active_tab, None)?;
+    let sink = rerun::sink::FileSink::new(path)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    for msg in msgs {
+        sink.send(msg);
+    }
+    sink.send(LogMsg::BlueprintActivationCommand(activation));
+    sink.flush_blocking(std::time::Duration::from_secs(30))
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    drop(sink);
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! Everything Rerun: entity paths, styling, the four-window blueprint, and the sink that streams
+//! each step to live viewers and `.rrd` files.
+
+pub mod blueprint;
+pub mod bounds;
+pub mod columns;
+pub mod experiment_doc;
+pub mod frame;
+pub mod live;
+pub mod outputs;
+pub mod paths;
+pub mod sink;
+pub mod style;

@@ -1,0 +1,248 @@
+//! Where a run goes: a saved `.rrd`, a spawned native viewer, a running viewer, the bundled web
+//! viewer — any combination. Builds the recording streams; logging is `sink.rs`'s job.
+//!
+//! The file and the live viewers get separate streams of the same recording: the file is written
+//! in big column chunks (lean on disk, flat memory), the live stream row by row with a short
+//! flush tick (smooth in the viewer), and a live viewer that stalls or goes away never touches
+//! the file.
+
+use super::paths::APP_ID;
+use rerun::sink::LogSink;
+use rerun::{RecordingStream, RecordingStreamBuilder};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpStream};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The viewer version odolab streams for: an `.rrd` opens reliably only in the same (or the next)
+/// viewer version.
+pub const RERUN_VERSION: &str = "0.36.3";
+/// How to get the matching viewer.
+pub const VIEWER_INSTALL: &str = "pip install rerun-sdk==0.36.3";
+
+/// Live rows are grouped into chunks this often: smooth enough to watch, few enough chunks that
+/// the web server's history (kept for late joiners) grows by ~1.5 KB per step.
+pub const LIVE_FLUSH_TICK: Duration = Duration::from_millis(500);
+
+/// The web server keeps this much history for students who join late.
+pub const WEB_HISTORY_LIMIT_BYTES: u64 = 2 << 30;
+
+/// Keeps the web viewer's HTTP server alive (rerun does not export its type by name).
+pub type WebServerGuard = Box<dyn std::any::Any + Send>;
+
+/// What the user asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputOptions {
+    pub save: Option<PathBuf>,
+    pub spawn: bool,
+    pub connect: Option<String>,
+    pub web: bool,
+    pub bind: IpAddr,
+    pub web_port: u16,
+    pub grpc_port: u16,
+    pub viewer_port: u16,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        Self {
+            save: None,
+            spawn: false,
+            connect: None,
+            web: false,
+            bind: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            web_port: 9090,
+            grpc_port: 9877,
+            viewer_port: 9876,
+        }
+    }
+}
+
+impl OutputOptions {
+    pub fn has_live_sink(&self) -> bool {
+        self.spawn || self.connect.is_some() || self.web
+    }
+}
+
+/// The streams of one run.
+pub struct Outputs {
+    pub live: Option<RecordingStream>,
+    pub file: Option<(RecordingStream, PathBuf)>,
+    /// The web viewer's HTTP server; serves while this lives.
+    pub web_server: Option<WebServerGuard>,
+    /// Lines to tell the user (URLs, where the file goes).
+    pub notices: Vec<String>,
+}
+
+/// Opens every output the options ask for. `recording_name` is shown in the viewer.
+pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Outputs> {
+    let recording_id = uuid::Uuid::new_v4().to_string();
+    let builder = || {
+        RecordingStreamBuilder::new(APP_ID)
+            .recording_id(recording_id.clone())
+            .recording_name(recording_name)
+            // A chosen recording id turns the properties (name, start time) off: keep them.
+            .send_properties(true)
+    };
+    let mut notices = Vec::new();
+
+    let file = match &options.save {
+        Some(path) => {
+            let rec = builder()
+                .save(path)
+                .map_err(|e| crate::error::bad_input(format!("--save {}: {e}", path.display())))?;
+            quiet_timelines(&rec);
+            Some((rec, path.clone()))
+        }
+        None => None,
+    };
+
+    let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+    let mut web_server = None;
+    if options.spawn {
+        sinks.push(Box::new(spawn_viewer(options.viewer_port)?));
+        notices.push(format!(
+            "streaming to a native Rerun viewer on port {}",
+            options.viewer_port
+        ));
+    }
+    if let Some(url) = &options.connect {
+        sinks.push(Box::new(connect_viewer(url)?));
+        notices.push(format!("streaming to the Rerun viewer at {url}"));
+    }
+    if options.web {
+        let (sink, server, url) = serve_web(options)?;
+        sinks.push(Box::new(sink));
+        web_server = Some(server);
+        notices.push(format!("web viewer: open {url}"));
+    }
+    let live = if sinks.is_empty() {
+        None
+    } else {
+        let rec = builder()
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: LIVE_FLUSH_TICK,
+                ..rerun::log::ChunkBatcherConfig::LOW_LATENCY
+            })
+            .set_sinks(sinks)?;
+        quiet_timelines(&rec);
+        Some(rec)
+    };
+    Ok(Outputs {
+        live,
+        file,
+        web_server,
+        notices,
+    })
+}
+
+/// Only odolab's own timelines (`sim_time`, `step`): no wall-clock log_time/log_tick columns.
+fn quiet_timelines(rec: &RecordingStream) {
+    rec.set_log_time_enabled(false);
+    rec.set_log_tick_enabled(false);
+}
+
+/// Starts the native viewer (`rerun` on PATH, bound to 127.0.0.1) and connects to it.
+fn spawn_viewer(port: u16) -> anyhow::Result<rerun::sink::GrpcSink> {
+    if which("rerun").is_none() {
+        anyhow::bail!(
+            "--spawn needs the Rerun viewer `rerun` on PATH, and it is not there; install the \
+             matching version with `{VIEWER_INSTALL}` (or use --web for the browser viewer)"
+        );
+    }
+    let opts = rerun::SpawnOptions {
+        port,
+        wait_for_bind: true,
+        // The viewer would otherwise listen on every interface.
+        extra_args: vec!["--bind".into(), "127.0.0.1".into()],
+        ..Default::default()
+    };
+    let info = rerun::spawn(&opts)
+        .map_err(|e| anyhow::anyhow!("could not start the Rerun viewer: {e}"))?;
+    connect_viewer(&format!("rerun+http://127.0.0.1:{}/proxy", info.port))
+}
+
+/// Connects to a running viewer after checking that something listens there, so a typo does not
+/// leave the run waiting for a viewer that never comes.
+fn connect_viewer(url: &str) -> anyhow::Result<rerun::sink::GrpcSink> {
+    let uri: rerun::external::re_uri::ProxyUri = url.parse().map_err(|e| {
+        crate::error::bad_input(format!(
+            "--connect {url}: not a Rerun proxy URL ({e}); accepted: rerun+http://HOST:PORT/proxy"
+        ))
+    })?;
+    let host = uri.origin.format_host();
+    let port = uri.origin.port;
+    let reachable =
+        std::net::ToSocketAddrs::to_socket_addrs(&(host.trim_matches(['[', ']']), port))
+            .ok()
+            .into_iter()
+            .flatten()
+            .any(|addr| TcpStream::connect_timeout(&addr, Duration::from_secs(2)).is_ok());
+    if !reachable {
+        anyhow::bail!(
+            "no Rerun viewer is listening at {url}; start one with `rerun` (install: \
+             `{VIEWER_INSTALL}`), or use --spawn to start it, or --web for the browser viewer"
+        );
+    }
+    Ok(rerun::sink::GrpcSink::new(uri))
+}
+
+/// Serves the stream over gRPC and the bundled web viewer over HTTP; returns the URL to open.
+fn serve_web(
+    options: &OutputOptions,
+) -> anyhow::Result<(rerun::grpc_server::GrpcServerSink, WebServerGuard, String)> {
+    let bind = options.bind;
+    // The address a browser should use: the bound one, or this host's loopback for 0.0.0.0.
+    let shown: IpAddr = if bind.is_unspecified() {
+        IpAddr::V4(Ipv4Addr::LOCALHOST)
+    } else {
+        bind
+    };
+    let host = SocketAddr::new(shown, 0).to_string();
+    let host = host.trim_end_matches(":0");
+    let page_origin = if bind.is_unspecified() {
+        format!("http://*:{}", options.web_port)
+    } else {
+        format!("http://{host}:{}", options.web_port)
+    };
+    let grpc_url = format!("rerun+http://{host}:{}/proxy", options.grpc_port);
+    let sink = rerun::grpc_server::GrpcServerSink::new(
+        &bind.to_string(),
+        options.grpc_port,
+        rerun::ServerOptions {
+            // A student who joins late sees the run from its start.
+            playback_behavior: rerun::PlaybackBehavior::OldestFirst,
+            memory_limit: rerun::MemoryLimit::from_bytes(WEB_HISTORY_LIMIT_BYTES),
+            // Students' browsers load the page from http://IP:PORT: allow that origin.
+            cors_allowed_origins: vec![page_origin],
+        },
+    )
+    .map_err(|e| crate::error::bad_input(format!("--bind {bind}: {e}")))?;
+    let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+        bind_ip: bind.to_string(),
+        web_port: options.web_port.into(),
+        connect_to: vec![grpc_url.clone()],
+        open_browser: false,
+        ..Default::default()
+    })
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "could not serve the web viewer on {bind}:{}: {e}",
+            options.web_port
+        )
+    })?;
+    let url = format!(
+        "http://{host}:{}/?url={}",
+        options.web_port,
+        grpc_url.replacen("rerun+http", "rerun%2Bhttp", 1)
+    );
+    Ok((sink, Box::new(server), url))
+}
+
+/// The first `name` on PATH, if any.
+fn which(name: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|dir| dir.join(name))
+            .find(|p| p.is_file())
+    })
+}

@@ -1,0 +1,136 @@
+//! The entity paths and timelines odolab logs to. They are part of the interface: blueprints,
+//! tests and users' own blueprints depend on them (DESIGN.md, "Entity paths").
+
+pub const TIMELINE_SIM_TIME: &str = "sim_time";
+pub const TIMELINE_STEP: &str = "step";
+
+/// The application id: recordings and `.rbl` layouts must share it for the layout to apply.
+pub const APP_ID: &str = "odolab";
+
+pub const X_ODO: &str = "plots/x/odo";
+pub const X_GT: &str = "plots/x/gt";
+pub const Y_ODO: &str = "plots/y/odo";
+pub const Y_GT: &str = "plots/y/gt";
+pub const YAW_ODO: &str = "plots/yaw/odo";
+pub const YAW_GT: &str = "plots/yaw/gt";
+pub const ERROR_X: &str = "plots/error/x";
+pub const ERROR_Y: &str = "plots/error/y";
+pub const ERROR_YAW: &str = "plots/error/yaw";
+pub const WHEEL_LEFT: &str = "wheels/left";
+pub const WHEEL_RIGHT: &str = "wheels/right";
+
+/// The measured E3 − E2 at every step, two scalars (x, y) in metres: flat lines at (R − I)·t.
+pub const OFFSET: &str = "plots/offset";
+
+/// The static experiment description (markdown).
+pub const EXPERIMENT_DOC: &str = "experiment/description";
+/// The run summary table, logged at the end of the run (markdown).
+pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
+
+/// The root of the planar paths (carries the y-up transform for 2D views).
+pub const WORLD: &str = "world";
+
+/// The five planar paths, in drawing order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Track {
+    Gt,
+    Odo,
+    E1,
+    E2,
+    E3,
+}
+
+impl Track {
+    pub const ALL: [Track; 5] = [Track::Gt, Track::Odo, Track::E1, Track::E2, Track::E3];
+
+    /// `world/<name>/path`: one line segment per step.
+    pub fn path(self) -> &'static str {
+        match self {
+            Track::Gt => "world/gt/path",
+            Track::Odo => "world/odo/path",
+            Track::E1 => "world/e1/path",
+            Track::E2 => "world/e2/path",
+            Track::E3 => "world/e3/path",
+        }
+    }
+
+    /// `world/<name>/pose`: the current pose marker.
+    pub fn pose(self) -> &'static str {
+        match self {
+            Track::Gt => "world/gt/pose",
+            Track::Odo => "world/odo/pose",
+            Track::E1 => "world/e1/pose",
+            Track::E2 => "world/e2/pose",
+            Track::E3 => "world/e3/pose",
+        }
+    }
+
+    /// `world/<name>`: the root of both.
+    pub fn root(self) -> &'static str {
+        match self {
+            Track::Gt => "world/gt",
+            Track::Odo => "world/odo",
+            Track::E1 => "world/e1",
+            Track::E2 => "world/e2",
+            Track::E3 => "world/e3",
+        }
+    }
+}
+
+/// The scalar series, each an entity of its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Series {
+    XOdo,
+    XGt,
+    YOdo,
+    YGt,
+    YawOdo,
+    YawGt,
+    ErrorX,
+    ErrorY,
+    ErrorYaw,
+    WheelLeft,
+    WheelRight,
+}
+
+impl Series {
+    pub const ALL: [Series; 11] = [
+        Series::XOdo,
+        Series::XGt,
+        Series::YOdo,
+        Series::YGt,
+        Series::YawOdo,
+        Series::YawGt,
+        Series::ErrorX,
+        Series::ErrorY,
+        Series::ErrorYaw,
+        Series::WheelLeft,
+        Series::WheelRight,
+    ];
+
+    pub fn path(self) -> &'static str {
+        match self {
+            Series::XOdo => X_ODO,
+            Series::XGt => X_GT,
+            Series::YOdo => Y_ODO,
+            Series::YGt => Y_GT,
+            Series::YawOdo => YAW_ODO,
+            Series::YawGt => YAW_GT,
+            Series::ErrorX => ERROR_X,
+            Series::ErrorY => ERROR_Y,
+            Series::ErrorYaw => ERROR_YAW,
+            Series::WheelLeft => WHEEL_LEFT,
+            Series::WheelRight => WHEEL_RIGHT,
+        }
+    }
+}
+
+/// Every entity that gets one row per step.
+pub fn per_step_entities() -> Vec<&'static str> {
+    Series::ALL
+        .iter()
+        .map(|s| s.path())
+        .chain(std::iter::once(OFFSET))
+        .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
+        .collect()
+}

@@ -1,0 +1,151 @@
+//! The Rerun sink: every step to the live viewers (row by row) and to the file (column chunks),
+//! the blueprint and styling up front, the summary at the end.
+
+use super::bounds::Rect;
+use super::columns::ColumnBuffer;
+use super::experiment_doc::{RunDescription, describe};
+use super::frame::Framer;
+use super::live::RowWriter;
+use super::outputs::{Outputs, WebServerGuard};
+use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY};
+use super::{blueprint, style};
+use crate::estimator::StepRecord;
+use crate::metrics::RunSummary;
+use crate::pipeline::Sink;
+use rerun::{RecordingStream, TextDocument};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// A file chunk is written after this many steps…
+pub const FILE_CHUNK_STEPS: usize = 4096;
+/// …or once its first buffered step is this old (paced runs: bounds what a crash could lose).
+pub const FILE_CHUNK_MAX_AGE: Duration = Duration::from_secs(10);
+
+struct FileOutput {
+    rec: RecordingStream,
+    path: PathBuf,
+    buffer: ColumnBuffer,
+    oldest: Option<Instant>,
+    steps: u64,
+}
+
+/// What a finished file holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SavedFile {
+    pub path: PathBuf,
+    pub steps: u64,
+    pub bytes: u64,
+}
+
+pub struct RerunSink {
+    framer: Framer,
+    rows: RowWriter,
+    /// The experiment document (the summary is appended at the end of the run).
+    description: String,
+    live: Option<RecordingStream>,
+    file: Option<FileOutput>,
+    // Keeps the web viewer's HTTP server up until the sink is dropped.
+    web_server: Option<WebServerGuard>,
+    saved: std::sync::Arc<std::sync::Mutex<Option<SavedFile>>>,
+}
+
+impl RerunSink {
+    /// Sends the blueprint, the styling and the experiment description to every output.
+    /// `bounds`: where each track can be (see [`super::bounds`]), when the arena is known.
+    pub fn new(
+        outputs: Outputs,
+        run: &RunDescription,
+        bounds: Option<&[Rect; 5]>,
+    ) -> anyhow::Result<Self> {
+        let description = describe(run);
+        let doc = TextDocument::from_markdown(description.clone());
+        let streams = outputs
+            .live
+            .iter()
+            .chain(outputs.file.as_ref().map(|(rec, _)| rec));
+        for rec in streams {
+            blueprint::send(rec, bounds)?;
+            style::log_styling(rec)?;
+            rec.log_static(EXPERIMENT_DOC, &doc)?;
+        }
+        Ok(Self {
+            description,
+            framer: Framer::new(run.rot_deg),
+            rows: RowWriter::default(),
+            live: outputs.live,
+            file: outputs.file.map(|(rec, path)| FileOutput {
+                rec,
+                path,
+                buffer: ColumnBuffer::new(),
+                oldest: None,
+                steps: 0,
+            }),
+            web_server: outputs.web_server,
+            saved: Default::default(),
+        })
+    }
+
+    /// Where the file's final figures appear once the sink has finished.
+    pub fn saved_file(&self) -> std::sync::Arc<std::sync::Mutex<Option<SavedFile>>> {
+        self.saved.clone()
+    }
+
+    /// Keeps the web viewer (and its history) up after the run, until the returned guard drops.
+    pub fn take_web_server(&mut self) -> Option<WebServerGuard> {
+        self.web_server.take()
+    }
+}
+
+impl Sink for RerunSink {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        let frame = self.framer.frame(rec);
+        if let Some(live) = &self.live {
+            self.rows.write(live, &frame)?;
+        }
+        if let Some(file) = &mut self.file {
+            file.buffer.push(&frame);
+            file.steps += 1;
+            let oldest = *file.oldest.get_or_insert_with(Instant::now);
+            if file.buffer.len() >= FILE_CHUNK_STEPS || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
+                file.buffer.flush(&file.rec)?;
+                file.oldest = None;
+            }
+        }
+        Ok(())
+    }
+
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        self.framer.break_paths();
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
+        let table = TextDocument::from_markdown(table_md.clone());
+        // The experiment document, now with the summary at its end (one document per view).
+        let doc = TextDocument::from_markdown(format!("{}\n{table_md}", self.description));
+        if let Some(live) = &self.live {
+            live.log_static(EXPERIMENT_SUMMARY, &table)?;
+            live.log_static(EXPERIMENT_DOC, &doc)?;
+            // A viewer that went away must not hold the run: bounded wait.
+            let _ = live.flush_with_timeout(Duration::from_secs(5));
+        }
+        if let Some(mut file) = self.file.take() {
+            file.buffer.flush(&file.rec)?;
+            file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
+            file.rec.log_static(EXPERIMENT_DOC, &doc)?;
+            file.rec
+                .flush_blocking()
+                .map_err(|e| anyhow::anyhow!("writing {} failed: {e}", file.path.display()))?;
+            // Dropping the last handle closes the file and writes its footer.
+            drop(file.rec);
+            let bytes = std::fs::metadata(&file.path).map(|m| m.len()).unwrap_or(0);
+            *self.saved.lock().expect("not poisoned") = Some(SavedFile {
+                path: file.path,
+                steps: file.steps,
+                bytes,
+            });
+        }
+        Ok(())
+    }
+}

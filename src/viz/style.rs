@@ -1,0 +1,150 @@
+//! How each series and path looks: one colour per source, used in every window, and names a
+//! student understands. Logged once, statically.
+
+use super::paths::{Series, Track};
+use crate::estimator::StepRecord;
+
+/// RGB colours chosen to stay distinct on the viewer's dark background (and for the common
+/// colour-vision deficiencies: blue/orange carry the main ODO/GT contrast).
+pub const GT_COLOR: [u8; 3] = [255, 167, 38]; // orange: the truth
+pub const ODO_COLOR: [u8; 3] = [66, 165, 245]; // blue: what odometry believes
+pub const E1_COLOR: [u8; 3] = [171, 71, 188]; // purple
+pub const E2_COLOR: [u8; 3] = [102, 187, 106]; // green
+pub const E3_COLOR: [u8; 3] = [239, 83, 80]; // red
+pub const ERROR_COLOR: [u8; 3] = [255, 238, 88]; // yellow: odo − gt
+pub const WHEEL_LEFT_COLOR: [u8; 3] = [38, 198, 218]; // cyan
+pub const WHEEL_RIGHT_COLOR: [u8; 3] = [236, 64, 122]; // pink
+
+/// Line width of the time series, UI points.
+pub const SERIES_WIDTH: f32 = 2.0;
+/// Path line radius in scene units (metres): thin but visible at arena scale.
+pub const PATH_RADIUS: f32 = 0.012;
+/// Pose arrow length in metres and line radius.
+pub const POSE_ARROW_LENGTH: f64 = 0.35;
+pub const POSE_RADIUS: f32 = 0.025;
+
+impl Track {
+    pub fn color(self) -> [u8; 3] {
+        match self {
+            Track::Gt => GT_COLOR,
+            Track::Odo => ODO_COLOR,
+            Track::E1 => E1_COLOR,
+            Track::E2 => E2_COLOR,
+            Track::E3 => E3_COLOR,
+        }
+    }
+
+    /// The label shown next to the pose marker.
+    pub fn label(self) -> &'static str {
+        match self {
+            Track::Gt => "GT",
+            Track::Odo => "ODO",
+            Track::E1 => "E1 = R·p",
+            Track::E2 => "E2 = T·R·p",
+            Track::E3 => "E3 = R·T·p",
+        }
+    }
+
+    /// Position and heading of this track at a step. E1/E2/E3 rotate the heading by R too.
+    pub fn pose_of(self, rec: &StepRecord, rot_rad: f64) -> ([f64; 2], f64) {
+        match self {
+            Track::Gt => ([rec.gt.x, rec.gt.y], rec.gt.yaw),
+            Track::Odo => ([rec.odo.x, rec.odo.y], rec.odo.yaw),
+            Track::E1 => (rec.experiments.e1, rec.odo.yaw + rot_rad),
+            Track::E2 => (rec.experiments.e2, rec.odo.yaw + rot_rad),
+            Track::E3 => (rec.experiments.e3, rec.odo.yaw + rot_rad),
+        }
+    }
+}
+
+impl Series {
+    /// The legend name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Series::XOdo => "ODO x [m]",
+            Series::XGt => "GT x [m]",
+            Series::YOdo => "ODO y [m]",
+            Series::YGt => "GT y [m]",
+            Series::YawOdo => "ODO yaw [deg]",
+            Series::YawGt => "GT yaw [deg]",
+            Series::ErrorX => "e_x = x_odo − x_gt [m]",
+            Series::ErrorY => "e_y = y_odo − y_gt [m]",
+            Series::ErrorYaw => "e_yaw [deg]",
+            Series::WheelLeft => "left wheel ω_l [rad/s]",
+            Series::WheelRight => "right wheel ω_r [rad/s]",
+        }
+    }
+
+    pub fn color(self) -> [u8; 3] {
+        match self {
+            Series::XOdo | Series::YOdo | Series::YawOdo => ODO_COLOR,
+            Series::XGt | Series::YGt | Series::YawGt => GT_COLOR,
+            Series::ErrorX | Series::ErrorY | Series::ErrorYaw => ERROR_COLOR,
+            Series::WheelLeft => WHEEL_LEFT_COLOR,
+            Series::WheelRight => WHEEL_RIGHT_COLOR,
+        }
+    }
+
+    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment).
+    pub fn value(self, rec: &StepRecord) -> f64 {
+        match self {
+            Series::XOdo => rec.odo.x,
+            Series::XGt => rec.gt.x,
+            Series::YOdo => rec.odo.y,
+            Series::YGt => rec.gt.y,
+            Series::YawOdo => rec.odo.yaw.to_degrees(),
+            Series::YawGt => rec.gt.yaw.to_degrees(),
+            Series::ErrorX => rec.error.x,
+            Series::ErrorY => rec.error.y,
+            Series::ErrorYaw => rec.error.yaw.to_degrees(),
+            Series::WheelLeft => rec.omega_l,
+            Series::WheelRight => rec.omega_r,
+        }
+    }
+}
+
+/// Logs every entity's styling once, as static data: series names, colours and widths, path
+/// colours and widths, pose marker colours and labels.
+pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult<()> {
+    use rerun::{Arrows2D, Color, LineStrips2D, SeriesLines, Transform3D};
+    // Rerun's 2D views draw y downwards (screen convention); the robot's frames have y to the
+    // left of x, so the world is mirrored once here and every path keeps its true coordinates.
+    rec.log_static(
+        super::paths::WORLD,
+        &Transform3D::from_scale([1.0, -1.0, 1.0]),
+    )?;
+    let rgb = |c: [u8; 3]| Color::from_rgb(c[0], c[1], c[2]);
+    for s in Series::ALL {
+        rec.log_static(
+            s.path(),
+            &SeriesLines::new()
+                .with_names([s.name()])
+                .with_colors([rgb(s.color())])
+                .with_widths([SERIES_WIDTH]),
+        )?;
+    }
+    rec.log_static(
+        super::paths::OFFSET,
+        &SeriesLines::new()
+            .with_names(["E3 − E2, x [m]", "E3 − E2, y [m]"])
+            .with_colors([rgb(E3_COLOR), rgb(E2_COLOR)])
+            .with_widths([SERIES_WIDTH, SERIES_WIDTH]),
+    )?;
+    for t in Track::ALL {
+        rec.log_static(
+            t.path(),
+            &LineStrips2D::update_fields()
+                .with_colors([rgb(t.color())])
+                .with_radii([PATH_RADIUS]),
+        )?;
+        rec.log_static(
+            t.pose(),
+            &Arrows2D::update_fields()
+                .with_colors([rgb(t.color())])
+                .with_radii([POSE_RADIUS])
+                .with_labels([t.label()])
+                .with_show_labels(true),
+        )?;
+    }
+    Ok(())
+}
