@@ -375,7 +375,10 @@ pub fn messages(
         .recording_id(BLUEPRINT_ID)
         .blueprint()
         .memory()?;
-    // The viewer identifies blueprint data by this timeline.
+    // The viewer identifies blueprint data by this timeline; no wall-clock timelines, so the
+    // same layout always encodes to the same content.
+    rec.set_log_time_enabled(false);
+    rec.set_log_tick_enabled(false);
     rec.set_time_sequence("blueprint", 0);
     let root = four_windows(active_tab);
     log_node(&rec, &root, bounds)?;

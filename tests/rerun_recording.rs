@@ -1,0 +1,308 @@
+//! `odolab run --save` end to end: the `.rrd` it writes, read back with rerun's own decoder.
+
+mod support;
+
+use odolab::viz::blueprint::TAB_NAMES;
+use odolab::viz::paths::{self, Track};
+use rerun::blueprint::components::{ContainerKind, QueryExpression, ViewClass, VisibleTimeRange};
+use rerun::components::{LineStrip2D, Name, Position2D, Scalar};
+use rerun::external::re_sdk_types::blueprint::archetypes::{
+    ContainerBlueprint, ViewBlueprint, ViewContents, VisibleTimeRanges,
+};
+use rerun::{Arrows2D, LineStrips2D, Scalars};
+use std::process::Command;
+use support::rrd;
+
+const DURATION_S: f64 = 30.0;
+const STEPS: usize = 601; // 30 s at 50 ms, plus the initial state
+
+fn record(args: &[&str]) -> (tempfile::TempDir, rrd::Contents) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args([
+            "run",
+            "--save",
+            path.to_str().unwrap(),
+            "--duration",
+            &DURATION_S.to_string(),
+        ])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains(&format!("saved {STEPS} steps to")),
+        "{stdout}"
+    );
+    let contents = rrd::read(&path);
+    (dir, contents)
+}
+
+#[test]
+fn every_entity_has_one_row_per_step() {
+    let (_dir, c) = record(&[]);
+    let rows = rrd::rows_per_entity(&c.recording);
+    for entity in paths::per_step_entities() {
+        assert_eq!(
+            rows.get(&format!("/{entity}")),
+            Some(&STEPS),
+            "{entity}: {rows:?}"
+        );
+    }
+    // Nothing else is logged per step (the rest is static).
+    assert_eq!(rows.len(), paths::per_step_entities().len(), "{rows:?}");
+}
+
+#[test]
+fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() {
+    let (_dir, c) = record(&["--rot-deg", "30", "--tx", "1.5", "--ty", "-0.5"]);
+    let (s, co) = 30f64.to_radians().sin_cos();
+    let want = [(co - 1.0) * 1.5 + s * 0.5, s * 1.5 - (co - 1.0) * 0.5];
+    // The f64 series of the measured offset: exact to 1e-9.
+    let offset = rrd::by_step::<Scalar>(
+        &c.recording,
+        paths::OFFSET,
+        Scalars::descriptor_scalars().component,
+    );
+    assert_eq!(offset.len(), STEPS);
+    for (step, v) in &offset {
+        assert!(
+            (v[0].0.0 - want[0]).abs() < 1e-9 && (v[1].0.0 - want[1]).abs() < 1e-9,
+            "step {step}: {v:?}"
+        );
+    }
+    // The path segments themselves (f32 on the wire): the same offset to f32 precision.
+    let strips = |t: Track| {
+        rrd::by_step::<LineStrip2D>(
+            &c.recording,
+            t.path(),
+            LineStrips2D::descriptor_strips().component,
+        )
+    };
+    let (e2, e3) = (strips(Track::E2), strips(Track::E3));
+    assert_eq!((e2.len(), e3.len()), (STEPS, STEPS));
+    for ((step, a), (_, b)) in e2.iter().zip(&e3) {
+        let (p2, p3) = (a[0].0[1], b[0].0[1]);
+        let d = [f64::from(p3.x() - p2.x()), f64::from(p3.y() - p2.y())];
+        assert!(
+            (d[0] - want[0]).abs() < 1e-5 && (d[1] - want[1]).abs() < 1e-5,
+            "step {step}: {d:?}"
+        );
+    }
+    // Ground truth starts at (0, 0, 0) in the initial frame, like odometry.
+    for entity in [
+        paths::X_GT,
+        paths::Y_GT,
+        paths::YAW_GT,
+        paths::X_ODO,
+        paths::Y_ODO,
+    ] {
+        let first = &rrd::by_step::<Scalar>(
+            &c.recording,
+            entity,
+            Scalars::descriptor_scalars().component,
+        )[0];
+        assert_eq!(first.0, 0);
+        assert!(first.1[0].0.0.abs() < 1e-12, "{entity}: {:?}", first.1);
+    }
+    let gt_pose = rrd::by_step::<Position2D>(
+        &c.recording,
+        Track::Gt.pose(),
+        Arrows2D::descriptor_origins().component,
+    );
+    assert!(gt_pose[0].1[0].x().abs() < 1e-6 && gt_pose[0].1[0].y().abs() < 1e-6);
+    // And it moved: the last pose is metres away.
+    let last = gt_pose.last().unwrap().1[0];
+    assert!(last.x().hypot(last.y()) > 1.0, "{last:?}");
+}
+
+#[test]
+fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
+    let (_dir, c) = record(&[]);
+    assert_eq!(c.activations.len(), 1, "one activation command");
+    assert!(c.activations[0].make_default && c.activations[0].make_active);
+    let entities = rrd::blueprint_entities(&c.blueprint);
+    let one = |path: &str, component| -> Option<String> {
+        entities.get(path).and_then(|chunks| {
+            chunks.iter().find_map(|ch| {
+                ch.iter_component::<Name>(component)
+                    .next()
+                    .map(|v| v[0].to_string())
+            })
+        })
+    };
+    // Containers: the root Tabs with the four tab names in order.
+    let mut tabs = None;
+    for (path, chunks) in &entities {
+        for ch in chunks {
+            let kinds: Vec<ContainerKind> = ch
+                .iter_component::<ContainerKind>(
+                    ContainerBlueprint::descriptor_container_kind().component,
+                )
+                .flat_map(|v| v.to_vec())
+                .collect();
+            if kinds == [ContainerKind::Tabs] {
+                tabs = Some(path.clone());
+            }
+        }
+    }
+    let tabs = tabs.expect("a Tabs container");
+    let children: Vec<String> = entities[&tabs]
+        .iter()
+        .flat_map(|ch| {
+            ch.iter_component::<rerun::blueprint::components::IncludedContent>(
+                ContainerBlueprint::descriptor_contents().component,
+            )
+            .flat_map(|v| v.to_vec())
+        })
+        .map(|ic| ic.0.to_string())
+        .collect();
+    let names: Vec<String> = children
+        .iter()
+        .map(|child| {
+            one(
+                &format!("/{}", child.trim_start_matches('/')),
+                ContainerBlueprint::descriptor_display_name().component,
+            )
+            .unwrap()
+        })
+        .collect();
+    assert_eq!(names, TAB_NAMES);
+
+    // Views: class, name, contents.
+    let mut views = Vec::new();
+    for (path, chunks) in &entities {
+        for ch in chunks {
+            if let Some(class) = ch
+                .iter_component::<ViewClass>(ViewBlueprint::descriptor_class_identifier().component)
+                .next()
+            {
+                let name = one(path, ViewBlueprint::descriptor_display_name().component).unwrap();
+                let contents: Vec<String> = entities[&format!("{path}/ViewContents")]
+                    .iter()
+                    .flat_map(|c| {
+                        c.iter_component::<QueryExpression>(
+                            ViewContents::descriptor_query().component,
+                        )
+                        .flat_map(|v| v.to_vec())
+                    })
+                    .map(|q| q.0.to_string())
+                    .collect();
+                views.push((path.clone(), class[0].0.to_string(), name, contents));
+            }
+        }
+    }
+    let find = |name_part: &str| {
+        views
+            .iter()
+            .find(|v| v.2.contains(name_part))
+            .unwrap_or_else(|| panic!("no view named like {name_part}: {views:?}"))
+    };
+    for (name, class, contents) in [
+        ("x(t)", "TimeSeries", vec!["+ /plots/x/**"]),
+        ("y(t)", "TimeSeries", vec!["+ /plots/y/**"]),
+        ("yaw(t)", "TimeSeries", vec!["+ /plots/yaw/**"]),
+        ("XY path", "2D", vec!["+ /world/gt/**", "+ /world/odo/**"]),
+        ("e_x", "TimeSeries", vec!["+ /plots/error/x/**"]),
+        ("e_y", "TimeSeries", vec!["+ /plots/error/y/**"]),
+        ("e_yaw", "TimeSeries", vec!["+ /plots/error/yaw/**"]),
+        ("E1 = R·p", "2D", vec!["+ /world/odo/**", "+ /world/e1/**"]),
+        (
+            "E2 = T·R·p",
+            "2D",
+            vec!["+ /world/odo/**", "+ /world/e2/**"],
+        ),
+        (
+            "E3 = R·T·p",
+            "2D",
+            vec!["+ /world/odo/**", "+ /world/e3/**"],
+        ),
+        (
+            "Overlay",
+            "2D",
+            vec![
+                "+ /world/gt/**",
+                "+ /world/odo/**",
+                "+ /world/e1/**",
+                "+ /world/e2/**",
+                "+ /world/e3/**",
+            ],
+        ),
+    ] {
+        let v = find(name);
+        assert_eq!(v.1, class, "{name}");
+        assert_eq!(v.3, contents, "{name}");
+    }
+    // Every 2D view shows the whole history up to the cursor on both timelines, and its pose
+    // markers only the latest pose.
+    let two_d: Vec<_> = views.iter().filter(|v| v.1 == "2D").collect();
+    assert_eq!(two_d.len(), 5);
+    for v in two_d {
+        let ranges: Vec<VisibleTimeRange> = entities[&format!("{}/VisibleTimeRanges", v.0)]
+            .iter()
+            .flat_map(|c| {
+                c.iter_component::<VisibleTimeRange>(
+                    VisibleTimeRanges::descriptor_ranges().component,
+                )
+                .flat_map(|r| r.to_vec())
+            })
+            .collect();
+        let timelines: Vec<String> = ranges.iter().map(|r| r.0.timeline.to_string()).collect();
+        assert_eq!(timelines, ["sim_time", "step"], "{}", v.2);
+        for r in &ranges {
+            assert_eq!(
+                r.0.range.start,
+                rerun::datatypes::TimeRangeBoundary::Infinite,
+                "{}",
+                v.2
+            );
+            assert_eq!(
+                r.0.range.end,
+                rerun::datatypes::TimeRangeBoundary::AT_CURSOR,
+                "{}",
+                v.2
+            );
+        }
+        let overrides = entities
+            .keys()
+            .filter(|p| {
+                p.starts_with(&format!("{}/ViewContents/overrides/world/", v.0))
+                    && p.contains("/pose/")
+            })
+            .count();
+        assert_eq!(
+            overrides,
+            v.3.len(),
+            "{}: a latest-pose override per track",
+            v.2
+        );
+    }
+}
+
+#[test]
+fn the_committed_rbl_is_what_the_code_generates() {
+    let committed = rrd::read(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("blueprints/four_windows.rbl"),
+    );
+    let (msgs, activation) = odolab::viz::blueprint::messages(0, None).unwrap();
+    let generated = rrd::from_messages(msgs);
+    let (old, new) = (
+        rrd::canonical(&committed.blueprint),
+        rrd::canonical(&generated.blueprint),
+    );
+    let first_difference = old.iter().zip(&new).find(|(a, b)| a != b);
+    assert!(
+        old == new,
+        "blueprints/four_windows.rbl is stale ({} vs {} rows; first difference {first_difference:?}): \
+         regenerate it with `cargo run -- blueprint`",
+        old.len(),
+        new.len()
+    );
+    assert_eq!(committed.activations, vec![activation]);
+}

@@ -1,0 +1,125 @@
+//! Reads `.rrd` / `.rbl` files back with rerun's own decoder, for the tests.
+
+#![allow(dead_code)] // Each test binary uses a different part of this.
+
+use re_log_encoding::DecoderApp;
+use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg, StoreKind};
+use rerun::external::re_types_core::{Component, ComponentIdentifier};
+use rerun::log::Chunk;
+use std::collections::BTreeMap;
+
+/// Everything in a file, split by store kind.
+pub struct Contents {
+    pub recording: Vec<Chunk>,
+    pub blueprint: Vec<Chunk>,
+    pub activations: Vec<BlueprintActivationCommand>,
+    pub messages: Vec<LogMsg>,
+}
+
+pub fn read(path: &std::path::Path) -> Contents {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let messages: Vec<LogMsg> = DecoderApp::decode_lazy(std::io::BufReader::new(file))
+        .map(|m| m.unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .collect();
+    from_messages(messages)
+}
+
+pub fn from_messages(messages: Vec<LogMsg>) -> Contents {
+    let mut c = Contents {
+        recording: vec![],
+        blueprint: vec![],
+        activations: vec![],
+        messages: messages.clone(),
+    };
+    for msg in messages {
+        match msg {
+            LogMsg::ArrowMsg(store, arrow) => {
+                let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
+                match store.kind() {
+                    StoreKind::Recording => c.recording.push(chunk),
+                    StoreKind::Blueprint => c.blueprint.push(chunk),
+                }
+            }
+            LogMsg::BlueprintActivationCommand(cmd) => c.activations.push(cmd),
+            LogMsg::SetStoreInfo(_) => {}
+        }
+    }
+    c
+}
+
+/// Temporal rows per entity path (static rows not counted).
+pub fn rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
+    let mut rows = BTreeMap::new();
+    for c in chunks.iter().filter(|c| !c.is_static()) {
+        *rows.entry(c.entity_path().to_string()).or_default() += c.num_rows();
+    }
+    rows
+}
+
+/// `(step, values)` of one component of one entity, sorted by step.
+pub fn by_step<C: Component + Clone>(
+    chunks: &[Chunk],
+    entity: &str,
+    component: ComponentIdentifier,
+) -> Vec<(i64, Vec<C>)> {
+    let entity = format!("/{}", entity.trim_start_matches('/'));
+    let mut out = Vec::new();
+    for c in chunks
+        .iter()
+        .filter(|c| !c.is_static() && c.entity_path().to_string() == entity)
+    {
+        let steps = c
+            .iter_component_indices("step".into(), component)
+            .map(|(t, _)| t.as_i64());
+        let values = c.iter_component::<C>(component).map(|v| v.to_vec());
+        out.extend(steps.zip(values));
+    }
+    out.sort_by_key(|(s, _)| *s);
+    out
+}
+
+/// Static values of one component of one entity (the last logged).
+pub fn static_value<C: Component + Clone>(
+    chunks: &[Chunk],
+    entity: &str,
+    component: ComponentIdentifier,
+) -> Option<Vec<C>> {
+    let entity = format!("/{}", entity.trim_start_matches('/'));
+    chunks
+        .iter()
+        .filter(|c| c.is_static() && c.entity_path().to_string() == entity)
+        .filter_map(|c| c.iter_component::<C>(component).last().map(|v| v.to_vec()))
+        .next_back()
+}
+
+/// The blueprint rows of one entity path prefix: path → chunks.
+pub fn blueprint_entities(chunks: &[Chunk]) -> BTreeMap<String, Vec<&Chunk>> {
+    let mut m: BTreeMap<String, Vec<&Chunk>> = BTreeMap::new();
+    for c in chunks {
+        m.entry(c.entity_path().to_string()).or_default().push(c);
+    }
+    m
+}
+
+/// A canonical text form of a blueprint: every entity path, component and value, without the
+/// row ids and chunk ids that differ between two writes of the same layout.
+pub fn canonical(chunks: &[Chunk]) -> Vec<String> {
+    let mut lines = Vec::new();
+    for c in chunks {
+        let timelines: BTreeMap<String, Vec<i64>> = c
+            .timelines()
+            .iter()
+            .map(|(name, col)| (name.to_string(), col.times_raw().to_vec()))
+            .collect();
+        for (id, column) in c.components().iter() {
+            lines.push(format!(
+                "{} {:?} {id:?} {:?}",
+                c.entity_path(),
+                timelines,
+                column.list_array
+            ));
+        }
+    }
+    lines.sort();
+    lines
+}
