@@ -155,6 +155,10 @@ pub struct RunArgs {
     /// Run as fast as possible even with a live viewer (without one, runs are always unpaced)
     #[arg(long, help_heading = "Pacing")]
     pub fast: bool,
+
+    /// Benchmarks only: steps per file chunk (real time writes a chunk every 10 s = 200 steps)
+    #[arg(long, hide = true, value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
+    pub file_chunk_steps: Option<u64>,
 }
 
 /// A finite speed factor greater than zero.

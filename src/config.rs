@@ -96,6 +96,9 @@ impl RunConfig {
                         .or(file.grpc_port)
                         .unwrap_or(defaults.grpc_port),
                     viewer_port: defaults.viewer_port,
+                    file_chunk_steps: args
+                        .file_chunk_steps
+                        .map_or(defaults.file_chunk_steps, |n| n as usize),
                 }
             },
             speed: args.speed.or(file.speed),

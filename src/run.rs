@@ -10,9 +10,9 @@ use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::sim::Simulator;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::Scene;
-use crate::viz::bounds::track_bounds;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
+use crate::viz::scenery::Scenery;
 use crate::viz::sink::RerunSink;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -37,6 +37,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     };
     let stop = install_ctrl_c()?;
     let geometry = sim.geometry();
+    let description = RunDescription {
+        source: sim.describe(),
+        geometry,
+        estimator,
+        rot_deg: cfg.rot_deg,
+        tx: cfg.tx,
+        ty: cfg.ty,
+    };
+    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {}", sim.scene().name))?;
     println!("odolab {} — {}", env!("CARGO_PKG_VERSION"), sim.describe());
     println!(
         "geometry: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
@@ -49,16 +58,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         cfg.tx,
         cfg.ty
     );
-
-    let description = RunDescription {
-        source: sim.describe(),
-        geometry,
-        estimator,
-        rot_deg: cfg.rot_deg,
-        tx: cfg.tx,
-        ty: cfg.ty,
-    };
-    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {}", sim.scene().name))?;
     for notice in &outputs.notices {
         println!("{notice}");
     }
@@ -72,12 +71,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
             cfg.duration
         ),
     }
-    let start = sim.current().gt_world;
-    let bounds = sim
-        .world()
-        .floor
-        .map(|floor| track_bounds(floor, start, &estimator.experiments));
-    let sink = RerunSink::new(outputs, &description, bounds.as_ref())?;
+    let scenery = Scenery::of(sim.world(), sim.current().gt_world, &estimator.experiments);
+    let sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
     let saved = sink.saved_file();
     let options = LoopOptions {
         duration: Some(cfg.duration),

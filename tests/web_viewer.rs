@@ -12,7 +12,11 @@ use std::time::{Duration, Instant};
 use support::rrd;
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 /// A raw HTTP/1.1 request; returns the whole response (head and body).
@@ -31,8 +35,23 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
     // 127.0.0.2 stands in for a LAN address: not the default bind, a different origin.
     let host = "127.0.0.2";
     let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args(["run", "--web", "--no-linger", "--bind", host, "--duration", "12", "--speed", "2"])
-        .args(["--web-port", &web.to_string(), "--grpc-port", &grpc.to_string()])
+        .args([
+            "run",
+            "--web",
+            "--no-linger",
+            "--bind",
+            host,
+            "--duration",
+            "12",
+            "--speed",
+            "2",
+        ])
+        .args([
+            "--web-port",
+            &web.to_string(),
+            "--grpc-port",
+            &grpc.to_string(),
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -45,12 +64,25 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
         .find_map(|l| l.strip_prefix("web viewer: open ").map(str::to_owned))
         .expect("odolab prints the URL to open");
     let grpc_url = format!("rerun+http://{host}:{grpc}/proxy");
-    assert_eq!(url, format!("http://{host}:{web}/?url=rerun%2Bhttp://{host}:{grpc}/proxy"));
+    assert_eq!(
+        url,
+        format!("http://{host}:{web}/?url=rerun%2Bhttp://{host}:{grpc}/proxy")
+    );
 
     // The page: the bundled web viewer.
-    let page = http(&format!("{host}:{web}"), &format!("GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"));
-    assert!(page.starts_with("HTTP/1.1 200"), "{}", &page[..page.len().min(300)]);
-    assert!(page.contains(".wasm") || page.contains("re_viewer"), "not the viewer page");
+    let page = http(
+        &format!("{host}:{web}"),
+        &format!("GET / HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+    );
+    assert!(
+        page.starts_with("HTTP/1.1 200"),
+        "{}",
+        &page[..page.len().min(300)]
+    );
+    assert!(
+        page.contains(".wasm") || page.contains("re_viewer"),
+        "not the viewer page"
+    );
 
     // CORS: the page's own origin may call the gRPC(-web) stream; an unrelated origin may not.
     let preflight = |origin: &str| {
@@ -93,7 +125,11 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
     let status = child.wait().unwrap();
     assert!(status.success());
     let contents = rrd::from_messages(messages);
-    assert_eq!(contents.activations.len(), 1, "the blueprint arrives, activated");
+    assert_eq!(
+        contents.activations.len(),
+        1,
+        "the blueprint arrives, activated"
+    );
     let steps: Vec<i64> = rrd::by_step::<rerun::components::Scalar>(
         &contents.recording,
         paths::X_GT,
@@ -103,7 +139,11 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
     .map(|(s, _)| s)
     .collect();
     // From the very first step, with none missing.
-    assert_eq!(steps.first(), Some(&0), "a late joiner must see the run from its start");
+    assert_eq!(
+        steps.first(),
+        Some(&0),
+        "a late joiner must see the run from its start"
+    );
     assert!(steps.windows(2).all(|w| w[1] == w[0] + 1), "steps missing");
     assert!(steps.len() > 100, "only {} steps received", steps.len());
 }

@@ -9,15 +9,15 @@
 //! Every id is fixed, so the generated layout is reproducible (and checked against the committed
 //! `blueprints/four_windows.rbl`).
 
-use super::bounds::Rect;
 use super::paths::{self, APP_ID, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::scenery::Rect;
 use rerun::blueprint::components::{
     ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, PanelState, PlayState,
     QueryExpression, RootContainer, RowShare, TimelineName, ViewClass,
 };
 use rerun::external::re_log_types::{BlueprintActivationCommand, EntityPath, LogMsg};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, TimePanelBlueprint, ViewBlueprint,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, TimeAxis, TimePanelBlueprint, ViewBlueprint,
     ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::components::{Name, Visible};
@@ -101,8 +101,11 @@ fn series(n: u128, name: &'static str, paths: &[&str]) -> Node {
     })
 }
 
+/// A 2D view of some tracks, over the arena's outlines.
 fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
-    let roots: Vec<&str> = tracks.iter().map(|t| t.root()).collect();
+    let roots: Vec<&str> = std::iter::once(paths::ARENA)
+        .chain(tracks.iter().map(|t| t.root()))
+        .collect();
     Node::View(ViewSpec {
         id: id(n),
         class: "2D",
@@ -332,12 +335,23 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
                     .with_space_origin("/"),
             )?;
             match v.class {
-                "TimeSeries" => rec.log(
-                    format!("{base}/PlotLegend"),
-                    &PlotLegend::new()
-                        .with_corner(Corner2D::LeftTop)
-                        .with_visible(Visible(Bool(true))),
-                )?,
+                "TimeSeries" => {
+                    rec.log(
+                        format!("{base}/PlotLegend"),
+                        &PlotLegend::new()
+                            .with_corner(Corner2D::LeftTop)
+                            .with_visible(Visible(Bool(true))),
+                    )?;
+                    // The whole run on the time axis (the viewer would otherwise follow the
+                    // cursor with a window of the last minute or so).
+                    rec.log(
+                        format!("{base}/TimeAxis"),
+                        &TimeAxis::new().with_view_range(TimeRange {
+                            start: TimeRangeBoundary::Infinite,
+                            end: TimeRangeBoundary::Infinite,
+                        }),
+                    )?;
+                }
                 "2D" => {
                     rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
                     if let Some(vb) = bounds.and_then(|b| visual_bounds(&v.tracks, b)) {
@@ -365,7 +379,7 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
 
 /// The blueprint as messages of a blueprint store, and the command that activates it (as the
 /// active and the default layout). Opens on tab `active_tab` (0-based; 0 everywhere but in
-/// screenshots of the other tabs). With `bounds` (per track, see [`super::bounds`]) the 2D views
+/// screenshots of the other tabs). With `bounds` (per track, see [`super::scenery`]) the 2D views
 /// frame the whole arena from the start; without, the viewer frames them itself.
 pub fn messages(
     active_tab: usize,

@@ -2,12 +2,12 @@
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
-pub mod bounds;
 pub mod columns;
 pub mod experiment_doc;
 pub mod frame;
 pub mod live;
 pub mod outputs;
 pub mod paths;
+pub mod scenery;
 pub mod sink;
 pub mod style;

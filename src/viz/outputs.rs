@@ -40,6 +40,8 @@ pub struct OutputOptions {
     pub web_port: u16,
     pub grpc_port: u16,
     pub viewer_port: u16,
+    /// Steps per `.rrd` chunk (see `sink::FILE_CHUNK_STEPS`).
+    pub file_chunk_steps: usize,
 }
 
 impl Default for OutputOptions {
@@ -53,6 +55,7 @@ impl Default for OutputOptions {
             web_port: 9090,
             grpc_port: 9877,
             viewer_port: 9876,
+            file_chunk_steps: super::sink::FILE_CHUNK_STEPS,
         }
     }
 }
@@ -66,6 +69,7 @@ impl OutputOptions {
 /// The streams of one run.
 pub struct Outputs {
     pub live: Option<RecordingStream>,
+    pub file_chunk_steps: usize,
     pub file: Option<(RecordingStream, PathBuf)>,
     /// The web viewer's HTTP server; serves while this lives.
     pub web_server: Option<WebServerGuard>,
@@ -129,6 +133,7 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
     };
     Ok(Outputs {
         live,
+        file_chunk_steps: options.file_chunk_steps,
         file,
         web_server,
         notices,
@@ -151,14 +156,48 @@ fn spawn_viewer(port: u16) -> anyhow::Result<rerun::sink::GrpcSink> {
     }
     let opts = rerun::SpawnOptions {
         port,
-        wait_for_bind: true,
+        // We wait ourselves, to fail with a clear message instead of rerun's debug assertion.
+        wait_for_bind: false,
         // The viewer would otherwise listen on every interface.
         extra_args: vec!["--bind".into(), "127.0.0.1".into()],
         ..Default::default()
     };
     let info = rerun::spawn(&opts)
         .map_err(|e| anyhow::anyhow!("could not start the Rerun viewer: {e}"))?;
-    connect_viewer(&format!("rerun+http://127.0.0.1:{}/proxy", info.port))
+    let url = format!("rerun+http://127.0.0.1:{}/proxy", info.port);
+    if !listening("127.0.0.1", info.port, SPAWN_TIMEOUT) {
+        anyhow::bail!(
+            "the Rerun viewer did not come up on port {} within {} s; it needs a display (on a \
+             headless machine use --web for the browser viewer, or --save)",
+            info.port,
+            SPAWN_TIMEOUT.as_secs()
+        );
+    }
+    connect_viewer(&url)
+}
+
+/// How long a spawned viewer may take to start listening.
+const SPAWN_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Whether something accepts TCP connections at host:port, trying until `patience` is spent.
+fn listening(host: &str, port: u16, patience: Duration) -> bool {
+    let deadline = std::time::Instant::now() + patience;
+    loop {
+        let addrs =
+            std::net::ToSocketAddrs::to_socket_addrs(&(host.trim_matches(['[', ']']), port))
+                .map(|a| a.collect::<Vec<_>>())
+                .unwrap_or_default();
+        if addrs
+            .iter()
+            .any(|addr| TcpStream::connect_timeout(addr, Duration::from_secs(1)).is_ok())
+        {
+            return true;
+        }
+        if std::time::Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
 }
 
 /// Connects to a running viewer after checking that something listens there, so a typo does not

@@ -30,6 +30,9 @@ pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
 /// The root of the planar paths (carries the y-up transform for 2D views).
 pub const WORLD: &str = "world";
 
+/// The arena's walls and obstacles in the initial frame (static; built-in simulator only).
+pub const ARENA: &str = "world/arena";
+
 /// The five planar paths, in drawing order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Track {

@@ -1,13 +1,13 @@
 //! The Rerun sink: every step to the live viewers (row by row) and to the file (column chunks),
 //! the blueprint and styling up front, the summary at the end.
 
-use super::bounds::Rect;
 use super::columns::ColumnBuffer;
 use super::experiment_doc::{RunDescription, describe};
 use super::frame::Framer;
 use super::live::RowWriter;
 use super::outputs::{Outputs, WebServerGuard};
 use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY};
+use super::scenery::Scenery;
 use super::{blueprint, style};
 use crate::estimator::StepRecord;
 use crate::metrics::RunSummary;
@@ -23,6 +23,7 @@ pub const FILE_CHUNK_MAX_AGE: Duration = Duration::from_secs(10);
 
 struct FileOutput {
     rec: RecordingStream,
+    chunk_steps: usize,
     path: PathBuf,
     buffer: ColumnBuffer,
     oldest: Option<Instant>,
@@ -51,11 +52,11 @@ pub struct RerunSink {
 
 impl RerunSink {
     /// Sends the blueprint, the styling and the experiment description to every output.
-    /// `bounds`: where each track can be (see [`super::bounds`]), when the arena is known.
+    /// `scenery`: the arena's outlines and where each track can be, when the arena is known.
     pub fn new(
         outputs: Outputs,
         run: &RunDescription,
-        bounds: Option<&[Rect; 5]>,
+        scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
         let description = describe(run);
         let doc = TextDocument::from_markdown(description.clone());
@@ -64,8 +65,11 @@ impl RerunSink {
             .iter()
             .chain(outputs.file.as_ref().map(|(rec, _)| rec));
         for rec in streams {
-            blueprint::send(rec, bounds)?;
+            blueprint::send(rec, scenery.map(|s| &s.bounds))?;
             style::log_styling(rec)?;
+            if let Some(scenery) = scenery {
+                style::log_arena(rec, &scenery.outlines)?;
+            }
             rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
         Ok(Self {
@@ -75,6 +79,7 @@ impl RerunSink {
             live: outputs.live,
             file: outputs.file.map(|(rec, path)| FileOutput {
                 rec,
+                chunk_steps: outputs.file_chunk_steps,
                 path,
                 buffer: ColumnBuffer::new(),
                 oldest: None,
@@ -106,7 +111,7 @@ impl Sink for RerunSink {
             file.buffer.push(&frame);
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
-            if file.buffer.len() >= FILE_CHUNK_STEPS || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
+            if file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
                 file.buffer.flush(&file.rec)?;
                 file.oldest = None;
             }

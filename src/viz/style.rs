@@ -103,6 +103,30 @@ impl Series {
     }
 }
 
+/// Walls and obstacles: a quiet grey, so the paths stay in front.
+pub const ARENA_COLOR: [u8; 3] = [110, 110, 110];
+pub const ARENA_RADIUS: f32 = 0.01;
+
+/// Logs the arena's outlines (initial frame), once, statically.
+pub fn log_arena(
+    rec: &rerun::RecordingStream,
+    outlines: &[Vec<glam::DVec2>],
+) -> rerun::RecordingStreamResult<()> {
+    let strips = outlines.iter().map(|o| {
+        o.iter()
+            .map(|p| [p.x as f32, p.y as f32])
+            .collect::<Vec<_>>()
+    });
+    let [r, g, b] = ARENA_COLOR;
+    rec.log_static(
+        super::paths::ARENA,
+        &rerun::LineStrips2D::new(strips)
+            .with_colors([rerun::Color::from_rgb(r, g, b)])
+            .with_radii([ARENA_RADIUS])
+            .with_draw_order(-1.0),
+    )
+}
+
 /// Logs every entity's styling once, as static data: series names, colours and widths, path
 /// colours and widths, pose marker colours and labels.
 pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult<()> {

@@ -1,12 +1,56 @@
-//! Where each path can be, so the 2D views frame it from the first step: the arena's floor in
-//! the robot's initial frame (ground truth cannot leave it), grown by a margin for odometry's
-//! drift, and its images under E1, E2, E3.
+//! The built-in arena as the viewer shows it, in the robot's initial frame: the outlines of its
+//! walls and obstacles (so students see what the robot avoided), and where each path can be, so
+//! the 2D views frame it from the first step — the floor (ground truth cannot leave it), grown
+//! by a margin for odometry's drift, and its images under E1, E2, E3.
 //!
 //! Rerun's automatic 2D framing crops paths that reach far from the first data it sees, so the
 //! views get explicit bounds whenever the arena is known.
 
 use crate::frames::{Experiments, Pose2, homogeneous, to_initial_frame};
+use crate::sim::builtin::world::{Shape, World};
 use glam::{DMat4, DVec2};
+
+/// What the viewer is told about the arena.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenery {
+    /// Per track, in `Track::ALL` order.
+    pub bounds: [Rect; 5],
+    /// Closed outlines of walls and obstacles, initial frame.
+    pub outlines: Vec<Vec<DVec2>>,
+}
+
+impl Scenery {
+    /// The scenery of a walled arena for a robot starting at `start`; None for an open floor.
+    pub fn of(world: &World, start: Pose2, experiments: &Experiments) -> Option<Scenery> {
+        let floor = world.floor?;
+        let to_initial = |p: DVec2| to_initial_frame(start, Pose2::new(p.x, p.y, 0.0)).position();
+        let outlines = world
+            .shapes
+            .iter()
+            .map(|shape| outline(shape).into_iter().map(to_initial).collect())
+            .collect();
+        Some(Scenery {
+            bounds: track_bounds(floor, start, experiments),
+            outlines,
+        })
+    }
+}
+
+/// Points of a shape's boundary, closed (the last point repeats the first).
+fn outline(shape: &Shape) -> Vec<DVec2> {
+    match *shape {
+        Shape::Box { min, max } => vec![
+            min,
+            DVec2::new(max.x, min.y),
+            max,
+            DVec2::new(min.x, max.y),
+            min,
+        ],
+        Shape::Cylinder { centre, radius } => (0..=48)
+            .map(|i| centre + DVec2::from_angle(i as f64 / 48.0 * std::f64::consts::TAU) * radius)
+            .collect(),
+    }
+}
 
 /// An axis-aligned rectangle, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]

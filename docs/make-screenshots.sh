@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Regenerates docs/tab{1..4}-*.png: a 120 s run of the default arena, shown by the real Rerun
+# viewer (headless, software Vulkan), one screenshot per tab.
+# Needs: apt-get install -y mesa-vulkan-drivers libvulkan1 (done here if missing, as root).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export RERUN_ANALYTICS=0
+if ! dpkg -s mesa-vulkan-drivers libvulkan1 > /dev/null 2>&1; then
+    apt-get install -y mesa-vulkan-drivers libvulkan1 > /dev/null
+fi
+venv=target/venv-rerun
+[ -x "$venv/bin/rerun" ] || { python3 -m venv "$venv"; "$venv/bin/pip" install --quiet rerun-sdk==0.36.3; }
+cargo build --release --quiet
+odolab="${CARGO_TARGET_DIR:-target}/release/odolab"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+"$odolab" run --duration 120 --save "$work/run.rrd" > /dev/null
+names=(odo-vs-gt error experiments overlay)
+for tab in 1 2 3 4; do
+    "$odolab" blueprint --out "$work/tab$tab.rbl" --tab "$tab" > /dev/null
+    SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
+        "$work/run.rrd" "docs/tab$tab-${names[$((tab - 1))]}.png" "$work/tab$tab.rbl"
+done
+rm -f docs/*.png.log
