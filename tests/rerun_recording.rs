@@ -208,11 +208,19 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         ("x(t)", "TimeSeries", vec!["+ /plots/x/**"]),
         ("y(t)", "TimeSeries", vec!["+ /plots/y/**"]),
         ("yaw(t)", "TimeSeries", vec!["+ /plots/yaw/**"]),
-        ("XY path", "2D", vec!["+ /world/gt/**", "+ /world/odo/**"]),
+        (
+            "XY path",
+            "2D",
+            vec!["+ /world/arena/**", "+ /world/gt/**", "+ /world/odo/**"],
+        ),
         ("e_x", "TimeSeries", vec!["+ /plots/error/x/**"]),
         ("e_y", "TimeSeries", vec!["+ /plots/error/y/**"]),
         ("e_yaw", "TimeSeries", vec!["+ /plots/error/yaw/**"]),
-        ("E1 = R·p", "2D", vec!["+ /world/odo/**", "+ /world/e1/**"]),
+        (
+            "E1 = R·p",
+            "2D",
+            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e1/**"],
+        ),
         (
             "E2 = T·R·p",
             "2D",
