@@ -224,12 +224,12 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         (
             "E2 = T·R·p",
             "2D",
-            vec!["+ /world/odo/**", "+ /world/e2/**"],
+            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e2/**"],
         ),
         (
             "E3 = R·T·p",
             "2D",
-            vec!["+ /world/odo/**", "+ /world/e3/**"],
+            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e3/**"],
         ),
         (
             "Overlay",
