@@ -235,6 +235,7 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             "Overlay",
             "2D",
             vec![
+                "+ /world/arena/**",
                 "+ /world/gt/**",
                 "+ /world/odo/**",
                 "+ /world/e1/**",
