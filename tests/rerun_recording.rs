@@ -287,7 +287,7 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             .count();
         assert_eq!(
             overrides,
-            v.3.len(),
+            v.3.len() - 1, // every content but the arena is a track with a pose marker
             "{}: a latest-pose override per track",
             v.2
         );
