@@ -1,0 +1,102 @@
+//! The stepping loop's two threads: a slow sink slows the simulation down (backpressure) but
+//! never loses a step, and every run ends with the sink flushed.
+
+use odolab::estimator::{EstimatorConfig, StepRecord};
+use odolab::frames::Experiments;
+use odolab::metrics::RunSummary;
+use odolab::odometry::{InputMode, Integrator};
+use odolab::pipeline::{self, Ending, LoopOptions, Pacing, Sink};
+use odolab::sim::builtin::BuiltinSim;
+use odolab::sim::builtin::scene::Scene;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Records what it is given, slowly.
+struct SlowSink {
+    delay: Duration,
+    steps: Arc<Mutex<Vec<u64>>>,
+    finished: Arc<Mutex<Option<u64>>>,
+}
+
+impl Sink for SlowSink {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        std::thread::sleep(self.delay);
+        self.steps.lock().unwrap().push(rec.step);
+        Ok(())
+    }
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        *self.finished.lock().unwrap() = Some(summary.steps);
+        Ok(())
+    }
+}
+
+fn config() -> EstimatorConfig {
+    EstimatorConfig {
+        integrator: Integrator::Euler,
+        input: InputMode::Velocity,
+        experiments: Experiments::new(90.0, 2.0, 3.0),
+    }
+}
+
+#[test]
+fn a_slow_sink_applies_backpressure_and_loses_nothing() {
+    let mut sim = BuiltinSim::new(Scene::load("circle").unwrap(), None);
+    let steps = Arc::new(Mutex::new(Vec::new()));
+    let finished = Arc::new(Mutex::new(None));
+    let sink = SlowSink {
+        delay: Duration::from_micros(500),
+        steps: steps.clone(),
+        finished: finished.clone(),
+    };
+    // 60 s at 10 000x real time wants 1201 steps in 6 ms; the sink needs 0.6 s for them, and
+    // the channel holds 512: acquisition must wait for it.
+    let options = LoopOptions {
+        duration: Some(60.0),
+        pacing: Pacing::RealTime { speed: 10_000.0 },
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    assert_eq!(outcome.ending, Ending::Duration);
+    assert!(outcome.backpressure_waits > 0, "the channel never filled");
+    let got = steps.lock().unwrap().clone();
+    assert_eq!(
+        got,
+        (0..=1200).collect::<Vec<u64>>(),
+        "every step, in order"
+    );
+    assert_eq!(*finished.lock().unwrap(), Some(1200));
+}
+
+#[test]
+fn a_stop_request_ends_the_run_and_still_flushes() {
+    let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+    let steps = Arc::new(Mutex::new(Vec::new()));
+    let finished = Arc::new(Mutex::new(None));
+    let stop = Arc::new(AtomicBool::new(false));
+    let sink = SlowSink {
+        delay: Duration::ZERO,
+        steps: steps.clone(),
+        finished: finished.clone(),
+    };
+    let options = LoopOptions {
+        duration: None,
+        pacing: Pacing::RealTime { speed: 100.0 },
+        stop: stop.clone(),
+    };
+    let stopper = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        })
+    };
+    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    stopper.join().unwrap();
+    assert_eq!(outcome.ending, Ending::Interrupted);
+    let n = steps.lock().unwrap().len() as u64;
+    // ~0.3 s at 100x real time is ~600 steps; every one acquired reached the sink.
+    assert!(n > 100, "{n}");
+    assert_eq!(*finished.lock().unwrap(), Some(n - 1));
+    assert_eq!(outcome.summary.steps, n - 1);
+}
