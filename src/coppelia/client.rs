@@ -1,0 +1,407 @@
+//! A ZMQ Remote API v2 client: REQ sockets, a timeout on every exchange, and the protocol's
+//! `_*wait*_` / `_*repeat*_` / callback replies handled.
+//!
+//! The official client blocks forever when CoppeliaSim dies; this one never waits longer than
+//! its timeout for any reply. A REQ socket that timed out is stuck waiting for a reply that may
+//! never come, so it is closed and a fresh one takes its place. Reads can be pipelined over
+//! several REQ sockets that share the client's uuid (as the official asyncio client does), so a
+//! batch of independent reads costs one round-trip latency instead of one per read.
+
+use super::codec::{self, EXECUTED, Hello, Reply, Value};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How the client behaves.
+#[derive(Debug, Clone)]
+pub struct ClientOptions {
+    /// Longest wait for any one reply (connect included).
+    pub timeout: Duration,
+    /// Sent as `lang` on the first message ("python" for the official client).
+    pub lang: String,
+    /// Sent as `timeout` on the first message: seconds after which an idle client is forgotten.
+    pub idle_timeout_s: u64,
+    /// The uuid (a fresh uuid4 when None).
+    pub uuid: Option<String>,
+}
+
+/// Seconds the official client asks the server to remember it (10 minutes).
+pub const DEFAULT_IDLE_TIMEOUT_S: u64 = 600;
+
+impl Default for ClientOptions {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_secs(5),
+            lang: "rust".to_owned(),
+            idle_timeout_s: DEFAULT_IDLE_TIMEOUT_S,
+            uuid: None,
+        }
+    }
+}
+
+/// What can go wrong with a call. Every variant names the call.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CallError {
+    /// No reply within the timeout: the server is not running, not reachable, or hung.
+    #[error(
+        "no reply from CoppeliaSim at {endpoint} to `{func}` within {after_s} s; is it running? \
+         Start CoppeliaSim (its ZMQ remote API server add-on starts with it, menu Modules > \
+         Connectivity) or `odolab serve-sim`, or allow more time with --sim-timeout"
+    )]
+    Timeout {
+        func: String,
+        endpoint: String,
+        after_s: f64,
+    },
+    /// CoppeliaSim answered with an error.
+    #[error("CoppeliaSim refused `{func}`: {message}")]
+    Remote { func: String, message: String },
+    /// The reply could not be understood.
+    #[error("CoppeliaSim at {endpoint} sent a reply to `{func}` odolab cannot use: {detail}")]
+    Protocol {
+        func: String,
+        endpoint: String,
+        detail: String,
+    },
+    /// The interrupt flag (Ctrl-C) was set while the call was waiting for the simulation.
+    #[error("interrupted while `{func}` waited for the simulation")]
+    Interrupted { func: String },
+    /// ZeroMQ itself failed (a bad endpoint, a closed context, …).
+    #[error("ZeroMQ error talking to {endpoint} (`{func}`): {detail}")]
+    Transport {
+        func: String,
+        endpoint: String,
+        detail: String,
+    },
+}
+
+/// One call: a function and its arguments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Call {
+    pub func: String,
+    pub args: Vec<Value>,
+}
+
+impl Call {
+    pub fn new(func: &str, args: Vec<Value>) -> Self {
+        Self {
+            func: func.to_owned(),
+            args,
+        }
+    }
+}
+
+/// Exchange counters, for benchmarks and tests.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Traffic {
+    /// Request/reply exchanges (wait acknowledgements included).
+    pub exchanges: u64,
+    /// Sequential round-trip latencies paid: a pipelined batch's exchanges overlap.
+    pub latencies: u64,
+}
+
+/// A connected client.
+pub struct Client {
+    endpoint: String,
+    options: ClientOptions,
+    uuid: String,
+    context: zmq::Context,
+    /// Socket 0 carries ordinary calls; all are used for pipelined batches. `None`: to be
+    /// (re)created on next use.
+    sockets: Vec<Option<zmq::Socket>>,
+    hello_sent: bool,
+    traffic: Traffic,
+    ended: bool,
+    /// Checked between wait rounds: a step that waits (the simulation paused mid-step, other
+    /// stepping clients slow) can be given up.
+    interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// Wait rounds answered at once before each further acknowledgement is delayed by
+/// [`WAIT_BACKOFF`] (a normal step needs one round).
+const WAITS_BEFORE_BACKOFF: u64 = 4;
+const WAIT_BACKOFF: Duration = Duration::from_millis(2);
+
+/// How long the goodbye (`_*end*_`) may take: the run's data is already safe by then.
+const END_TIMEOUT: Duration = Duration::from_millis(300);
+
+impl Client {
+    /// Creates the client. ZeroMQ connects in the background, so nothing is known about the
+    /// server until the first call (which has the same timeout as every other).
+    pub fn connect(endpoint: &str, options: ClientOptions) -> Result<Client, CallError> {
+        let uuid = options
+            .uuid
+            .clone()
+            .unwrap_or_else(|| uuid::Uuid::new_v4().to_string());
+        let mut client = Client {
+            endpoint: endpoint.to_owned(),
+            options,
+            uuid,
+            context: zmq::Context::new(),
+            sockets: vec![None],
+            hello_sent: false,
+            traffic: Traffic::default(),
+            ended: false,
+            interrupt: None,
+        };
+        client.socket(0, "connect")?;
+        Ok(client)
+    }
+
+    pub fn endpoint(&self) -> &str {
+        &self.endpoint
+    }
+
+    pub fn uuid(&self) -> &str {
+        &self.uuid
+    }
+
+    pub fn timeout(&self) -> Duration {
+        self.options.timeout
+    }
+
+    pub fn traffic(&self) -> Traffic {
+        self.traffic
+    }
+
+    /// A flag (Ctrl-C) that ends a call stuck in wait rounds.
+    pub fn set_interrupt(&mut self, flag: Arc<AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+
+    /// Calls `func` and returns its return values (empty when it returns nothing).
+    pub fn call(&mut self, func: &str, args: Vec<Value>) -> Result<Vec<Value>, CallError> {
+        let mut results = self.exchange(&[Call::new(func, args)])?;
+        results.pop().expect("one call, one result")
+    }
+
+    /// Sends every call at once, each on its own REQ socket, and collects the replies in order.
+    /// Only for calls that do not depend on each other. The outer error is a transport failure
+    /// or timeout (which spoils the whole batch); each call can still fail on its own.
+    #[allow(clippy::type_complexity)]
+    pub fn pipelined(
+        &mut self,
+        calls: &[Call],
+    ) -> Result<Vec<Result<Vec<Value>, CallError>>, CallError> {
+        self.exchange(calls)
+    }
+
+    fn socket(&mut self, index: usize, func: &str) -> Result<&zmq::Socket, CallError> {
+        if self.sockets.len() <= index {
+            self.sockets.resize_with(index + 1, || None);
+        }
+        if self.sockets[index].is_none() {
+            let transport = |e: zmq::Error| CallError::Transport {
+                func: func.to_owned(),
+                endpoint: self.endpoint.clone(),
+                detail: e.to_string(),
+            };
+            let socket = self.context.socket(zmq::REQ).map_err(transport)?;
+            // Closing must never wait for unsent messages to a dead server.
+            socket.set_linger(0).map_err(transport)?;
+            socket.connect(&self.endpoint).map_err(transport)?;
+            self.sockets[index] = Some(socket);
+        }
+        Ok(self.sockets[index].as_ref().expect("just created"))
+    }
+
+    fn encode(&mut self, func: &str, args: &[Value]) -> Vec<u8> {
+        let hello = (!self.hello_sent).then(|| Hello {
+            lang: self.options.lang.clone(),
+            timeout: self.options.idle_timeout_s,
+        });
+        self.hello_sent = true;
+        codec::encode_request(func, args, &self.uuid, hello.as_ref())
+    }
+
+    fn send(&mut self, index: usize, func: &str, bytes: &[u8]) -> Result<(), CallError> {
+        let endpoint = self.endpoint.clone();
+        self.socket(index, func)?
+            .send(bytes, 0)
+            .map_err(|e| CallError::Transport {
+                func: func.to_owned(),
+                endpoint,
+                detail: e.to_string(),
+            })?;
+        self.traffic.exchanges += 1;
+        Ok(())
+    }
+
+    /// Runs calls concurrently, call i on socket i, until each has its final reply.
+    #[allow(clippy::type_complexity)]
+    fn exchange(
+        &mut self,
+        calls: &[Call],
+    ) -> Result<Vec<Result<Vec<Value>, CallError>>, CallError> {
+        struct Pending {
+            /// The bytes last sent on this socket (resent on `_*repeat*_`).
+            last: Vec<u8>,
+            deadline: Instant,
+            /// Exchanges on this socket so far: the batch costs the longest chain.
+            exchanges: u64,
+            result: Option<Result<Vec<Value>, CallError>>,
+        }
+        let timeout = self.options.timeout;
+        let mut pending = Vec::with_capacity(calls.len());
+        for (i, call) in calls.iter().enumerate() {
+            let bytes = self.encode(&call.func, &call.args);
+            self.send(i, &call.func, &bytes)?;
+            pending.push(Pending {
+                last: bytes,
+                deadline: Instant::now() + timeout,
+                exchanges: 1,
+                result: None,
+            });
+        }
+        loop {
+            let open: Vec<usize> = (0..calls.len())
+                .filter(|&i| pending[i].result.is_none())
+                .collect();
+            if open.is_empty() {
+                break;
+            }
+            let now = Instant::now();
+            let deadline = open
+                .iter()
+                .map(|&i| pending[i].deadline)
+                .min()
+                .expect("open");
+            if now >= deadline {
+                // Every socket still waiting is stuck in the REQ state machine: replace them all.
+                for &i in &open {
+                    self.sockets[i] = None;
+                }
+                return Err(CallError::Timeout {
+                    func: calls[open[0]].func.clone(),
+                    endpoint: self.endpoint.clone(),
+                    after_s: timeout.as_secs_f64(),
+                });
+            }
+            let wait_ms = (deadline - now).as_millis().clamp(1, i64::MAX as u128) as i64;
+            for i in self.readable(&open, wait_ms, &calls[open[0]].func)? {
+                let func = calls[i].func.as_str();
+                let bytes = self.sockets[i]
+                    .as_ref()
+                    .expect("readable socket")
+                    .recv_bytes(0)
+                    .map_err(|e| self.transport(func, e))?;
+                let follow_up = match codec::decode_reply(&bytes) {
+                    Ok(Reply::Ret(values)) => {
+                        pending[i].result = Some(Ok(values));
+                        None
+                    }
+                    Ok(Reply::Err(message)) => {
+                        pending[i].result = Some(Err(CallError::Remote {
+                            func: func.to_owned(),
+                            message,
+                        }));
+                        None
+                    }
+                    Ok(Reply::Wait) => Some(self.encode(EXECUTED, &[])),
+                    Ok(Reply::Repeat) => Some(pending[i].last.clone()),
+                    // odolab registers no callbacks: answer with no results, as the official
+                    // client does for a callback it does not know.
+                    Ok(Reply::Callback { .. }) => Some(self.encode(EXECUTED, &[])),
+                    Err(e) => {
+                        pending[i].result = Some(Err(CallError::Protocol {
+                            func: func.to_owned(),
+                            endpoint: self.endpoint.clone(),
+                            detail: e.0,
+                        }));
+                        None
+                    }
+                };
+                if let Some(next) = follow_up {
+                    if self.interrupted() {
+                        // This socket has its reply and can be reused; others still waiting
+                        // are stuck and replaced.
+                        for (j, p) in pending.iter().enumerate() {
+                            if j != i && p.result.is_none() {
+                                self.sockets[j] = None;
+                            }
+                        }
+                        return Err(CallError::Interrupted {
+                            func: func.to_owned(),
+                        });
+                    }
+                    if pending[i].exchanges >= WAITS_BEFORE_BACKOFF {
+                        // A long wait (paused mid-step, other clients slow): do not spin.
+                        std::thread::sleep(WAIT_BACKOFF);
+                    }
+                    self.send(i, func, &next)?;
+                    let p = &mut pending[i];
+                    p.last = next;
+                    p.deadline = Instant::now() + timeout;
+                    p.exchanges += 1;
+                }
+            }
+        }
+        self.traffic.latencies += pending.iter().map(|p| p.exchanges).max().unwrap_or(0);
+        Ok(pending
+            .into_iter()
+            .map(|p| p.result.expect("all answered"))
+            .collect())
+    }
+
+    /// Which of the `open` sockets have a reply, waiting up to `wait_ms`.
+    fn readable(&self, open: &[usize], wait_ms: i64, func: &str) -> Result<Vec<usize>, CallError> {
+        let mut items: Vec<zmq::PollItem> = open
+            .iter()
+            .map(|&i| {
+                self.sockets[i]
+                    .as_ref()
+                    .expect("a socket per open call")
+                    .as_poll_item(zmq::POLLIN)
+            })
+            .collect();
+        match zmq::poll(&mut items, wait_ms) {
+            Ok(_) => {}
+            // A signal (Ctrl-C): nothing is readable yet; the caller's loop checks deadlines.
+            Err(zmq::Error::EINTR) => return Ok(Vec::new()),
+            Err(e) => return Err(self.transport(func, e)),
+        }
+        Ok(open
+            .iter()
+            .zip(&items)
+            .filter(|(_, item)| item.is_readable())
+            .map(|(&i, _)| i)
+            .collect())
+    }
+
+    fn transport(&self, func: &str, e: zmq::Error) -> CallError {
+        CallError::Transport {
+            func: func.to_owned(),
+            endpoint: self.endpoint.clone(),
+            detail: e.to_string(),
+        }
+    }
+
+    /// Tells the server this client leaves (`_*end*_`), waiting briefly for its `{}`.
+    pub fn end(&mut self) {
+        if self.ended {
+            return;
+        }
+        self.ended = true;
+        let bytes = self.encode(codec::END, &[]);
+        // A fresh socket: socket 0 may be mid-exchange after an error.
+        self.sockets[0] = None;
+        if self.send(0, codec::END, &bytes).is_err() {
+            return;
+        }
+        if let Some(socket) = &self.sockets[0] {
+            let _ = socket.poll(zmq::POLLIN, END_TIMEOUT.as_millis() as i64);
+        }
+    }
+}
+
+impl Drop for Client {
+    fn drop(&mut self) {
+        self.end();
+    }
+}
