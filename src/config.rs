@@ -2,6 +2,7 @@
 //! the documented defaults — merged in that order of precedence and validated once.
 
 use crate::cli::RunArgs;
+use crate::coppelia::backend::{BackendOptions, DriveProgram, ObjectPaths};
 use crate::error::bad_input;
 use crate::odometry::{InputMode, Integrator};
 use serde::Deserialize;
@@ -11,6 +12,17 @@ pub const DEFAULT_ROT_DEG: f64 = 90.0;
 pub const DEFAULT_TX: f64 = 2.0;
 pub const DEFAULT_TY: f64 = 3.0;
 pub const DEFAULT_DURATION_S: f64 = 60.0;
+
+/// Which simulator a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SimKind {
+    /// The embedded P3DX simulator (no install needed).
+    #[default]
+    Builtin,
+    /// CoppeliaSim (or `odolab serve-sim`) over the ZMQ Remote API.
+    Coppelia,
+}
 
 /// A fully resolved `run` configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,6 +36,9 @@ pub struct RunConfig {
     pub ty: f64,
     pub seed: Option<u64>,
     pub summary: Option<PathBuf>,
+    pub sim: SimKind,
+    /// How to reach and drive CoppeliaSim (`--sim coppelia`).
+    pub coppelia: BackendOptions,
 }
 
 /// The keys a config file may hold (the flags' names, with `-` or `_`).
@@ -39,6 +54,15 @@ struct FileConfig {
     ty: Option<f64>,
     seed: Option<u64>,
     summary: Option<PathBuf>,
+    sim: Option<SimKind>,
+    sim_url: Option<String>,
+    sim_timeout: Option<f64>,
+    no_stepping: Option<bool>,
+    drive: Option<DriveProgram>,
+    base_path: Option<String>,
+    left_motor_path: Option<String>,
+    right_motor_path: Option<String>,
+    right_wheel_path: Option<String>,
 }
 
 impl RunConfig {
@@ -65,6 +89,27 @@ impl RunConfig {
             ty: args.ty.or(file.ty).unwrap_or(DEFAULT_TY),
             seed: args.seed.or(file.seed),
             summary: args.summary.clone().or(file.summary),
+            sim: args.sim.or(file.sim).unwrap_or_default(),
+            coppelia: BackendOptions {
+                url: args
+                    .sim_url
+                    .clone()
+                    .or(file.sim_url)
+                    .unwrap_or_else(|| crate::coppelia::DEFAULT_URL.to_owned()),
+                timeout: std::time::Duration::from_secs_f64(
+                    args.sim_timeout
+                        .or(file.sim_timeout)
+                        .unwrap_or(crate::coppelia::backend::DEFAULT_TIMEOUT_S),
+                ),
+                stepping: !(args.no_stepping || file.no_stepping.unwrap_or(false)),
+                drive: args.drive.or(file.drive),
+                paths: ObjectPaths {
+                    base: args.base_path.clone().or(file.base_path),
+                    left_motor: args.left_motor_path.clone().or(file.left_motor_path),
+                    right_motor: args.right_motor_path.clone().or(file.right_motor_path),
+                    right_wheel: args.right_wheel_path.clone().or(file.right_wheel_path),
+                },
+            },
         };
         Ok(cfg)
     }
@@ -104,6 +149,18 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
         return Err(bad_input(format!(
             "config {shown}: key `duration`: {d} is out of range; accepted: a finite number of seconds > 0"
         )));
+    }
+    if let Some(t) = file.sim_timeout
+        && crate::cli::timeout_seconds(&t.to_string()).is_err()
+    {
+        return Err(bad_input(format!(
+            "config {shown}: key `sim-timeout`: {t} is out of range; accepted: a number of seconds > 0 and at most {}",
+            crate::cli::MAX_TIMEOUT_S
+        )));
+    }
+    if let Some(url) = &file.sim_url {
+        crate::cli::sim_url(url)
+            .map_err(|e| bad_input(format!("config {shown}: key `sim-url`: {e}")))?;
     }
     Ok(file)
 }

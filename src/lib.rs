@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod coppelia;
 pub mod error;
 pub mod estimator;
 pub mod frames;

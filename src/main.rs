@@ -12,6 +12,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => odolab::run::run(&args),
+        Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

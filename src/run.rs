@@ -2,7 +2,8 @@
 //! report.
 
 use crate::cli::RunArgs;
-use crate::config::RunConfig;
+use crate::config::{RunConfig, SimKind};
+use crate::coppelia::backend::CoppeliaSim;
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
 use crate::frames::Experiments;
@@ -16,14 +17,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Runs the experiment; returns the process exit code.
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let cfg = RunConfig::resolve(args)?;
-    let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
-    let mut sim = BuiltinSim::new(scene, cfg.seed);
+    let stop = install_ctrl_c()?;
+    let mut sim = build_simulator(&cfg, stop.clone())?;
     let estimator = EstimatorConfig {
         integrator: cfg.integrator,
         input: cfg.input,
         experiments: Experiments::new(cfg.rot_deg, cfg.tx, cfg.ty),
     };
-    let stop = install_ctrl_c()?;
     let geometry = sim.geometry();
     println!("odolab {} — {}", env!("CARGO_PKG_VERSION"), sim.describe());
     println!(
@@ -42,7 +42,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         pacing: Pacing::Fast,
         stop: stop.clone(),
     };
-    let outcome = pipeline::run(&mut sim, estimator, &options, Box::new(NullSink))?;
+    let outcome = pipeline::run(sim.as_mut(), estimator, &options, Box::new(NullSink))?;
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &cfg.summary {
         let json = serde_json::to_string_pretty(&outcome.summary)?;
@@ -60,6 +60,23 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         }
         _ => 0,
     })
+}
+
+/// The simulator `cfg` asks for; `stop` (Ctrl-C) can end its waits.
+fn build_simulator(cfg: &RunConfig, stop: Arc<AtomicBool>) -> anyhow::Result<Box<dyn Simulator>> {
+    match cfg.sim {
+        SimKind::Builtin => {
+            if cfg.coppelia.drive.is_some() {
+                return Err(bad_input(
+                    "--drive commands a CoppeliaSim robot (--sim coppelia); the built-in \
+                     simulator drives with its scene's program: choose one with --scene",
+                ));
+            }
+            let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
+            Ok(Box::new(BuiltinSim::new(scene, cfg.seed)))
+        }
+        SimKind::Coppelia => Ok(Box::new(CoppeliaSim::connect(&cfg.coppelia, stop)?)),
+    }
 }
 
 /// Ctrl-C (and SIGTERM) set a flag the loop checks every step; a second Ctrl-C exits at once.

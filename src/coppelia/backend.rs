@@ -1,0 +1,526 @@
+//! `odolab run --sim coppelia`: a P3DX in CoppeliaSim as a [`Simulator`].
+//!
+//! Set-up follows the reference program: find the base, both motor joints and the right wheel;
+//! L_half = ½|y_R − y_L| from the joint positions in the base frame, R = half the right wheel's
+//! primitive-cylinder diameter, dt from the scene. Then, in stepping mode, each step is
+//! `sim.step` (with its wait acknowledgement) and one pipelined batch of reads — about three
+//! round-trip latencies instead of the reference program's eight or more.
+
+use super::api::{self, SimApi};
+use super::client::{CallError, Client, ClientOptions};
+use super::consts::{HANDLE_WORLD, SIMULATION_PAUSED, SIMULATION_STOPPED, VERBOSITY_SCRIPTINFOS};
+use crate::error::{Failure, bad_input};
+use crate::frames::{Pose2, wrap_pi};
+use crate::sim::builtin::drive::{Program, Schedule};
+use crate::sim::builtin::scene::Drive;
+use crate::sim::{Geometry, Sample, SimEvent, Simulator};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The robot base paths tried in order when none is given: the stock alias since CoppeliaSim
+/// 4.3, a common variant, and the old V-REP object name.
+pub const DEFAULT_BASE_PATHS: [&str; 3] = ["/PioneerP3DX", "/Pioneer3DX", "Pioneer_p3dx"];
+
+/// Seconds to wait for each answer by default.
+pub const DEFAULT_TIMEOUT_S: f64 = 5.0;
+
+/// A built-in drive program odolab can command the wheels with (`--drive`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DriveProgram {
+    Straight,
+    Square,
+    Circle,
+    Figure8,
+}
+
+impl DriveProgram {
+    /// The program with the built-in simulator's default parameters (as a scene file that only
+    /// names the program gets them).
+    pub fn drive(self) -> Drive {
+        let name = match self {
+            DriveProgram::Straight => "straight",
+            DriveProgram::Square => "square",
+            DriveProgram::Circle => "circle",
+            DriveProgram::Figure8 => "figure8",
+        };
+        serde_json::from_value(serde_json::json!({ "program": name }))
+            .expect("every drive program has defaults for all its parameters")
+    }
+}
+
+/// Object paths; `None` means the default.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ObjectPaths {
+    pub base: Option<String>,
+    pub left_motor: Option<String>,
+    pub right_motor: Option<String>,
+    pub right_wheel: Option<String>,
+}
+
+/// How to reach and drive CoppeliaSim.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendOptions {
+    pub url: String,
+    /// Longest wait for any one answer.
+    pub timeout: Duration,
+    /// Step the simulation (true) or let it run and poll its time.
+    pub stepping: bool,
+    /// Command the wheels from odolab instead of leaving the scene's script in charge.
+    pub drive: Option<DriveProgram>,
+    pub paths: ObjectPaths,
+}
+
+impl Default for BackendOptions {
+    fn default() -> Self {
+        Self {
+            url: super::DEFAULT_URL.to_owned(),
+            timeout: Duration::from_secs_f64(DEFAULT_TIMEOUT_S),
+            stepping: true,
+            drive: None,
+            paths: ObjectPaths::default(),
+        }
+    }
+}
+
+/// The handles and paths of the objects the experiment reads.
+#[derive(Debug, Clone)]
+struct Robot {
+    base: (i64, String),
+    left_motor: (i64, String),
+    right_motor: (i64, String),
+    right_wheel: (i64, String),
+}
+
+/// The CoppeliaSim backend.
+pub struct CoppeliaSim {
+    api: SimApi,
+    robot: Robot,
+    geometry: Geometry,
+    options: BackendOptions,
+    stop: Arc<AtomicBool>,
+    /// The open-loop schedule commanded with `--drive`.
+    schedule: Option<Schedule>,
+    /// Simulation time of the last sample.
+    last_t: f64,
+}
+
+/// Turns a call failure into odolab's simulator failure (exit 3), one line.
+fn sim_failure(e: CallError) -> anyhow::Error {
+    Failure::Simulator(e.to_string()).into()
+}
+
+impl CoppeliaSim {
+    /// Connects, finds the robot and reads its geometry. `stop` (Ctrl-C) ends a paused wait.
+    pub fn connect(options: &BackendOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Self> {
+        let client = Client::connect(
+            &options.url,
+            ClientOptions {
+                timeout: options.timeout,
+                ..ClientOptions::default()
+            },
+        )
+        .map_err(sim_failure)?;
+        let mut client = client;
+        client.set_interrupt(stop.clone());
+        let mut api = SimApi::new(client);
+        // The connection check: the first call, with the same timeout as every other.
+        api.require("sim").map_err(sim_failure)?;
+        let robot = find_robot(&mut api, &options.paths)?;
+        let geometry = read_geometry(&mut api, &robot)?;
+        let schedule =
+            options.drive.map(
+                |p| match Program::from_drive(&p.drive(), geometry.wheels()) {
+                    Program::Scripted(s) => s,
+                    Program::Braitenberg(_) => {
+                        unreachable!("--drive offers scripted programs only")
+                    }
+                },
+            );
+        let mut sim = CoppeliaSim {
+            api,
+            robot,
+            geometry,
+            options: options.clone(),
+            stop,
+            schedule,
+            last_t: 0.0,
+        };
+        let note = format!("odolab: {}", sim.describe());
+        sim.api
+            .add_log(VERBOSITY_SCRIPTINFOS, &note)
+            .map_err(sim_failure)?;
+        Ok(sim)
+    }
+
+    /// The client's traffic so far (exchanges and sequential round trips).
+    pub fn traffic(&self) -> super::client::Traffic {
+        self.api.client().traffic()
+    }
+
+    /// Time, both joints (velocity and angle) and the base pose, in one pipelined batch.
+    fn read_sample(&mut self) -> anyhow::Result<Sample> {
+        let (l, r, base) = (
+            self.robot.left_motor.0,
+            self.robot.right_motor.0,
+            self.robot.base.0,
+        );
+        let calls = [
+            SimApi::time_call(),
+            SimApi::joint_velocity_call(l),
+            SimApi::joint_velocity_call(r),
+            SimApi::joint_position_call(l),
+            SimApi::joint_position_call(r),
+            SimApi::pose_call(base, HANDLE_WORLD),
+        ];
+        let results = self.api.pipelined(&calls).map_err(sim_failure)?;
+        let mut rets = Vec::with_capacity(results.len());
+        for r in results {
+            rets.push(r.map_err(sim_failure)?);
+        }
+        let endpoint = self.options.url.as_str();
+        let n = |i: usize| api::number(&calls[i].func, &rets[i], endpoint).map_err(sim_failure);
+        let pose = api::pose(&rets[5], endpoint).map_err(sim_failure)?;
+        Ok(Sample {
+            t: n(0)?,
+            omega_l: n(1)?,
+            omega_r: n(2)?,
+            angle_l: n(3)?,
+            angle_r: n(4)?,
+            gt_world: Pose2::new(pose.position[0], pose.position[1], wrap_pi(pose.yaw())),
+        })
+    }
+
+    /// `--drive`: the wheel speeds for the coming step, both set in one pipelined batch.
+    fn command_wheels(&mut self) -> anyhow::Result<()> {
+        let Some(schedule) = &self.schedule else {
+            return Ok(());
+        };
+        let (left, right) = schedule.command(self.last_t, self.geometry.dt);
+        let calls = [
+            SimApi::target_velocity_call(self.robot.left_motor.0, left),
+            SimApi::target_velocity_call(self.robot.right_motor.0, right),
+        ];
+        for r in self.api.pipelined(&calls).map_err(sim_failure)? {
+            r.map_err(sim_failure)?;
+        }
+        Ok(())
+    }
+
+    fn state(&mut self) -> anyhow::Result<i64> {
+        self.api.get_simulation_state().map_err(sim_failure)
+    }
+
+    /// Paused: poll the state every 100 ms (no busy loop) until it runs again or stops.
+    /// Returns whether it stopped.
+    fn wait_while_paused(&mut self) -> anyhow::Result<bool> {
+        eprintln!(
+            "odolab: the simulation is paused in CoppeliaSim; waiting for it to resume \
+             (Ctrl-C ends the run)"
+        );
+        loop {
+            for _ in 0..5 {
+                if self.stop.load(Ordering::SeqCst) {
+                    anyhow::bail!("interrupted while the simulation was paused");
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let state = self.state()?;
+            if state == SIMULATION_STOPPED {
+                return Ok(true);
+            }
+            if state & SIMULATION_PAUSED == 0 {
+                eprintln!("odolab: the simulation resumed");
+                return Ok(false);
+            }
+        }
+    }
+
+    /// A stop and start in CoppeliaSim resets every client's stepping: ask for it again, and
+    /// undo the extra level if it had not been reset.
+    fn restore_stepping(&mut self) -> anyhow::Result<()> {
+        if self.options.stepping {
+            let previous = self.api.set_stepping(true).map_err(sim_failure)?;
+            if previous > 0 {
+                self.api.set_stepping(false).map_err(sim_failure)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Simulator for CoppeliaSim {
+    fn geometry(&self) -> Geometry {
+        self.geometry
+    }
+
+    fn describe(&self) -> String {
+        let g = self.geometry;
+        let drive = match self.options.drive {
+            Some(p) => format!("wheels driven by odolab's `{}` program", p.drive().name()),
+            None => "wheels driven by the scene's own script".to_owned(),
+        };
+        format!(
+            "CoppeliaSim at {} ({}; {drive}): base `{}`, motors `{}` and `{}`; \
+             R = {} m (half the diameter of the primitive cylinder `{}`), \
+             L_half = {} m (half the distance between the motor joints in the base frame), \
+             dt = {} s (the scene's time step)",
+            self.options.url,
+            if self.options.stepping {
+                "stepped by odolab"
+            } else {
+                "running freely, polled"
+            },
+            self.robot.base.1,
+            self.robot.left_motor.1,
+            self.robot.right_motor.1,
+            g.wheel_radius,
+            self.robot.right_wheel.1,
+            g.half_track,
+            g.dt
+        )
+    }
+
+    fn initial(&mut self) -> anyhow::Result<Sample> {
+        if self.options.stepping {
+            self.api.set_stepping(true).map_err(sim_failure)?;
+        }
+        self.api.start_simulation().map_err(sim_failure)?;
+        let first = self.read_sample()?;
+        self.last_t = first.t;
+        Ok(first)
+    }
+
+    fn step(&mut self) -> anyhow::Result<SimEvent> {
+        // Without stepping, how long the time may stand still before the state is asked.
+        let mut still_since = Instant::now();
+        let poll = Duration::from_secs_f64((self.geometry.dt / 4.0).clamp(0.001, 0.05));
+        loop {
+            if self.stop.load(Ordering::SeqCst) {
+                anyhow::bail!("interrupted");
+            }
+            self.command_wheels()?;
+            if self.options.stepping {
+                self.api.step().map_err(sim_failure)?;
+            } else {
+                std::thread::sleep(poll);
+            }
+            let s = self.read_sample()?;
+            // Sim times are multiples of dt: a tenth of a step tells "advanced" from "same".
+            let eps = self.geometry.dt * 0.1;
+            if s.t > self.last_t + eps {
+                self.last_t = s.t;
+                return Ok(SimEvent::Sample(s));
+            }
+            let went_back = s.t < self.last_t - eps;
+            if !self.options.stepping
+                && !went_back
+                && still_since.elapsed().as_secs_f64() < 2.0 * self.geometry.dt
+            {
+                continue;
+            }
+            // No progress (or time went back): only now is the state worth a round trip.
+            let state = self.state()?;
+            if state == SIMULATION_STOPPED {
+                return Ok(SimEvent::Stopped);
+            }
+            if state & SIMULATION_PAUSED != 0 {
+                if self.wait_while_paused()? {
+                    return Ok(SimEvent::Stopped);
+                }
+                still_since = Instant::now();
+                continue;
+            }
+            if went_back {
+                self.restore_stepping()?;
+                self.last_t = s.t;
+                return Ok(SimEvent::Restarted(s));
+            }
+            still_since = Instant::now();
+        }
+    }
+
+    fn finish(&mut self) -> anyhow::Result<()> {
+        self.api.stop_simulation().map_err(sim_failure)
+    }
+}
+
+/// The default path of a child object: below the base for object paths, or the V-REP naming
+/// scheme (`Pioneer_p3dx_leftMotor`) for an old object name.
+fn child_path(parent: &str, base: &str, alias: &str) -> String {
+    if parent.starts_with('/') {
+        format!("{parent}/{alias}")
+    } else {
+        format!("{base}_{alias}")
+    }
+}
+
+fn find_robot(api: &mut SimApi, paths: &ObjectPaths) -> anyhow::Result<Robot> {
+    let candidates: Vec<String> = match &paths.base {
+        Some(p) => vec![p.clone()],
+        None => DEFAULT_BASE_PATHS.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut base = None;
+    for path in &candidates {
+        match api.get_object(path) {
+            Ok(h) => {
+                base = Some((h, path.clone()));
+                break;
+            }
+            Err(CallError::Remote { .. }) => continue,
+            Err(e) => return Err(sim_failure(e)),
+        }
+    }
+    let Some(base) = base else {
+        return Err(bad_input(format!(
+            "the CoppeliaSim scene has no P3DX base: tried {}; open a scene with the stock \
+             Pioneer P3DX (scenes/coppeliasim/README.md) or give its path with --base-path",
+            candidates.join(", ")
+        )));
+    };
+    let mut find = |path: String, role: &str, flag: &str| -> anyhow::Result<(i64, String)> {
+        match api.get_object(&path) {
+            Ok(h) => Ok((h, path)),
+            Err(CallError::Remote { message, .. }) => Err(bad_input(format!(
+                "the CoppeliaSim scene has no {role} at `{path}` ({}); give its path with {flag}",
+                message.lines().next().unwrap_or("")
+            ))),
+            Err(e) => Err(sim_failure(e)),
+        }
+    };
+    let left_motor = find(
+        paths
+            .left_motor
+            .clone()
+            .unwrap_or_else(|| child_path(&base.1, &base.1, "leftMotor")),
+        "left motor joint",
+        "--left-motor-path",
+    )?;
+    let right_motor = find(
+        paths
+            .right_motor
+            .clone()
+            .unwrap_or_else(|| child_path(&base.1, &base.1, "rightMotor")),
+        "right motor joint",
+        "--right-motor-path",
+    )?;
+    let right_wheel = find(
+        paths
+            .right_wheel
+            .clone()
+            .unwrap_or_else(|| child_path(&right_motor.1, &base.1, "rightWheel")),
+        "right wheel shape",
+        "--right-wheel-path",
+    )?;
+    Ok(Robot {
+        base,
+        left_motor,
+        right_motor,
+        right_wheel,
+    })
+}
+
+fn read_geometry(api: &mut SimApi, robot: &Robot) -> anyhow::Result<Geometry> {
+    let base = robot.base.0;
+    let dt = api.get_simulation_time_step().map_err(sim_failure)?;
+    let left = api
+        .get_object_position(robot.left_motor.0, base)
+        .map_err(sim_failure)?;
+    let right = api
+        .get_object_position(robot.right_motor.0, base)
+        .map_err(sim_failure)?;
+    let half_track = 0.5 * (right[1] - left[1]).abs();
+    let wheel = &robot.right_wheel.1;
+    let info = match api.get_shape_geom_info(robot.right_wheel.0) {
+        Ok(info) => info,
+        Err(CallError::Remote { message, .. }) => {
+            return Err(bad_input(format!(
+                "`{wheel}` is not a shape CoppeliaSim can describe ({}); give the right wheel's \
+                 primitive cylinder with --right-wheel-path",
+                message.lines().next().unwrap_or("")
+            )));
+        }
+        Err(e) => return Err(sim_failure(e)),
+    };
+    if !info.is_primitive_cylinder() {
+        return Err(bad_input(format!(
+            "`{wheel}` is not a primitive cylinder (getShapeGeomInfo: result {}, primitive type {}), \
+             so its diameter is not the wheel's; give the right wheel's primitive cylinder with \
+             --right-wheel-path",
+            info.result, info.pure_type
+        )));
+    }
+    let wheel_radius = info.dims[0] / 2.0;
+    for (name, value, source) in [
+        ("R", wheel_radius, format!("diameter of `{wheel}` / 2")),
+        (
+            "L_half",
+            half_track,
+            format!(
+                "half the y distance of `{}` and `{}` in the base frame",
+                robot.left_motor.1, robot.right_motor.1
+            ),
+        ),
+        ("dt", dt, "sim.getSimulationTimeStep".to_owned()),
+    ] {
+        if !(value.is_finite() && value > 0.0 && value < 100.0) {
+            return Err(bad_input(format!(
+                "the CoppeliaSim scene gives {name} = {value} ({source}); accepted: a finite \
+                 value > 0"
+            )));
+        }
+    }
+    Ok(Geometry {
+        wheel_radius,
+        half_track,
+        dt,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drive_programs_have_the_built_in_defaults() {
+        assert_eq!(DriveProgram::Circle.drive().name(), "circle");
+        assert_eq!(
+            DriveProgram::Square.drive(),
+            Drive::Square {
+                side: 4.0,
+                direction: crate::sim::builtin::scene::Turn::Ccw,
+                speed: 2.0,
+                turn_speed: 1.0,
+                pause: 0.5
+            }
+        );
+        for p in [
+            DriveProgram::Straight,
+            DriveProgram::Figure8,
+            DriveProgram::Circle,
+        ] {
+            assert_eq!(p.drive().name(), format!("{p:?}").to_lowercase());
+        }
+    }
+
+    #[test]
+    fn child_paths_follow_paths_or_old_names() {
+        assert_eq!(
+            child_path("/PioneerP3DX", "/PioneerP3DX", "leftMotor"),
+            "/PioneerP3DX/leftMotor"
+        );
+        assert_eq!(
+            child_path("/PioneerP3DX/rightMotor", "/PioneerP3DX", "rightWheel"),
+            "/PioneerP3DX/rightMotor/rightWheel"
+        );
+        assert_eq!(
+            child_path("Pioneer_p3dx", "Pioneer_p3dx", "leftMotor"),
+            "Pioneer_p3dx_leftMotor"
+        );
+        assert_eq!(
+            child_path("Pioneer_p3dx_rightMotor", "Pioneer_p3dx", "rightWheel"),
+            "Pioneer_p3dx_rightWheel"
+        );
+    }
+}
