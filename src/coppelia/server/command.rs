@@ -66,7 +66,8 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
     println!("  stopped until a client calls sim.startSimulation; Ctrl-C quits");
     std::io::stdout().flush()?;
     twin.serve(&shutdown)?;
-    println!("odolab serve-sim: stopped");
+    // Whoever started us may have stopped reading: a closed stdout is no reason to fail now.
+    let _ = writeln!(std::io::stdout(), "odolab serve-sim: stopped");
     Ok(0)
 }
 

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Issue 4, items 6-7: existing CoppeliaSim Python programs run unchanged against `odolab serve-sim`.
+# The official client (coppeliasim-zmqremoteapi-client 2.0.4) runs the reference experiment's
+# calls against the twin (tests/python/reference_experiment.py checks R, L_half, dt, the sim time
+# per step, the pose moving, the run ending when the twin presses Stop) — once with `cbor2` and
+# once with `cbor`: the client imports cbor2 if it can, else cbor. Fails loudly on any check.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+
+cargo build --quiet --bin odolab
+bin="${CARGO_TARGET_DIR:-target}/debug/odolab"
+python="${PYTHON:-python3}"
+stop_after=5
+mkdir -p target
+
+server_pid=""
+cleanup() { if [ -n "$server_pid" ]; then kill "$server_pid" 2>/dev/null || true; fi; }
+trap cleanup EXIT
+
+for cbor in cbor2 cbor; do
+    venv="target/venv-interop-$cbor"
+    echo "--- official client with \`$cbor\` ($venv)"
+    [ -x "$venv/bin/python" ] || "$python" -m venv "$venv"
+    pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+    if [ "$cbor" = cbor2 ]; then
+        "${pip[@]}" install coppeliasim-zmqremoteapi-client==2.0.4 cbor2
+    else
+        # The client depends on `cbor`; without cbor2 present it must fall back to it.
+        "${pip[@]}" install coppeliasim-zmqremoteapi-client==2.0.4 cbor
+        "${pip[@]}" uninstall -y cbor2 2>/dev/null || true
+    fi
+
+    log="target/interop-serve-sim-$cbor.log"
+    "$bin" serve-sim --scene arena --bind 'tcp://127.0.0.1:*' --stop-after "$stop_after" >"$log" 2>&1 &
+    server_pid=$!
+    endpoint=""
+    for _ in $(seq 100); do
+        endpoint=$(sed -n 's/^odolab serve-sim: serving on //p' "$log")
+        [ -n "$endpoint" ] && break
+        sleep 0.1
+    done
+    if [ -z "$endpoint" ]; then
+        echo "FAIL: odolab serve-sim did not start:" >&2
+        cat "$log" >&2
+        exit 1
+    fi
+    port="${endpoint##*:}"
+    if ! timeout 180 "$venv/bin/python" tests/python/reference_experiment.py \
+        --port "$port" --expect-cbor "$cbor" --stop-after "$stop_after"; then
+        echo "FAIL: the reference experiment with \`$cbor\` failed; the twin said:" >&2
+        cat "$log" >&2
+        exit 1
+    fi
+    kill "$server_pid"
+    wait "$server_pid" 2>/dev/null || true
+    server_pid=""
+done
+echo "coppelia interop: the official client works against odolab serve-sim with cbor2 and cbor"
