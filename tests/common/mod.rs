@@ -116,9 +116,10 @@ impl ServeSim {
             .spawn()
             .expect("spawn odolab serve-sim");
         let mut first = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut first)
-            .unwrap();
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        out.read_line(&mut first).unwrap();
+        // Keep reading whatever else it prints, so it never writes into a closed pipe.
+        std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
         let endpoint = first
             .trim()
             .strip_prefix("odolab serve-sim: serving on ")

@@ -48,9 +48,12 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
-    // The first line is for scripts: "serving on ENDPOINT".
-    println!("odolab serve-sim: serving on {}", twin.endpoint());
-    println!(
+    // The first line is for scripts: "serving on ENDPOINT". Whoever started the twin may stop
+    // reading its output: a closed stdout is no reason to stop serving.
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "odolab serve-sim: serving on {}", twin.endpoint());
+    let _ = writeln!(
+        out,
         "  CoppeliaSim ZMQ remote API v2 twin: scene `{name}` (drive {drive}, seed {seed}), robot \
          /{robot_alias}; {}{}",
         match args.stop_after {
@@ -63,10 +66,13 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
             ""
         }
     );
-    println!("  stopped until a client calls sim.startSimulation; Ctrl-C quits");
-    std::io::stdout().flush()?;
+    let _ = writeln!(
+        out,
+        "  stopped until a client calls sim.startSimulation; Ctrl-C quits"
+    );
+    let _ = out.flush();
+    drop(out);
     twin.serve(&shutdown)?;
-    // Whoever started us may have stopped reading: a closed stdout is no reason to fail now.
     let _ = writeln!(std::io::stdout(), "odolab serve-sim: stopped");
     Ok(0)
 }

@@ -1,0 +1,293 @@
+//! `odolab run --sim coppelia` and `odolab serve-sim` as a user runs them: real processes, exit
+//! codes, one-line errors, help, and a server killed in the middle of a run.
+
+mod common;
+
+use common::{ServeSim, dead_endpoint, odolab, stderr};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn summary_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).unwrap()
+}
+
+#[test]
+fn a_run_against_serve_sim_matches_the_builtin_run() {
+    let server = ServeSim::start(&["--scene", "circle", "--seed", "4"]);
+    let dir = tempfile::tempdir().unwrap();
+    let (ours, theirs) = (dir.path().join("c.json"), dir.path().join("b.json"));
+    let o = odolab(&[
+        "run",
+        "--sim",
+        "coppelia",
+        "--sim-url",
+        &server.endpoint,
+        "--duration",
+        "5",
+        "--summary",
+        ours.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("R = 0.0975 m, L_half = 0.1655 m, dt = 0.05 s"),
+        "{out}"
+    );
+    let o = odolab(&[
+        "run",
+        "--scene",
+        "circle",
+        "--seed",
+        "4",
+        "--duration",
+        "5",
+        "--summary",
+        theirs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (c, b) = (summary_json(&ours), summary_json(&theirs));
+    assert_eq!(c["steps"], 100);
+    // Time and positions travel losslessly; the yaw travels as a quaternion, so the errors
+    // (which depend on it) agree to rounding.
+    for key in ["steps", "sim_time_s", "distance_m"] {
+        assert_eq!(c[key], b[key], "{key}");
+    }
+    for key in [
+        "final_error_x_m",
+        "final_error_y_m",
+        "final_error_yaw_deg",
+        "rms_position_error_m",
+        "max_position_error_m",
+    ] {
+        let (x, y) = (c[key].as_f64().unwrap(), b[key].as_f64().unwrap());
+        assert!((x - y).abs() < 1e-12, "{key}: {x} vs {y}");
+    }
+}
+
+#[test]
+fn the_twin_pressing_stop_ends_the_run_like_a_user_stop() {
+    let server = ServeSim::start(&["--scene", "arena", "--stop-after", "2"]);
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    let o = odolab(&[
+        "run",
+        "--sim",
+        "coppelia",
+        "--sim-url",
+        &server.endpoint,
+        "--duration",
+        "60",
+        "--summary",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("summary:"));
+    assert_eq!(summary_json(&json)["steps"], 40);
+}
+
+#[test]
+fn an_unreachable_simulator_exits_3_with_one_line_saying_how_to_start_one() {
+    let t0 = Instant::now();
+    let endpoint = dead_endpoint();
+    let o = odolab(&[
+        "run",
+        "--sim",
+        "coppelia",
+        "--sim-url",
+        &endpoint,
+        "--sim-timeout",
+        "0.5",
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("odolab: error: ")
+            && err.contains(&endpoint)
+            && err.contains("odolab serve-sim")
+            && err.contains("ZMQ remote API server"),
+        "{err}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(5));
+}
+
+#[test]
+fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acquired() {
+    // Paced to real time so the run is still going when the server dies.
+    let mut server = ServeSim::start(&["--scene", "circle", "--realtime"]);
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("k.json");
+    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--sim", "coppelia", "--sim-url", &server.endpoint])
+        .args(["--sim-timeout", "1", "--duration", "60", "--summary"])
+        .arg(&json)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    server.kill();
+    let killed = Instant::now();
+    let o = run.wait_with_output().unwrap();
+    let took = killed.elapsed();
+    assert!(
+        took < Duration::from_millis(2500),
+        "exited {took:?} after the kill"
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let last = err.trim_end().lines().last().unwrap_or("");
+    assert!(
+        last.starts_with("odolab: error: ")
+            && last.contains("no reply")
+            && last.contains("within 1 s"),
+        "{err}"
+    );
+    // Everything acquired before the fault was kept: ~20 steps/s for ~1.5 s.
+    let steps = summary_json(&json)["steps"].as_u64().unwrap();
+    assert!((10..=60).contains(&steps), "{steps} steps");
+}
+
+#[test]
+fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
+    let server = ServeSim::start(&["--scene", "circle", "--realtime"]);
+    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args([
+            "run",
+            "--sim",
+            "coppelia",
+            "--sim-url",
+            &server.endpoint,
+            "--duration",
+            "60",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let mut control = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
+    control.pause_simulation().unwrap();
+    std::thread::sleep(Duration::from_millis(400));
+    let status = Command::new("kill")
+        .args(["-INT", &run.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let t0 = Instant::now();
+    let o = run.wait_with_output().unwrap();
+    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    // Ctrl-C stopped the simulation in the simulator too.
+    assert_eq!(control.get_simulation_state().unwrap(), 0);
+}
+
+#[test]
+fn bad_values_exit_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(&cfg, "sim = \"coppelia\"\nsim-url = \"localhost:23000\"\n").unwrap();
+    let busy = ServeSim::start(&[]);
+    for args in [
+        &["run", "--sim", "vrep"][..],
+        &["run", "--sim", "coppelia", "--sim-url", "localhost:23000"],
+        &[
+            "run",
+            "--sim",
+            "coppelia",
+            "--sim-url",
+            "tcp://127.0.0.1:99999",
+        ],
+        &["run", "--sim", "coppelia", "--sim-timeout", "0"],
+        &["run", "--sim", "coppelia", "--sim-timeout", "nan"],
+        &["run", "--sim", "coppelia", "--sim-timeout", "1e300"],
+        &["run", "--sim", "coppelia", "--drive", "zigzag"],
+        &["run", "--drive", "circle"],
+        &["run", "--config", cfg.to_str().unwrap()],
+        &["serve-sim", "--bind", "127.0.0.1:23000"],
+        &["serve-sim", "--bind", "tcp://127.0.0.1:0"],
+        &["serve-sim", "--stop-after", "-1"],
+        &["serve-sim", "--stop-after", "inf"],
+        &["serve-sim", "--scene", "no-such-scene"],
+        &["serve-sim", "--robot-alias", "a/b"],
+        &["serve-sim", "--bind", &busy.endpoint],
+    ] {
+        let o = odolab(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("odolab: error: "), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let err = stderr(&odolab(&["run", "--sim-url", "localhost:1"]));
+    assert!(err.contains("accepted: tcp://HOST:PORT"), "{err}");
+    let err = stderr(&odolab(&["run", "--drive", "zigzag"]));
+    assert!(err.contains("figure8") && err.contains("straight"), "{err}");
+    let err = stderr(&odolab(&["serve-sim", "--bind", &busy.endpoint]));
+    assert!(err.contains("--bind"), "{err}");
+}
+
+#[test]
+fn help_names_each_new_flag_with_its_unit_and_default() {
+    let help = String::from_utf8_lossy(&odolab(&["run", "--help"]).stdout).into_owned();
+    for needle in [
+        "--sim <SIM>",
+        "[default: builtin]",
+        "--sim-url <URL>",
+        "[default: tcp://127.0.0.1:23000]",
+        "--sim-timeout <SECONDS>",
+        "[default: 5]",
+        "--no-stepping",
+        "[default: off",
+        "--drive <PROGRAM>",
+        "[default: the scene's own script drives]",
+        "--base-path <PATH>",
+        "[default: /PioneerP3DX, then /Pioneer3DX, then Pioneer_p3dx]",
+        "--left-motor-path <PATH>",
+        "--right-motor-path <PATH>",
+        "--right-wheel-path <PATH>",
+    ] {
+        assert!(help.contains(needle), "{needle} missing from:\n{help}");
+    }
+    let help = String::from_utf8_lossy(&odolab(&["serve-sim", "--help"]).stdout).into_owned();
+    for needle in [
+        "--scene <SCENE>",
+        "[default: arena]",
+        "--bind <ENDPOINT>",
+        "[default: tcp://127.0.0.1:23000]",
+        "--seed <N>",
+        "--stop-after <SECONDS>",
+        "[default: never]",
+        "--realtime",
+        "--robot-alias <NAME>",
+    ] {
+        assert!(help.contains(needle), "{needle} missing from:\n{help}");
+    }
+}
+
+#[test]
+fn the_config_file_takes_the_new_keys() {
+    let server = ServeSim::start(&["--scene", "circle", "--stop-after", "1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("c.toml");
+    let json = dir.path().join("s.json");
+    std::fs::write(
+        &cfg,
+        format!(
+            "sim = \"coppelia\"\nsim_url = \"{}\"\nsim-timeout = 2\nbase-path = \"/PioneerP3DX\"\n",
+            server.endpoint
+        ),
+    )
+    .unwrap();
+    let o = odolab(&[
+        "run",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--summary",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(summary_json(&json)["steps"], 20);
+}
