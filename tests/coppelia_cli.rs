@@ -7,6 +7,21 @@ use common::{ServeSim, dead_endpoint, odolab, stderr};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// `odolab run --sim coppelia` against `endpoint` for `duration` s, writing the summary JSON.
+fn run_coppelia(endpoint: &str, duration: &str, summary: &std::path::Path) -> std::process::Output {
+    odolab(&[
+        "run",
+        "--sim",
+        "coppelia",
+        "--sim-url",
+        endpoint,
+        "--duration",
+        duration,
+        "--summary",
+        summary.to_str().unwrap(),
+    ])
+}
+
 fn summary_json(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).unwrap()
 }
@@ -16,17 +31,7 @@ fn a_run_against_serve_sim_matches_the_builtin_run() {
     let server = ServeSim::start(&["--scene", "circle", "--seed", "4"]);
     let dir = tempfile::tempdir().unwrap();
     let (ours, theirs) = (dir.path().join("c.json"), dir.path().join("b.json"));
-    let o = odolab(&[
-        "run",
-        "--sim",
-        "coppelia",
-        "--sim-url",
-        &server.endpoint,
-        "--duration",
-        "5",
-        "--summary",
-        ours.to_str().unwrap(),
-    ]);
+    let o = run_coppelia(&server.endpoint, "5", &ours);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -69,17 +74,7 @@ fn the_twin_pressing_stop_ends_the_run_like_a_user_stop() {
     let server = ServeSim::start(&["--scene", "arena", "--stop-after", "2"]);
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("s.json");
-    let o = odolab(&[
-        "run",
-        "--sim",
-        "coppelia",
-        "--sim-url",
-        &server.endpoint,
-        "--duration",
-        "60",
-        "--summary",
-        json.to_str().unwrap(),
-    ]);
+    let o = run_coppelia(&server.endpoint, "60", &json);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("summary:"));
     assert_eq!(summary_json(&json)["steps"], 40);

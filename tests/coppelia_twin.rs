@@ -538,49 +538,38 @@ fn mutate(mut bytes: Vec<u8>, seed: u64) -> Vec<u8> {
 fn the_server_answers_every_malformed_request_over_the_socket_and_keeps_serving() {
     let twin = twin("arena");
     let raw = RawReq::connect(twin.endpoint());
+    let map = |pairs: Vec<(&str, Value)>| {
+        codec::encode(
+            &Value::Map(pairs.into_iter().map(|(k, v)| (text(k), v)).collect()),
+            Floats::Double,
+        )
+    };
+    let position = || text("sim.getObjectPosition");
     let mut cases: Vec<Vec<u8>> = vec![
         vec![],
         vec![0xff],
         b"not cbor at all".to_vec(),
         codec::encode(&int(5), Floats::Double),
         codec::encode(&Value::Array(vec![text("func")]), Floats::Double),
-        codec::encode(
-            &Value::Map(vec![(text("uuid"), text(UUID))]),
-            Floats::Double,
-        ),
-        codec::encode(
-            &Value::Map(vec![(text("func"), text("sim.step"))]),
-            Floats::Double,
-        ),
-        codec::encode(
-            &Value::Map(vec![(text("func"), int(3)), (text("uuid"), text(UUID))]),
-            Floats::Double,
-        ),
-        codec::encode(
-            &Value::Map(vec![
-                (text("func"), text("sim.getObjectPosition")),
-                (text("args"), text("15")),
-                (text("uuid"), text(UUID)),
-            ]),
-            Floats::Double,
-        ),
-        codec::encode(
-            &Value::Map(vec![
-                (text("func"), text("sim.getObjectPosition")),
-                (text("args"), Value::Array(vec![int(15)])),
-                (text("argsL"), int(1_000_000)),
-                (text("uuid"), text(UUID)),
-            ]),
-            Floats::Double,
-        ),
-        codec::encode(
-            &Value::Map(vec![
-                (text("func"), text("sim.getObjectPosition")),
-                (text("args"), Value::Array(vec![int(15)])),
-                (text("uuid"), Value::Integer(7.into())),
-            ]),
-            Floats::Double,
-        ),
+        map(vec![("uuid", text(UUID))]),
+        map(vec![("func", text("sim.step"))]),
+        map(vec![("func", int(3)), ("uuid", text(UUID))]),
+        map(vec![
+            ("func", position()),
+            ("args", text("15")),
+            ("uuid", text(UUID)),
+        ]),
+        map(vec![
+            ("func", position()),
+            ("args", Value::Array(vec![int(15)])),
+            ("argsL", int(1_000_000)),
+            ("uuid", text(UUID)),
+        ]),
+        map(vec![
+            ("func", position()),
+            ("args", Value::Array(vec![int(15)])),
+            ("uuid", Value::Integer(7.into())),
+        ]),
     ];
     let valid = valid_requests();
     for seed in 0..400u64 {

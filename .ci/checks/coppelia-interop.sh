@@ -6,6 +6,7 @@
 # once with `cbor`: the client imports cbor2 if it can, else cbor. Fails loudly on any check.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source .ci/lib/serve-sim.bash
 
 cargo build --quiet --bin odolab
 bin="${CARGO_TARGET_DIR:-target}/debug/odolab"
@@ -13,8 +14,8 @@ python="${PYTHON:-python3}"
 stop_after=5
 mkdir -p target
 
-server_pid=""
-cleanup() { if [ -n "$server_pid" ]; then kill "$server_pid" 2>/dev/null || true; fi; }
+serve_sim_pid=""
+cleanup() { if [ -n "$serve_sim_pid" ]; then kill "$serve_sim_pid" 2>/dev/null || true; fi; }
 trap cleanup EXIT
 
 for cbor in cbor2 cbor; do
@@ -31,28 +32,16 @@ for cbor in cbor2 cbor; do
     fi
 
     log="target/interop-serve-sim-$cbor.log"
-    "$bin" serve-sim --scene arena --bind 'tcp://127.0.0.1:*' --stop-after "$stop_after" >"$log" 2>&1 &
-    server_pid=$!
-    endpoint=""
-    for _ in $(seq 100); do
-        endpoint=$(sed -n 's/^odolab serve-sim: serving on //p' "$log")
-        [ -n "$endpoint" ] && break
-        sleep 0.1
-    done
-    if [ -z "$endpoint" ]; then
-        echo "FAIL: odolab serve-sim did not start:" >&2
-        cat "$log" >&2
-        exit 1
-    fi
-    port="${endpoint##*:}"
+    start_serve_sim "$bin" "$log" --scene arena --stop-after "$stop_after"
+    port="${serve_sim_endpoint##*:}"
     if ! timeout 180 "$venv/bin/python" tests/python/reference_experiment.py \
         --port "$port" --expect-cbor "$cbor" --stop-after "$stop_after"; then
         echo "FAIL: the reference experiment with \`$cbor\` failed; the twin said:" >&2
         cat "$log" >&2
         exit 1
     fi
-    kill "$server_pid"
-    wait "$server_pid" 2>/dev/null || true
-    server_pid=""
+    kill "$serve_sim_pid"
+    wait "$serve_sim_pid" 2>/dev/null || true
+    serve_sim_pid=""
 done
 echo "coppelia interop: the official client works against odolab serve-sim with cbor2 and cbor"
