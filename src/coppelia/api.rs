@@ -124,7 +124,7 @@ impl SimApi {
             .ok_or_else(|| bad("no integer pure type"))?;
         let dims = ret
             .get(2)
-            .and_then(|d| float_array::<4>(d))
+            .and_then(float_array::<4>)
             .ok_or_else(|| bad("no array of 4 dimensions"))?;
         Ok(ShapeGeomInfo {
             result,

@@ -233,9 +233,25 @@ impl Client {
         Ok(())
     }
 
-    /// Runs calls concurrently, call i on socket i, until each has its final reply.
+    /// Runs calls concurrently, call i on socket i, until each has its final reply. After a
+    /// failure the batch's sockets may be mid-exchange (a REQ socket then refuses to send), so
+    /// they are replaced; an interruption leaves them usable and says so itself.
     #[allow(clippy::type_complexity)]
     fn exchange(
+        &mut self,
+        calls: &[Call],
+    ) -> Result<Vec<Result<Vec<Value>, CallError>>, CallError> {
+        let result = self.exchange_on_sockets(calls);
+        if matches!(result, Err(ref e) if !matches!(e, CallError::Interrupted { .. })) {
+            for socket in self.sockets.iter_mut().take(calls.len()) {
+                *socket = None;
+            }
+        }
+        result
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn exchange_on_sockets(
         &mut self,
         calls: &[Call],
     ) -> Result<Vec<Result<Vec<Value>, CallError>>, CallError> {
@@ -273,10 +289,8 @@ impl Client {
                 .min()
                 .expect("open");
             if now >= deadline {
-                // Every socket still waiting is stuck in the REQ state machine: replace them all.
-                for &i in &open {
-                    self.sockets[i] = None;
-                }
+                // The sockets still waiting are stuck in the REQ state machine; `exchange`
+                // replaces them.
                 return Err(CallError::Timeout {
                     func: calls[open[0]].func.clone(),
                     endpoint: self.endpoint.clone(),
@@ -389,8 +403,7 @@ impl Client {
         }
         self.ended = true;
         let bytes = self.encode(codec::END, &[]);
-        // A fresh socket: socket 0 may be mid-exchange after an error.
-        self.sockets[0] = None;
+        // Socket 0 is ready to send after any exchange (failed ones replace it).
         if self.send(0, codec::END, &bytes).is_err() {
             return;
         }
