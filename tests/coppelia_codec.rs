@@ -6,7 +6,7 @@ mod common;
 
 use common::{hex, unhex};
 use odolab::coppelia::api::SimApi;
-use odolab::coppelia::client::{Client, ClientOptions};
+use odolab::coppelia::client::{CallError, Client, ClientOptions};
 use odolab::coppelia::codec::{self, Floats, Reply, Value, int, text};
 use proptest::prelude::*;
 use std::sync::mpsc;
@@ -284,4 +284,100 @@ fn deep_nesting_and_huge_lengths_are_errors_not_crashes() {
     ] {
         assert!(codec::decode_reply(&bytes).is_err());
     }
+}
+
+/// A REP socket answering each request with the next scripted reply; returns what it received.
+fn scripted(replies: Vec<Vec<u8>>) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
+    let context = zmq::Context::new();
+    let rep = context.socket(zmq::REP).unwrap();
+    rep.bind("tcp://127.0.0.1:*").unwrap();
+    let endpoint = rep.get_last_endpoint().unwrap().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _context = context;
+        let mut seen = Vec::new();
+        for reply in replies {
+            if rep.poll(zmq::POLLIN, 10_000).unwrap() == 0 {
+                break;
+            }
+            seen.push(rep.recv_bytes(0).unwrap());
+            rep.send(reply, 0).unwrap();
+        }
+        let _ = tx.send(seen);
+    });
+    (endpoint, rx)
+}
+
+fn func_of(request: &[u8]) -> String {
+    match codec::decode(request).unwrap() {
+        Value::Map(m) => codec::get(&m, "func").and_then(codec::as_text).unwrap(),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn waits_repeats_and_callbacks_are_answered_as_the_protocol_says() {
+    let callback = codec::encode(
+        &Value::Map(vec![
+            (text("func"), text("myCallback_7f00")),
+            (text("args"), Value::Array(vec![int(1)])),
+        ]),
+        Floats::SmallestLossless,
+    );
+    let (endpoint, seen) = scripted(vec![
+        codec::encode_wait(),
+        codec::encode_wait(),
+        codec::encode(
+            &Value::Map(vec![
+                (text("func"), text("_*repeat*_")),
+                (text("args"), Value::Map(vec![])),
+            ]),
+            Floats::SmallestLossless,
+        ),
+        callback,
+        codec::encode_ret(&[Value::Float(0.5)]),
+    ]);
+    let mut c = Client::connect(&endpoint, ClientOptions::default()).unwrap();
+    assert_eq!(c.call("sim.step", vec![]).unwrap(), vec![Value::Float(0.5)]);
+    let seen = seen.recv().unwrap();
+    let funcs: Vec<String> = seen.iter().map(|r| func_of(r)).collect();
+    // step, ack, ack, the ack resent on _*repeat*_, the (unknown) callback answered with no
+    // results.
+    assert_eq!(
+        funcs,
+        [
+            "sim.step",
+            "_*executed*_",
+            "_*executed*_",
+            "_*executed*_",
+            "_*executed*_"
+        ]
+    );
+    assert_eq!(seen[3], seen[2], "_*repeat*_ resends the very same request");
+    let Value::Map(last) = codec::decode(&seen[4]).unwrap() else {
+        panic!()
+    };
+    assert_eq!(codec::get(&last, "args"), Some(&Value::Array(vec![])));
+    assert_eq!(c.traffic().exchanges, 5);
+}
+
+#[test]
+fn a_reply_with_neither_ret_nor_err_is_a_protocol_error_naming_the_call() {
+    let (endpoint, _seen) = scripted(vec![codec::encode_empty(), codec::encode_ret(&[int(3)])]);
+    let mut c = Client::connect(&endpoint, ClientOptions::default()).unwrap();
+    match c.call("sim.getSimulationState", vec![]) {
+        Err(e @ CallError::Protocol { .. }) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("`sim.getSimulationState`") && msg.contains("neither `ret` nor `err`"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected a protocol error, got {other:?}"),
+    }
+    // The socket stays usable: the reply was read.
+    assert_eq!(
+        c.call("sim.getSimulationState", vec![]).unwrap(),
+        vec![int(3)]
+    );
 }
