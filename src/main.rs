@@ -22,6 +22,7 @@ fn main() -> ExitCode {
                 0
             })
         }
+        Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -2,14 +2,16 @@
 //! report.
 
 use crate::cli::RunArgs;
-use crate::config::RunConfig;
+use crate::config::{RunConfig, SimKind};
+use crate::coppelia::backend::CoppeliaSim;
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
-use crate::frames::Experiments;
+use crate::frames::{Experiments, Pose2};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::sim::Simulator;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::Scene;
+use crate::sim::builtin::world::World;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
 use crate::viz::scenery::Scenery;
@@ -24,8 +26,12 @@ pub const DEFAULT_SAVE: &str = "odolab.rrd";
 /// Runs the experiment; returns the process exit code.
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let mut cfg = RunConfig::resolve(args)?;
-    let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
-    let mut sim = BuiltinSim::new(scene, cfg.seed);
+    let stop = install_ctrl_c()?;
+    let Source {
+        mut sim,
+        name,
+        arena,
+    } = build_source(&cfg, stop.clone())?;
     if !cfg.outputs.has_live_sink() && cfg.outputs.save.is_none() {
         cfg.outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
     }
@@ -35,7 +41,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         input: cfg.input,
         experiments: Experiments::new(cfg.rot_deg, cfg.tx, cfg.ty),
     };
-    let stop = install_ctrl_c()?;
     let geometry = sim.geometry();
     let description = RunDescription {
         source: sim.describe(),
@@ -45,7 +50,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         tx: cfg.tx,
         ty: cfg.ty,
     };
-    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {}", sim.scene().name))?;
+    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {name}"))?;
     println!("odolab {} — {}", env!("CARGO_PKG_VERSION"), sim.describe());
     println!(
         "geometry: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
@@ -71,7 +76,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
             cfg.duration
         ),
     }
-    let scenery = Scenery::of(sim.world(), sim.current().gt_world, &estimator.experiments);
+    let scenery =
+        arena.and_then(|(world, start)| Scenery::of(&world, start, &estimator.experiments));
     let sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
     let saved = sink.saved_file();
     let options = LoopOptions {
@@ -79,7 +85,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         pacing,
         stop: stop.clone(),
     };
-    let outcome = pipeline::run(&mut sim, estimator, &options, Box::new(sink))?;
+    let outcome = pipeline::run(sim.as_mut(), estimator, &options, Box::new(sink))?;
 
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &cfg.summary {
@@ -114,6 +120,41 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     }
     drop(outcome.sink);
     Ok(0)
+}
+
+/// The simulator of a run, with what the viewer should know about it.
+struct Source {
+    sim: Box<dyn Simulator>,
+    /// Shown as the recording's name.
+    name: String,
+    /// The built-in arena and the robot's start, for the viewer's scenery.
+    arena: Option<(World, Pose2)>,
+}
+
+/// The simulator `cfg` asks for; `stop` (Ctrl-C) can end its waits.
+fn build_source(cfg: &RunConfig, stop: Arc<AtomicBool>) -> anyhow::Result<Source> {
+    match cfg.sim {
+        SimKind::Builtin => {
+            if cfg.coppelia.drive.is_some() {
+                return Err(bad_input(
+                    "--drive commands a CoppeliaSim robot (--sim coppelia); the built-in \
+                     simulator drives with its scene's program: choose one with --scene",
+                ));
+            }
+            let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
+            let sim = BuiltinSim::new(scene, cfg.seed);
+            Ok(Source {
+                name: sim.scene().name.clone(),
+                arena: Some((sim.world().clone(), sim.current().gt_world)),
+                sim: Box::new(sim),
+            })
+        }
+        SimKind::Coppelia => Ok(Source {
+            sim: Box::new(CoppeliaSim::connect(&cfg.coppelia, stop)?),
+            name: "CoppeliaSim".into(),
+            arena: None,
+        }),
+    }
 }
 
 /// Real time with a live viewer (or an explicit `--speed`), unless `--fast`; otherwise unpaced.
