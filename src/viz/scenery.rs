@@ -60,15 +60,21 @@ pub struct Rect {
 }
 
 impl Rect {
+    pub fn point(p: DVec2) -> Rect {
+        Rect { min: p, max: p }
+    }
+
+    /// The smallest rectangle holding this one and `p`.
+    pub fn include(self, p: DVec2) -> Rect {
+        Rect {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
     pub fn around(points: impl IntoIterator<Item = DVec2>) -> Option<Rect> {
-        points.into_iter().fold(None, |acc, p| {
-            Some(match acc {
-                None => Rect { min: p, max: p },
-                Some(r) => Rect {
-                    min: r.min.min(p),
-                    max: r.max.max(p),
-                },
-            })
+        points.into_iter().fold(None, |acc: Option<Rect>, p| {
+            Some(acc.map_or(Rect::point(p), |r| r.include(p)))
         })
     }
 

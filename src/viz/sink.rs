@@ -7,7 +7,7 @@ use super::frame::Framer;
 use super::live::RowWriter;
 use super::outputs::{Outputs, WebServerGuard};
 use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY};
-use super::scenery::Scenery;
+use super::scenery::{Rect, Scenery};
 use super::{blueprint, style};
 use crate::estimator::StepRecord;
 use crate::metrics::RunSummary;
@@ -43,6 +43,9 @@ pub struct RerunSink {
     rows: RowWriter,
     /// The experiment document (the summary is appended at the end of the run).
     description: String,
+    /// Where each track went (Track::ALL order), to frame the 2D views at the end of a run
+    /// whose arena was not known up front (CoppeliaSim).
+    extents: Option<[Option<Rect>; 5]>,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
@@ -74,6 +77,7 @@ impl RerunSink {
         }
         Ok(Self {
             description,
+            extents: scenery.is_none().then_some([None; 5]),
             framer: Framer::new(run.rot_deg),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -101,9 +105,30 @@ impl RerunSink {
     }
 }
 
+/// Margin around the paths when framing from data, metres.
+const DATA_FRAME_MARGIN: f64 = 0.3;
+
+/// Bounds per track from where the tracks went, with a margin; None before any step.
+fn framing(extents: &[Option<Rect>; 5]) -> Option<[Rect; 5]> {
+    let mut out = [Rect {
+        min: glam::DVec2::ZERO,
+        max: glam::DVec2::ZERO,
+    }; 5];
+    for (o, e) in out.iter_mut().zip(extents) {
+        *o = e.as_ref()?.grow(DATA_FRAME_MARGIN);
+    }
+    Some(out)
+}
+
 impl Sink for RerunSink {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
         let frame = self.framer.frame(rec);
+        if let Some(extents) = &mut self.extents {
+            for (extent, segment) in extents.iter_mut().zip(&frame.segments) {
+                let p = glam::DVec2::new(f64::from(segment[1][0]), f64::from(segment[1][1]));
+                *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
+            }
+        }
         if let Some(live) = &self.live {
             self.rows.write(live, &frame)?;
         }
@@ -125,6 +150,15 @@ impl Sink for RerunSink {
     }
 
     fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        // Without a known arena the viewer framed the 2D views itself; now that the paths are
+        // known, send the layout again with bounds that hold them (it replaces the first one).
+        if let Some(extents) = self.extents
+            && let Some(bounds) = framing(&extents)
+        {
+            for rec in self.live.iter().chain(self.file.as_ref().map(|f| &f.rec)) {
+                blueprint::send(rec, Some(&bounds))?;
+            }
+        }
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
         let table = TextDocument::from_markdown(table_md.clone());
         // The experiment document, now with the summary at its end (one document per view).
