@@ -167,45 +167,45 @@ pub struct RunArgs {
 
     /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API
     /// [default: builtin]
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help_heading = "Simulator")]
     pub sim: Option<SimKind>,
 
     /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia)
     /// [default: tcp://127.0.0.1:23000]
-    #[arg(long, value_name = "URL", value_parser = sim_url)]
+    #[arg(long, value_name = "URL", value_parser = sim_url, help_heading = "Simulator")]
     pub sim_url: Option<String>,
 
     /// Seconds to wait for CoppeliaSim to answer, on connecting and on every call
     /// (--sim coppelia) [default: 5]
-    #[arg(long, value_name = "SECONDS", value_parser = timeout_seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "SECONDS", value_parser = timeout_seconds, allow_negative_numbers = true, help_heading = "Simulator")]
     pub sim_timeout: Option<f64>,
 
     /// Let CoppeliaSim run freely and poll its time instead of stepping it (--sim coppelia)
     /// [default: off: odolab steps the simulation]
-    #[arg(long)]
+    #[arg(long, help_heading = "Simulator")]
     pub no_stepping: bool,
 
     /// Command the wheels each step with a built-in drive program (--sim coppelia)
     /// [default: the scene's own script drives]
-    #[arg(long, value_enum, value_name = "PROGRAM")]
+    #[arg(long, value_enum, value_name = "PROGRAM", help_heading = "Simulator")]
     pub drive: Option<DriveProgram>,
 
     /// CoppeliaSim object path of the robot base
     /// [default: /PioneerP3DX, then /Pioneer3DX, then Pioneer_p3dx]
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub base_path: Option<String>,
 
     /// Object path of the left motor joint [default: BASE/leftMotor]
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub left_motor_path: Option<String>,
 
     /// Object path of the right motor joint [default: BASE/rightMotor]
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub right_motor_path: Option<String>,
 
     /// Object path of the right wheel's primitive cylinder, whose diameter gives R
     /// [default: RIGHT_MOTOR/rightWheel]
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub right_wheel_path: Option<String>,
 }
 
