@@ -1,22 +1,13 @@
 //! The `odolab` binary as a user runs it: exit codes, one-line errors, help, summary files.
 
-use std::process::{Command, Output};
+mod common;
 
-fn odolab(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args(args)
-        .output()
-        .expect("run odolab")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{assert_bad_input, odolab, stderr};
 
 #[test]
 fn bad_values_exit_2_with_one_line() {
-    for args in [
-        &["run", "--rot-deg", "nan"][..],
+    assert_bad_input(&[
+        &["run", "--rot-deg", "nan"],
         &["run", "--tx", "inf"],
         &["run", "--ty", "-inf"],
         &["run", "--duration", "-5"],
@@ -26,14 +17,10 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--scene", "no-such-scene"],
         &["run", "--config", "/no/such/file.toml"],
         &["run", "--bogus"],
-    ] {
-        let o = odolab(args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.starts_with("odolab: error: "), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
-    }
+        &["run", "--speed", "0"],
+        &["run", "--connect", "http://not-a-rerun-url"],
+        &["blueprint", "--tab", "5"],
+    ]);
     // The message says what is accepted.
     let err = stderr(&odolab(&["run", "--integrator", "rk4"]));
     assert!(err.contains("euler") && err.contains("exact"), "{err}");

@@ -2,9 +2,8 @@
 //! codes, one-line errors, help, and a server killed in the middle of a run.
 
 mod common;
-mod support;
 
-use common::{ServeSim, dead_endpoint, odolab, stderr};
+use common::{ServeSim, assert_bad_input, dead_endpoint, odolab, stderr};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -151,7 +150,7 @@ fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acqu
     // in the recording, which is complete and readable (one row per step for every entity).
     let steps = summary_json(&json)["steps"].as_u64().unwrap();
     assert!((10..=60).contains(&steps), "{steps} steps");
-    let rows = support::rrd::rows_per_entity(&support::rrd::read(&rrd).recording);
+    let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
     for entity in odolab::viz::paths::per_step_entities() {
         assert_eq!(
             rows.get(&format!("/{entity}")),
@@ -199,7 +198,7 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     assert!(err.contains("interrupted"), "{err}");
     // Ctrl-C stopped the simulation in the simulator too, and the recording was closed.
     assert_eq!(control.get_simulation_state().unwrap(), 0);
-    let rows = support::rrd::rows_per_entity(&support::rrd::read(&rrd).recording);
+    let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
     assert!(rows.get("/plots/x/gt").is_some_and(|&n| n > 5), "{rows:?}");
 }
 
@@ -209,8 +208,8 @@ fn bad_values_exit_2_with_one_line() {
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, "sim = \"coppelia\"\nsim-url = \"localhost:23000\"\n").unwrap();
     let busy = ServeSim::start(&[]);
-    for args in [
-        &["run", "--sim", "vrep"][..],
+    assert_bad_input(&[
+        &["run", "--sim", "vrep"],
         &["run", "--sim", "coppelia", "--sim-url", "localhost:23000"],
         &[
             "run",
@@ -232,14 +231,7 @@ fn bad_values_exit_2_with_one_line() {
         &["serve-sim", "--scene", "no-such-scene"],
         &["serve-sim", "--robot-alias", "a/b"],
         &["serve-sim", "--bind", &busy.endpoint],
-    ] {
-        let o = odolab(args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-        assert!(err.starts_with("odolab: error: "), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{args:?}: {err}");
-    }
+    ]);
     let err = stderr(&odolab(&["run", "--sim-url", "localhost:1"]));
     assert!(err.contains("accepted: tcp://HOST:PORT"), "{err}");
     let err = stderr(&odolab(&["run", "--drive", "zigzag"]));

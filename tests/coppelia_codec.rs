@@ -24,9 +24,11 @@ fn fixture(name: &str) -> Vec<Vec<u8>> {
         .collect()
 }
 
-/// A REP socket that records `n` requests; `sim.step` gets a `_*wait*_` (so the client's
-/// acknowledgement is recorded too), everything else `{ret: {}}`.
-fn recorder(n: usize) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
+/// A REP socket that answers up to `n` requests with `answer(request)`; returns what it received.
+fn fake_server(
+    n: usize,
+    mut answer: impl FnMut(&[u8]) -> Vec<u8> + Send + 'static,
+) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
     let context = zmq::Context::new();
     let rep = context.socket(zmq::REP).unwrap();
     rep.bind("tcp://127.0.0.1:*").unwrap();
@@ -40,19 +42,26 @@ fn recorder(n: usize) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
                 break;
             }
             let req = rep.recv_bytes(0).unwrap();
-            let is_step = matches!(codec::decode(&req), Ok(Value::Map(m))
-                if codec::get(&m, "func").and_then(codec::as_text).as_deref() == Some("sim.step"));
+            rep.send(answer(&req), 0).unwrap();
             seen.push(req);
-            let reply = if is_step {
-                codec::encode_wait()
-            } else {
-                codec::encode_ret(&[])
-            };
-            rep.send(reply, 0).unwrap();
         }
         let _ = tx.send(seen);
     });
     (endpoint, rx)
+}
+
+/// Records `n` requests; `sim.step` gets a `_*wait*_` (so the client's acknowledgement is
+/// recorded too), everything else `{ret: {}}`.
+fn recorder(n: usize) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
+    fake_server(n, |req| {
+        let is_step = matches!(codec::decode(req), Ok(Value::Map(m))
+            if codec::get(&m, "func").and_then(codec::as_text).as_deref() == Some("sim.step"));
+        if is_step {
+            codec::encode_wait()
+        } else {
+            codec::encode_ret(&[])
+        }
+    })
 }
 
 fn official_like_client(endpoint: &str) -> SimApi {
@@ -286,26 +295,11 @@ fn deep_nesting_and_huge_lengths_are_errors_not_crashes() {
     }
 }
 
-/// A REP socket answering each request with the next scripted reply; returns what it received.
+/// Answers each request with the next scripted reply; returns what it received.
 fn scripted(replies: Vec<Vec<u8>>) -> (String, mpsc::Receiver<Vec<Vec<u8>>>) {
-    let context = zmq::Context::new();
-    let rep = context.socket(zmq::REP).unwrap();
-    rep.bind("tcp://127.0.0.1:*").unwrap();
-    let endpoint = rep.get_last_endpoint().unwrap().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let _context = context;
-        let mut seen = Vec::new();
-        for reply in replies {
-            if rep.poll(zmq::POLLIN, 10_000).unwrap() == 0 {
-                break;
-            }
-            seen.push(rep.recv_bytes(0).unwrap());
-            rep.send(reply, 0).unwrap();
-        }
-        let _ = tx.send(seen);
-    });
-    (endpoint, rx)
+    let n = replies.len();
+    let mut replies = replies.into_iter();
+    fake_server(n, move |_| replies.next().expect("one reply per request"))
 }
 
 fn func_of(request: &[u8]) -> String {

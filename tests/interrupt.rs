@@ -1,11 +1,11 @@
 //! Ctrl-C mid-run: odolab flushes, closes a valid file holding every acquired step, exits 130.
 
-mod support;
+mod common;
 
+use common::rrd;
 use odolab::viz::paths;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use support::rrd;
 
 #[test]
 fn ctrl_c_keeps_every_acquired_step_and_exits_130() {

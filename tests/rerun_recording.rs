@@ -1,7 +1,8 @@
 //! `odolab run --save` end to end: the `.rrd` it writes, read back with rerun's own decoder.
 
-mod support;
+mod common;
 
+use common::rrd;
 use odolab::viz::blueprint::TAB_NAMES;
 use odolab::viz::paths::{self, Track};
 use rerun::blueprint::components::{ContainerKind, QueryExpression, ViewClass, VisibleTimeRange};
@@ -11,7 +12,6 @@ use rerun::external::re_sdk_types::blueprint::archetypes::{
 };
 use rerun::{Arrows2D, LineStrips2D, Scalars};
 use std::process::Command;
-use support::rrd;
 
 const DURATION_S: f64 = 30.0;
 const STEPS: usize = 601; // 30 s at 50 ms, plus the initial state

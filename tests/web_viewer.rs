@@ -1,15 +1,15 @@
 //! `odolab run --web` end to end: the bundled viewer page is served, the page's origin may call
 //! the stream (CORS), and a viewer that joins late receives the run from its first step.
 
-mod support;
+mod common;
 
+use common::rrd;
 use odolab::viz::paths;
 use rerun::external::re_grpc_client;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use support::rrd;
 
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")

@@ -1,6 +1,8 @@
-//! Helpers shared by the CoppeliaSim tests: twins on free loopback ports (tests run in parallel),
-//! clients, raw sockets, and `odolab` as a child process.
+//! Helpers shared by the integration tests: `odolab` as a child process, twins on free loopback
+//! ports (tests run in parallel), clients, raw sockets, and reading recordings back (`rrd`).
 #![allow(dead_code)]
+
+pub mod rrd;
 
 use odolab::coppelia::client::{Client, ClientOptions};
 use odolab::coppelia::codec::{self, Value};
@@ -97,6 +99,19 @@ pub fn odolab(args: &[&str]) -> Output {
 
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Each of these command lines is bad input: exit 2, one line starting `odolab: error: `, no
+/// panic.
+pub fn assert_bad_input(cases: &[&[&str]]) {
+    for args in cases {
+        let o = odolab(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("odolab: error: "), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
 }
 
 /// `odolab serve-sim` as a child process on a free port; killed when dropped.

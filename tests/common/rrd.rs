@@ -1,7 +1,5 @@
 //! Reads `.rrd` / `.rbl` files back with rerun's own decoder, for the tests.
 
-#![allow(dead_code)] // Each test binary uses a different part of this.
-
 use re_log_encoding::DecoderApp;
 use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg, StoreKind};
 use rerun::external::re_types_core::{Component, ComponentIdentifier};
