@@ -224,7 +224,7 @@ fn acquire(
     }
 }
 
-/// A sink that does nothing (headless runs that only want the summary).
+/// A sink that does nothing (benchmarks of the loop alone).
 pub struct NullSink;
 
 impl Sink for NullSink {
@@ -233,27 +233,5 @@ impl Sink for NullSink {
     }
     fn finish(&mut self, _: &RunSummary) -> anyhow::Result<()> {
         Ok(())
-    }
-}
-
-/// Several sinks fed the same records.
-pub struct Fanout(pub Vec<Box<dyn Sink>>);
-
-impl Sink for Fanout {
-    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
-        self.0.iter_mut().try_for_each(|s| s.record(rec))
-    }
-    fn segment_break(&mut self) -> anyhow::Result<()> {
-        self.0.iter_mut().try_for_each(|s| s.segment_break())
-    }
-    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
-        // Finish every sink even if one fails, then report the first failure.
-        let mut first = None;
-        for s in &mut self.0 {
-            if let Err(e) = s.finish(summary) {
-                first.get_or_insert(e);
-            }
-        }
-        first.map_or(Ok(()), Err)
     }
 }

@@ -49,7 +49,7 @@ pub struct RerunSink {
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
-    web_server: Option<WebServerGuard>,
+    _web_server: Option<WebServerGuard>,
     saved: std::sync::Arc<std::sync::Mutex<Option<SavedFile>>>,
 }
 
@@ -89,7 +89,7 @@ impl RerunSink {
                 oldest: None,
                 steps: 0,
             }),
-            web_server: outputs.web_server,
+            _web_server: outputs.web_server,
             saved: Default::default(),
         })
     }
@@ -98,11 +98,6 @@ impl RerunSink {
     pub fn saved_file(&self) -> std::sync::Arc<std::sync::Mutex<Option<SavedFile>>> {
         self.saved.clone()
     }
-
-    /// Keeps the web viewer (and its history) up after the run, until the returned guard drops.
-    pub fn take_web_server(&mut self) -> Option<WebServerGuard> {
-        self.web_server.take()
-    }
 }
 
 /// Margin around the paths when framing from data, metres.
@@ -110,14 +105,11 @@ const DATA_FRAME_MARGIN: f64 = 0.3;
 
 /// Bounds per track from where the tracks went, with a margin; None before any step.
 fn framing(extents: &[Option<Rect>; 5]) -> Option<[Rect; 5]> {
-    let mut out = [Rect {
-        min: glam::DVec2::ZERO,
-        max: glam::DVec2::ZERO,
-    }; 5];
-    for (o, e) in out.iter_mut().zip(extents) {
-        *o = e.as_ref()?.grow(DATA_FRAME_MARGIN);
-    }
-    Some(out)
+    let grown: Option<Vec<Rect>> = extents
+        .iter()
+        .map(|e| e.map(|r| r.grow(DATA_FRAME_MARGIN)))
+        .collect();
+    grown.map(|v| v.try_into().expect("five tracks"))
 }
 
 impl Sink for RerunSink {
