@@ -1,7 +1,7 @@
 //! The experiment configuration: flags, an optional `--config FILE.toml` with the same keys, and
 //! the documented defaults — merged in that order of precedence and validated once.
 
-use crate::cli::RunArgs;
+use crate::cli::{self, RunArgs};
 use crate::coppelia::backend::{BackendOptions, DriveProgram, ObjectPaths};
 use crate::error::bad_input;
 use crate::odometry::{InputMode, Integrator};
@@ -173,40 +173,24 @@ fn load_file(path: &Path) -> anyhow::Result<FileConfig> {
             one_line(&e.into_inner().to_string())
         ))
     })?;
-    for (key, value) in [("rot-deg", file.rot_deg), ("tx", file.tx), ("ty", file.ty)] {
-        if let Some(v) = value
-            && !v.is_finite()
-        {
-            return Err(bad_input(format!(
-                "config {shown}: key `{key}`: {v} is not finite; accepted: a finite decimal number"
-            )));
+    // The same rules as the flags': one definition of what each key accepts.
+    type Rule = fn(&str) -> Result<f64, String>;
+    let numbers: [(&str, Option<f64>, Rule); 6] = [
+        ("rot-deg", file.rot_deg, cli::finite),
+        ("tx", file.tx, cli::finite),
+        ("ty", file.ty, cli::finite),
+        ("speed", file.speed, cli::positive_factor),
+        ("duration", file.duration, cli::positive_seconds),
+        ("sim-timeout", file.sim_timeout, cli::timeout_seconds),
+    ];
+    for (key, value, rule) in numbers {
+        if let Some(v) = value {
+            rule(&format!("{v:?}"))
+                .map_err(|e| bad_input(format!("config {shown}: key `{key}`: {e}")))?;
         }
     }
-    if let Some(v) = file.speed
-        && !(v.is_finite() && v > 0.0)
-    {
-        return Err(bad_input(format!(
-            "config {shown}: key `speed`: {v} is out of range; accepted: a finite factor > 0 (1 = real time)"
-        )));
-    }
-    if let Some(d) = file.duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(bad_input(format!(
-            "config {shown}: key `duration`: {d} is out of range; accepted: a finite number of seconds > 0"
-        )));
-    }
-    if let Some(t) = file.sim_timeout
-        && crate::cli::timeout_seconds(&t.to_string()).is_err()
-    {
-        return Err(bad_input(format!(
-            "config {shown}: key `sim-timeout`: {t} is out of range; accepted: a number of seconds > 0 and at most {}",
-            crate::cli::MAX_TIMEOUT_S
-        )));
-    }
     if let Some(url) = &file.sim_url {
-        crate::cli::sim_url(url)
-            .map_err(|e| bad_input(format!("config {shown}: key `sim-url`: {e}")))?;
+        cli::sim_url(url).map_err(|e| bad_input(format!("config {shown}: key `sim-url`: {e}")))?;
     }
     Ok(file)
 }

@@ -51,7 +51,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         ty: cfg.ty,
     };
     let outputs = outputs::open(&cfg.outputs, &format!("odolab · {name}"))?;
-    println!("odolab {} — {}", env!("CARGO_PKG_VERSION"), sim.describe());
+    println!(
+        "odolab {} — {}",
+        env!("CARGO_PKG_VERSION"),
+        description.source
+    );
     println!(
         "geometry: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,
