@@ -3,21 +3,13 @@
 
 mod common;
 
-use common::rrd;
+use common::{free_port, rrd};
 use odolab::viz::paths;
 use rerun::external::re_grpc_client;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// A raw HTTP/1.1 request; returns the whole response (head and body).
 fn http(addr: &str, request: &str) -> String {

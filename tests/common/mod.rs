@@ -82,12 +82,15 @@ pub fn unhex(s: &str) -> Vec<u8> {
         .collect()
 }
 
-/// An endpoint nobody listens on (a port the OS just handed out and took back).
-pub fn dead_endpoint() -> String {
+/// A loopback port nobody listens on (one the OS just handed out and took back).
+pub fn free_port() -> u16 {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let port = listener.local_addr().unwrap().port();
-    drop(listener);
-    format!("tcp://127.0.0.1:{port}")
+    listener.local_addr().unwrap().port()
+}
+
+/// An endpoint nobody listens on.
+pub fn dead_endpoint() -> String {
+    format!("tcp://127.0.0.1:{}", free_port())
 }
 
 pub fn odolab(args: &[&str]) -> Output {
