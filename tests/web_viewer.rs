@@ -139,3 +139,33 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
     assert!(steps.windows(2).all(|w| w[1] == w[0] + 1), "steps missing");
     assert!(steps.len() > 100, "only {} steps received", steps.len());
 }
+
+/// A port that something else already listens on is a one-line error naming the flag, before
+/// the run starts (rerun itself would only log the failure on its server thread and stream to
+/// nobody).
+#[test]
+fn a_busy_web_or_stream_port_is_a_clear_error() {
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port().to_string();
+    let free = free_port().to_string();
+    for (flag, other) in [("--grpc-port", "--web-port"), ("--web-port", "--grpc-port")] {
+        let o = common::odolab(&[
+            "run",
+            "--web",
+            "--no-linger",
+            "--duration",
+            "1",
+            flag,
+            &port,
+            other,
+            &free,
+        ]);
+        let err = common::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{flag}: {err}");
+        assert!(
+            err.contains(&format!("{flag} {port}")) && err.contains("already in use"),
+            "{flag}: {err}"
+        );
+    }
+}

@@ -244,6 +244,9 @@ fn serve_web(
         format!("http://{host}:{}", options.web_port)
     };
     let grpc_url = format!("rerun+http://{host}:{}/proxy", options.grpc_port);
+    // rerun binds the stream's port on a background thread and only logs a failure there: check
+    // it first, so a busy port is a clear error instead of a page that never gets data.
+    ensure_port_free(bind, options.grpc_port, "--grpc-port")?;
     let sink = rerun::grpc_server::GrpcServerSink::new(
         &bind.to_string(),
         options.grpc_port,
@@ -256,6 +259,15 @@ fn serve_web(
         },
     )
     .map_err(|e| crate::error::bad_input(format!("--bind {bind}: {e}")))?;
+    // The URL we print must work the moment it is printed.
+    if !listening(host, options.grpc_port, STREAM_SERVER_TIMEOUT) {
+        anyhow::bail!(
+            "the Rerun stream server did not start listening on {bind}:{} within {} s",
+            options.grpc_port,
+            STREAM_SERVER_TIMEOUT.as_secs()
+        );
+    }
+    ensure_port_free(bind, options.web_port, "--web-port")?;
     let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         bind_ip: bind.to_string(),
         web_port: options.web_port.into(),
@@ -275,6 +287,24 @@ fn serve_web(
         grpc_url.replacen("rerun+http", "rerun%2Bhttp", 1)
     );
     Ok((sink, Box::new(server), url))
+}
+
+/// How long rerun's stream server may take to start listening.
+const STREAM_SERVER_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Fails with a message naming `flag` when `bind:port` cannot be bound (in use, or not an
+/// address of this machine).
+fn ensure_port_free(bind: IpAddr, port: u16, flag: &str) -> anyhow::Result<()> {
+    match std::net::TcpListener::bind((bind, port)) {
+        Ok(_probe) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => Err(crate::error::bad_input(
+            format!("{flag} {port}: {bind}:{port} is already in use; choose another {flag}"),
+        )),
+        Err(e) => Err(crate::error::bad_input(format!(
+            "--bind {bind}: cannot listen on {bind}:{port} ({e}); accepted: an address of this \
+             machine, e.g. 127.0.0.1 or 0.0.0.0"
+        ))),
+    }
 }
 
 /// The first `name` on PATH, if any.
