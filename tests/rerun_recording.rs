@@ -95,6 +95,27 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
             "step {step}: {d:?}"
         );
     }
+    // The E2 → E3 arrow: from the E2 point, the same vector at every step.
+    let arrow =
+        |component| rrd::by_step::<Position2D>(&c.recording, paths::OFFSET_ARROW, component);
+    let origins = arrow(Arrows2D::descriptor_origins().component);
+    let vectors = rrd::by_step::<rerun::components::Vector2D>(
+        &c.recording,
+        paths::OFFSET_ARROW,
+        Arrows2D::descriptor_vectors().component,
+    );
+    assert_eq!((origins.len(), vectors.len()), (STEPS, STEPS));
+    for ((step, o), ((_, v), (_, e2))) in origins.iter().zip(vectors.iter().zip(&e2)) {
+        assert_eq!(
+            o[0].0, e2[0].0[1],
+            "step {step}: the arrow starts at the E2 point"
+        );
+        let v = [f64::from(v[0].x()), f64::from(v[0].y())];
+        assert!(
+            (v[0] - want[0]).abs() < 1e-6 && (v[1] - want[1]).abs() < 1e-6,
+            "step {step}: {v:?}"
+        );
+    }
     // Ground truth starts at (0, 0, 0) in the initial frame, like odometry.
     for entity in [
         paths::X_GT,
@@ -241,6 +262,7 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
                 "+ /world/e1/**",
                 "+ /world/e2/**",
                 "+ /world/e3/**",
+                "+ /world/e3_minus_e2/**",
             ],
         ),
     ] {
@@ -278,19 +300,53 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
                 v.2
             );
         }
-        let overrides = entities
+        let overridden: Vec<&str> = entities
             .keys()
-            .filter(|p| {
-                p.starts_with(&format!("{}/ViewContents/overrides/world/", v.0))
-                    && p.contains("/pose/")
+            .filter_map(|p| p.strip_prefix(&format!("{}/ViewContents/overrides/", v.0)))
+            .filter_map(|p| p.strip_suffix("/visualizers"))
+            .collect();
+        // Every content but the arena marks the current step: a track's pose, or the E2 → E3
+        // arrow; each of those shows only the latest step.
+        let mut markers: Vec<String> = v.3[1..]
+            .iter()
+            .map(|q| {
+                let root = q.trim_start_matches("+ /").trim_end_matches("/**");
+                if root == paths::OFFSET_ARROW {
+                    root.to_owned()
+                } else {
+                    format!("{root}/pose")
+                }
             })
-            .count();
+            .collect();
+        let mut overridden: Vec<String> = overridden.iter().map(|p| p.to_string()).collect();
+        markers.sort();
+        overridden.sort();
         assert_eq!(
-            overrides,
-            v.3.len() - 1, // every content but the arena is a track with a pose marker
-            "{}: a latest-pose override per track",
+            overridden, markers,
+            "{}: a latest-only override per marker",
             v.2
         );
+        for marker in &markers {
+            let ranges: Vec<VisibleTimeRange> = entities
+                [&format!("{}/ViewContents/overrides/{marker}/visualizers", v.0)]
+                .iter()
+                .flat_map(|c| {
+                    c.iter_component::<VisibleTimeRange>(
+                        VisibleTimeRanges::descriptor_ranges().component,
+                    )
+                    .flat_map(|r| r.to_vec())
+                })
+                .collect();
+            let step = ranges
+                .iter()
+                .find(|r| r.0.timeline.as_str() == "step")
+                .expect("a range on the step timeline");
+            assert_eq!(
+                step.0.range,
+                rerun::datatypes::TimeRange::AT_CURSOR,
+                "{marker}"
+            );
+        }
     }
 }
 

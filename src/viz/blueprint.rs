@@ -115,6 +115,14 @@ fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
     })
 }
 
+/// Adds the current E2 → E3 arrow (the constant (R − I)·t) to a 2D view.
+fn with_offset_arrow(mut node: Node) -> Node {
+    if let Node::View(v) = &mut node {
+        v.contents.extend(include(&[paths::OFFSET_ARROW]));
+    }
+    node
+}
+
 fn container(
     n: u128,
     kind: ContainerKind,
@@ -204,7 +212,7 @@ pub fn four_windows(active_tab: usize) -> Node {
         TAB_NAMES[3],
         &[2.0, 1.0],
         vec![
-            xy(41, "Overlay: GT, ODO, E1, E2, E3", &Track::ALL),
+            with_offset_arrow(xy(41, "Overlay: GT, ODO, E1, E2, E3", &Track::ALL)),
             container(
                 42,
                 Vertical,
@@ -249,6 +257,15 @@ fn whole_history() -> VisibleTimeRanges {
             range,
         }
     }))
+}
+
+/// The entities that mark the current step (the pose arrows and the E2 → E3 arrow), each with
+/// the root a view's contents include it by.
+fn latest_only_markers() -> impl Iterator<Item = (&'static str, &'static str)> {
+    Track::ALL
+        .iter()
+        .map(|t| (t.root(), t.pose()))
+        .chain(std::iter::once((paths::OFFSET_ARROW, paths::OFFSET_ARROW)))
 }
 
 /// Only the latest pose: the samples in (cursor − one step, cursor].
@@ -357,10 +374,11 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
                     if let Some(vb) = bounds.and_then(|b| visual_bounds(&v.tracks, b)) {
                         rec.log(format!("{base}/VisualBounds2D"), &vb)?;
                     }
-                    // The pose markers override the view's range with "latest only".
-                    for track in Track::ALL {
-                        let entity = EntityPath::from(track.pose());
-                        if v.contents.iter().any(|q| q.contains(track.root())) {
+                    // The markers of the current step override the view's range with "latest
+                    // only".
+                    for (root, marker) in latest_only_markers() {
+                        let entity = EntityPath::from(marker);
+                        if v.contents.iter().any(|q| *q == include(&[root])[0]) {
                             rec.log(
                                 ViewContents::blueprint_base_visualizer_path_for_entity(
                                     v.id, &entity,

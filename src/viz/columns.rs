@@ -3,7 +3,7 @@
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{OFFSET, OFFSET_ARROW, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use rerun::{Arrows2D, LineStrips2D, RecordingStream, Scalars, TimeColumn};
 
 /// Buffered frames, column by column.
@@ -16,6 +16,7 @@ pub struct ColumnBuffer {
     segments: Vec<Vec<[[f32; 2]; 2]>>,
     origins: Vec<Vec<[f32; 2]>>,
     vectors: Vec<Vec<[f32; 2]>>,
+    offset_arrows: Vec<([f32; 2], [f32; 2])>,
 }
 
 impl ColumnBuffer {
@@ -49,6 +50,7 @@ impl ColumnBuffer {
             self.origins[i].push(f.arrows[i].0);
             self.vectors[i].push(f.arrows[i].1);
         }
+        self.offset_arrows.push(f.offset_arrow);
     }
 
     /// Sends everything buffered as one chunk per entity and empties the buffer.
@@ -89,6 +91,13 @@ impl ColumnBuffer {
                     .columns_of_unit_batches()?,
             )?;
         }
+        rec.send_columns(
+            OFFSET_ARROW,
+            times(),
+            Arrows2D::from_vectors(self.offset_arrows.iter().map(|a| a.1))
+                .with_origins(self.offset_arrows.iter().map(|a| a.0))
+                .columns_of_unit_batches()?,
+        )?;
         *self = Self::new();
         Ok(())
     }

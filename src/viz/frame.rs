@@ -19,6 +19,8 @@ pub struct Frame {
     pub segments: [[[f32; 2]; 2]; 5],
     /// In the order of [`Track::ALL`]: arrow origin and vector (heading × arrow length).
     pub arrows: [([f32; 2], [f32; 2]); 5],
+    /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
+    pub offset_arrow: ([f32; 2], [f32; 2]),
 }
 
 /// Turns records into frames, remembering where each path was at the previous step.
@@ -62,6 +64,10 @@ impl Framer {
         let segments = std::array::from_fn(|i| [previous[i], points[i]]);
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
+        let e2 = Track::ALL
+            .iter()
+            .position(|t| *t == Track::E2)
+            .expect("a track");
         Frame {
             t: rec.t,
             step: rec.step as i64,
@@ -69,6 +75,7 @@ impl Framer {
             offset: [offset.x, offset.y],
             segments,
             arrows,
+            offset_arrow: (points[e2], [offset.x as f32, offset.y as f32]),
         }
     }
 }

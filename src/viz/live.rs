@@ -1,13 +1,14 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{OFFSET, OFFSET_ARROW, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
 
 /// Logs frames one row at a time, with entity paths parsed once.
 pub struct RowWriter {
     series: Vec<EntityPath>,
     offset: EntityPath,
+    offset_arrow: EntityPath,
     paths: Vec<EntityPath>,
     poses: Vec<EntityPath>,
 }
@@ -20,6 +21,7 @@ impl Default for RowWriter {
                 .map(|s| EntityPath::from(s.path()))
                 .collect(),
             offset: EntityPath::from(OFFSET),
+            offset_arrow: EntityPath::from(OFFSET_ARROW),
             paths: Track::ALL
                 .iter()
                 .map(|t| EntityPath::from(t.path()))
@@ -48,6 +50,11 @@ impl RowWriter {
                 &Arrows2D::from_vectors([vector]).with_origins([origin]),
             )?;
         }
+        let (origin, vector) = f.offset_arrow;
+        rec.log(
+            self.offset_arrow.clone(),
+            &Arrows2D::from_vectors([vector]).with_origins([origin]),
+        )?;
         Ok(())
     }
 }

@@ -22,6 +22,10 @@ pub const WHEEL_RIGHT: &str = "wheels/right";
 /// The measured E3 − E2 at every step, two scalars (x, y) in metres: flat lines at (R − I)·t.
 pub const OFFSET: &str = "plots/offset";
 
+/// The current E3 − E2 as an arrow from the E2 pose to the E3 pose, every step: it keeps the same
+/// length and direction all run long, (R − I)·t.
+pub const OFFSET_ARROW: &str = "world/e3_minus_e2";
+
 /// The static experiment description (markdown).
 pub const EXPERIMENT_DOC: &str = "experiment/description";
 /// The run summary table, logged at the end of the run (markdown).
@@ -135,5 +139,6 @@ pub fn per_step_entities() -> Vec<&'static str> {
         .map(|s| s.path())
         .chain(std::iter::once(OFFSET))
         .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
+        .chain(std::iter::once(OFFSET_ARROW))
         .collect()
 }

@@ -14,6 +14,7 @@ pub const E3_COLOR: [u8; 3] = [239, 83, 80]; // red
 pub const ERROR_COLOR: [u8; 3] = [255, 238, 88]; // yellow: odo − gt
 pub const WHEEL_LEFT_COLOR: [u8; 3] = [38, 198, 218]; // cyan
 pub const WHEEL_RIGHT_COLOR: [u8; 3] = [236, 64, 122]; // pink
+pub const OFFSET_ARROW_COLOR: [u8; 3] = [236, 239, 241]; // near white: neither E2 nor E3
 
 /// Line width of the time series, UI points.
 pub const SERIES_WIDTH: f32 = 2.0;
@@ -22,6 +23,9 @@ pub const PATH_RADIUS: f32 = 0.012;
 /// Pose arrow length in metres and line radius.
 pub const POSE_ARROW_LENGTH: f64 = 0.35;
 pub const POSE_RADIUS: f32 = 0.025;
+/// The E2 → E3 arrow: thinner than a pose marker, drawn above the paths.
+pub const OFFSET_ARROW_RADIUS: f32 = 0.018;
+pub const OFFSET_ARROW_LABEL: &str = "E3 − E2 = (R − I)·t";
 
 impl Track {
     pub fn color(self) -> [u8; 3] {
@@ -170,5 +174,14 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
                 .with_show_labels(true),
         )?;
     }
+    rec.log_static(
+        super::paths::OFFSET_ARROW,
+        &Arrows2D::update_fields()
+            .with_colors([rgb(OFFSET_ARROW_COLOR)])
+            .with_radii([OFFSET_ARROW_RADIUS])
+            .with_labels([OFFSET_ARROW_LABEL])
+            .with_show_labels(true)
+            .with_draw_order(10.0),
+    )?;
     Ok(())
 }

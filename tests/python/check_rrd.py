@@ -14,7 +14,9 @@ PER_STEP = [
     "/plots/x/odo", "/plots/x/gt", "/plots/y/odo", "/plots/y/gt", "/plots/yaw/odo", "/plots/yaw/gt",
     "/plots/error/x", "/plots/error/y", "/plots/error/yaw", "/plots/offset",
     "/wheels/left", "/wheels/right",
-] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")]
+] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")] + [
+    "/world/e3_minus_e2",
+]
 TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay"]
 
 
