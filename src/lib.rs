@@ -14,6 +14,7 @@ pub mod frames;
 pub mod metrics;
 pub mod odometry;
 pub mod pipeline;
+pub mod progress;
 pub mod run;
 pub mod sim;
 pub mod viz;

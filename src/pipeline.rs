@@ -155,10 +155,10 @@ impl Feed {
                 self.waits += 1;
                 if !self.warned {
                     self.warned = true;
-                    eprintln!(
+                    crate::progress::say(&format!(
                         "odolab: warning: the viewer/recorder is {CHANNEL_DEPTH} steps behind; \
                          the simulation now waits for it to keep up (no step is dropped)"
-                    );
+                    ));
                 }
                 // The logger only ends when we drop the sender, so this cannot fail.
                 let _ = self.tx.send(msg);

@@ -89,7 +89,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         pacing,
         stop: stop.clone(),
     };
-    let outcome = pipeline::run(sim.as_mut(), estimator, &options, Box::new(sink))?;
+    let sink = crate::progress::wrap(Box::new(sink), cfg.duration);
+    let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink)?;
 
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &cfg.summary {

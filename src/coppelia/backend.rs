@@ -215,9 +215,9 @@ impl CoppeliaSim {
     /// Paused: poll the state every 100 ms (no busy loop) until it runs again or stops.
     /// Returns whether it stopped.
     fn wait_while_paused(&mut self) -> anyhow::Result<bool> {
-        eprintln!(
+        crate::progress::say(
             "odolab: the simulation is paused in CoppeliaSim; waiting for it to resume \
-             (Ctrl-C ends the run)"
+             (Ctrl-C ends the run)",
         );
         loop {
             for _ in 0..5 {
@@ -231,7 +231,7 @@ impl CoppeliaSim {
                 return Ok(true);
             }
             if state & SIMULATION_PAUSED == 0 {
-                eprintln!("odolab: the simulation resumed");
+                crate::progress::say("odolab: the simulation resumed");
                 return Ok(false);
             }
         }

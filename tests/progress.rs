@@ -1,0 +1,60 @@
+//! The status line: drawn on a real terminal (a pseudo-terminal made by util-linux `script`),
+//! absent when stderr is a pipe.
+
+mod common;
+
+use std::process::{Command, Stdio};
+
+#[test]
+fn a_terminal_shows_the_status_line_while_the_run_goes() {
+    let dir = tempfile::tempdir().unwrap();
+    let typescript = dir.path().join("typescript");
+    let rrd = dir.path().join("run.rrd");
+    let command = format!(
+        "stty cols 80; '{}' run --duration 4 --speed 4 --save '{}'",
+        env!("CARGO_BIN_EXE_odolab"),
+        rrd.display()
+    );
+    let status = Command::new("script")
+        .args(["-qec", &command])
+        .arg(&typescript)
+        .stdout(Stdio::null())
+        .status()
+        .expect("util-linux `script` makes the pseudo-terminal");
+    assert!(status.success());
+    let screen = String::from_utf8_lossy(&std::fs::read(&typescript).unwrap()).into_owned();
+    // Redrawn as the run goes: several different sim times, each with the step and the error.
+    let mut times: Vec<&str> = screen
+        .match_indices("/4.0 s · step ")
+        .map(|(i, _)| {
+            screen[..i]
+                .rsplit(|c: char| !(c.is_ascii_digit() || c == '.'))
+                .next()
+                .unwrap()
+        })
+        .collect();
+    times.dedup();
+    assert!(times.len() >= 3, "{times:?} in {screen}");
+    assert!(screen.contains("|ODO − GT|"), "{screen}");
+    // Cleared before the summary, which is printed as without a terminal.
+    assert!(screen.contains("summary:"), "{screen}");
+    assert!(screen.contains("saved 81 steps to"), "{screen}");
+}
+
+#[test]
+fn a_pipe_gets_no_status_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("run.rrd");
+    let o = common::odolab(&[
+        "run",
+        "--duration",
+        "2",
+        "--speed",
+        "4",
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(common::stderr(&o), "", "nothing but errors on stderr");
+    assert!(!String::from_utf8_lossy(&o.stdout).contains(" s · step "));
+}
