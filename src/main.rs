@@ -10,6 +10,7 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return clap_exit(e),
     };
+    odolab::viz::diagnostics::install();
     let result = match cli.command {
         Command::Run(args) => odolab::run::run(&args),
         Command::Blueprint(args) => {

@@ -48,6 +48,8 @@ pub enum Ending {
     Interrupted,
     /// The simulator failed mid-run; what was acquired is kept.
     Fault,
+    /// The sink failed (a recording that cannot be written): acquisition stops with it.
+    SinkFailed,
 }
 
 /// The result of a run: always a summary of what was acquired, and the fault if any.
@@ -88,6 +90,9 @@ pub fn run(
     let mut acc = SummaryAccumulator::new(config.experiments.predicted_offset());
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
+    // Set by the logger when the sink fails: acquiring more would only be thrown away.
+    let sink_failed = Arc::new(AtomicBool::new(false));
+    let failed = sink_failed.clone();
     let logger = std::thread::Builder::new()
         .name("odolab-logger".into())
         .spawn(move || -> (Box<dyn Sink>, Option<anyhow::Error>) {
@@ -103,6 +108,9 @@ pub fn run(
                     Msg::SegmentBreak => sink.segment_break(),
                 };
                 error = r.err();
+                if error.is_some() {
+                    failed.store(true, Ordering::SeqCst);
+                }
             }
             (sink, error)
         })?;
@@ -115,7 +123,15 @@ pub fn run(
     };
     acc.add(&rec0);
     feed.send(Msg::Record(rec0));
-    let (ending, fault) = acquire(sim, est, first.t, options, &mut acc, &mut feed);
+    let (ending, fault) = acquire(
+        sim,
+        est,
+        first.t,
+        options,
+        &sink_failed,
+        &mut acc,
+        &mut feed,
+    );
     let waits = feed.waits;
     drop(feed);
 
@@ -173,6 +189,7 @@ fn acquire(
     mut est: Estimator,
     mut t0: f64,
     options: &LoopOptions,
+    sink_failed: &AtomicBool,
     acc: &mut SummaryAccumulator,
     feed: &mut Feed,
 ) -> (Ending, Option<anyhow::Error>) {
@@ -183,6 +200,10 @@ fn acquire(
     loop {
         if options.stop.load(Ordering::SeqCst) {
             return (Ending::Interrupted, None);
+        }
+        if sink_failed.load(Ordering::SeqCst) {
+            // The sink's error becomes the outcome's fault.
+            return (Ending::SinkFailed, None);
         }
         let event = match sim.step() {
             Ok(ev) => ev,

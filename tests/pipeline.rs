@@ -100,3 +100,54 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
     assert_eq!(*finished.lock().unwrap(), Some(n - 1));
     assert_eq!(outcome.summary.steps, n - 1);
 }
+
+/// Fails at one step, like a recording whose disk filled up.
+struct FailingSink {
+    fail_at: u64,
+    seen: Arc<Mutex<u64>>,
+}
+
+impl Sink for FailingSink {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        *self.seen.lock().unwrap() = rec.step;
+        if rec.step == self.fail_at {
+            anyhow::bail!("the disk is full");
+        }
+        Ok(())
+    }
+    fn finish(&mut self, _: &RunSummary) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
+    let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+    let seen = Arc::new(Mutex::new(0));
+    let sink = FailingSink {
+        fail_at: 100,
+        seen: seen.clone(),
+    };
+    let options = LoopOptions {
+        duration: Some(3600.0), // 72 000 steps if nothing stopped it
+        pacing: Pacing::Fast,
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    assert_eq!(outcome.ending, Ending::SinkFailed);
+    assert_eq!(
+        format!("{:#}", outcome.fault.expect("the sink's error")),
+        "the disk is full"
+    );
+    assert_eq!(
+        *seen.lock().unwrap(),
+        100,
+        "nothing is recorded after the failure"
+    );
+    // Acquisition stops within what the channel holds, not at the end of the hour.
+    let acquired = outcome.summary.steps;
+    assert!(
+        (100..=100 + pipeline::CHANNEL_DEPTH as u64 + 1).contains(&acquired),
+        "{acquired}"
+    );
+}

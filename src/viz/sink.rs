@@ -28,7 +28,68 @@ struct FileOutput {
     buffer: ColumnBuffer,
     oldest: Option<Instant>,
     steps: u64,
+    /// Steps the file writer has confirmed written.
+    written: u64,
 }
+
+impl FileOutput {
+    /// Writes the buffered steps as column chunks and waits for the file writer to take them:
+    /// a writer that failed (disk full, file gone) is an error here, not silence till the end.
+    fn write_chunk(&mut self) -> anyhow::Result<()> {
+        self.buffer.flush(&self.rec)?;
+        self.oldest = None;
+        self.wait_written().map_err(|cause| {
+            let kept = match self.written {
+                0 => "no complete step".to_owned(),
+                n => format!("at least its first {n} steps"),
+            };
+            anyhow::anyhow!(
+                "cannot write {} ({cause}); it holds {kept}",
+                self.path.display()
+            )
+        })?;
+        self.written = self.steps;
+        Ok(())
+    }
+
+    /// Waits until the file writer has everything sent so far, or says why it never will.
+    /// rerun's own flush can wait forever once its writer thread has died (seen with a reader
+    /// of a FIFO going away), so wait in short slices and watch for the writer's error.
+    fn wait_written(&self) -> Result<(), String> {
+        use rerun::sink::SinkFlushError;
+        let deadline = Instant::now() + WRITE_PATIENCE;
+        let path = self.path.display().to_string();
+        loop {
+            match self.rec.flush_with_timeout(Duration::from_millis(100)) {
+                Ok(()) => return Ok(()),
+                Err(SinkFlushError::Timeout) => {}
+                Err(e) => {
+                    return Err(super::diagnostics::last_error()
+                        .filter(|m| m.contains(&path))
+                        .unwrap_or(e.to_string()));
+                }
+            }
+            if let Some(e) = super::diagnostics::last_error().filter(|e| e.contains(&path)) {
+                return Err(e);
+            }
+            if Instant::now() >= deadline {
+                return Err(format!(
+                    "the file writer took nothing for {} s",
+                    WRITE_PATIENCE.as_secs()
+                ));
+            }
+        }
+    }
+
+    /// A stream whose writer failed may hang when dropped (rerun flushes it without a timeout):
+    /// leak it instead; the process is about to report the failure and exit.
+    fn abandon(self) {
+        std::mem::forget(self.rec);
+    }
+}
+
+/// How long the file writer may take to accept a chunk before the file counts as failed.
+const WRITE_PATIENCE: Duration = Duration::from_secs(30);
 
 /// What a finished file holds.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,20 +136,31 @@ impl RerunSink {
             }
             rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
+        let mut file = outputs.file.map(|(rec, path)| FileOutput {
+            rec,
+            chunk_steps: outputs.file_chunk_steps,
+            path,
+            buffer: ColumnBuffer::new(),
+            oldest: None,
+            steps: 0,
+            written: 0,
+        });
+        if let Some(f) = &mut file
+            && let Err(e) = f.write_chunk()
+        {
+            // A file that cannot take even the layout fails now, before the run starts.
+            if let Some(f) = file.take() {
+                f.abandon();
+            }
+            return Err(e);
+        }
         Ok(Self {
             description,
             extents: scenery.is_none().then_some([None; 5]),
             framer: Framer::new(run.rot_deg),
             rows: RowWriter::default(),
             live: outputs.live,
-            file: outputs.file.map(|(rec, path)| FileOutput {
-                rec,
-                chunk_steps: outputs.file_chunk_steps,
-                path,
-                buffer: ColumnBuffer::new(),
-                oldest: None,
-                steps: 0,
-            }),
+            file,
             _web_server: outputs.web_server,
             saved: Default::default(),
         })
@@ -128,9 +200,14 @@ impl Sink for RerunSink {
             file.buffer.push(&frame);
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
-            if file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
-                file.buffer.flush(&file.rec)?;
-                file.oldest = None;
+            if (file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE)
+                && let Err(e) = file.write_chunk()
+            {
+                // Nothing more can go to this file; the live viewers still get the summary.
+                if let Some(file) = self.file.take() {
+                    file.abandon();
+                }
+                return Err(e);
             }
         }
         Ok(())
@@ -162,12 +239,12 @@ impl Sink for RerunSink {
             let _ = live.flush_with_timeout(Duration::from_secs(5));
         }
         if let Some(mut file) = self.file.take() {
-            file.buffer.flush(&file.rec)?;
             file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
             file.rec.log_static(EXPERIMENT_DOC, &doc)?;
-            file.rec
-                .flush_blocking()
-                .map_err(|e| anyhow::anyhow!("writing {} failed: {e}", file.path.display()))?;
+            if let Err(e) = file.write_chunk() {
+                file.abandon();
+                return Err(e);
+            }
             // Dropping the last handle closes the file and writes its footer.
             drop(file.rec);
             let bytes = std::fs::metadata(&file.path).map(|m| m.len()).unwrap_or(0);
