@@ -28,28 +28,40 @@ struct FileOutput {
     buffer: ColumnBuffer,
     oldest: Option<Instant>,
     steps: u64,
-    /// Steps the file writer has confirmed written.
-    written: u64,
+}
+
+/// Whether writing a chunk waits for the file writer to have it.
+#[derive(Clone, Copy, PartialEq)]
+enum Wait {
+    /// Mid-run: the writer works in parallel; a failure it reported is caught at the next chunk.
+    No,
+    /// At the start and the end: the file must hold everything sent.
+    ForWriter,
 }
 
 impl FileOutput {
-    /// Writes the buffered steps as column chunks and waits for the file writer to take them:
-    /// a writer that failed (disk full, file gone) is an error here, not silence till the end.
-    fn write_chunk(&mut self) -> anyhow::Result<()> {
+    /// Sends the buffered steps as column chunks. A writer that failed (disk full, file gone)
+    /// is an error here, not silence until the end of the run.
+    fn write_chunk(&mut self, wait: Wait) -> anyhow::Result<()> {
         self.buffer.flush(&self.rec)?;
         self.oldest = None;
-        self.wait_written().map_err(|cause| {
-            let kept = match self.written {
-                0 => "no complete step".to_owned(),
-                n => format!("at least its first {n} steps"),
-            };
+        let checked = match wait {
+            Wait::No => self.writer_error().map_or(Ok(()), Err),
+            Wait::ForWriter => self.wait_written(),
+        };
+        checked.map_err(|cause| {
             anyhow::anyhow!(
-                "cannot write {} ({cause}); it holds {kept}",
+                "cannot write {} ({cause}); what was written before stays readable, without \
+                 the file's footer",
                 self.path.display()
             )
-        })?;
-        self.written = self.steps;
-        Ok(())
+        })
+    }
+
+    /// The error rerun's file writer reported for this file, if any.
+    fn writer_error(&self) -> Option<String> {
+        let path = self.path.display().to_string();
+        super::diagnostics::last_error().filter(|e| e.contains(&path))
     }
 
     /// Waits until the file writer has everything sent so far, or says why it never will.
@@ -58,18 +70,13 @@ impl FileOutput {
     fn wait_written(&self) -> Result<(), String> {
         use rerun::sink::SinkFlushError;
         let deadline = Instant::now() + WRITE_PATIENCE;
-        let path = self.path.display().to_string();
         loop {
             match self.rec.flush_with_timeout(Duration::from_millis(100)) {
                 Ok(()) => return Ok(()),
                 Err(SinkFlushError::Timeout) => {}
-                Err(e) => {
-                    return Err(super::diagnostics::last_error()
-                        .filter(|m| m.contains(&path))
-                        .unwrap_or(e.to_string()));
-                }
+                Err(e) => return Err(self.writer_error().unwrap_or(e.to_string())),
             }
-            if let Some(e) = super::diagnostics::last_error().filter(|e| e.contains(&path)) {
+            if let Some(e) = self.writer_error() {
                 return Err(e);
             }
             if Instant::now() >= deadline {
@@ -143,10 +150,9 @@ impl RerunSink {
             buffer: ColumnBuffer::new(),
             oldest: None,
             steps: 0,
-            written: 0,
         });
         if let Some(f) = &mut file
-            && let Err(e) = f.write_chunk()
+            && let Err(e) = f.write_chunk(Wait::ForWriter)
         {
             // A file that cannot take even the layout fails now, before the run starts.
             if let Some(f) = file.take() {
@@ -201,7 +207,7 @@ impl Sink for RerunSink {
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
             if (file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE)
-                && let Err(e) = file.write_chunk()
+                && let Err(e) = file.write_chunk(Wait::No)
             {
                 // Nothing more can go to this file; the live viewers still get the summary.
                 if let Some(file) = self.file.take() {
@@ -241,7 +247,7 @@ impl Sink for RerunSink {
         if let Some(mut file) = self.file.take() {
             file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
             file.rec.log_static(EXPERIMENT_DOC, &doc)?;
-            if let Err(e) = file.write_chunk() {
+            if let Err(e) = file.write_chunk(Wait::ForWriter) {
                 file.abandon();
                 return Err(e);
             }
