@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""The real Rerun viewer (headless, software Vulkan) shows an odolab recording the way a student
+sees it: on the "4 Overlay" tab, all five paths in their colours.
+
+Usage: viewer_check.py RECORDING.rrd LAYOUT.rbl OUT.png
+Starts `rerun --headless` (the viewer binary of rerun-sdk==0.36.3, next to this Python) on the
+recording and the layout, then takes screenshots until the 2D view shows every path colour
+(GT orange, ODO blue, E1 purple, E2 green, E3 red; see src/viz/style.rs), or fails after
+VIEWER_PATIENCE seconds (default 120) with the pixel counts it saw. Needs mesa-vulkan-drivers."""
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+from PIL import Image
+from rerun.experimental import ViewerClient
+
+COLOURS = {
+    "GT": (255, 167, 38),
+    "ODO": (66, 165, 245),
+    "E1": (171, 71, 188),
+    "E2": (102, 187, 106),
+    "E3": (239, 83, 80),
+}
+# A path 1-2 px wide and several metres long covers hundreds of pixels.
+MIN_PIXELS = 150
+TOLERANCE = 30
+
+
+def colour_counts(png):
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    h, w, _ = img.shape
+    # The Overlay view: left two thirds, below the tab bar and above the time panel.
+    view = img[int(0.08 * h):int(0.95 * h), :int(0.66 * w)]
+    return {
+        name: int(np.all(np.abs(view - np.array(rgb)) <= TOLERANCE, axis=-1).sum())
+        for name, rgb in COLOURS.items()
+    }
+
+
+def wait_for_file(path):
+    """The viewer writes the screenshot asynchronously: wait until it stops growing."""
+    last = -1
+    for _ in range(100):
+        size = os.path.getsize(path) if os.path.exists(path) else 0
+        if size > 0 and size == last:
+            return
+        last = size
+        time.sleep(0.2)
+
+
+def main():
+    if len(sys.argv) != 4:
+        sys.exit(__doc__)
+    rrd, layout, out = sys.argv[1:]
+    out = os.path.abspath(out)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rerun_bin = os.path.join(os.path.dirname(sys.executable), "rerun")
+    viewer = subprocess.Popen(
+        [rerun_bin, "--headless", "--bind", "127.0.0.1", "--port", str(port),
+         "--window-size", "1600x1000", "--hide-welcome-screen", rrd, layout],
+        stdout=subprocess.DEVNULL, stderr=open(out + ".log", "w"),
+        env=dict(os.environ, RERUN_ANALYTICS="0"), start_new_session=True)
+    deadline = time.monotonic() + float(os.environ.get("VIEWER_PATIENCE", "120"))
+    counts = None
+    try:
+        time.sleep(8)
+        while time.monotonic() < deadline:
+            if os.path.exists(out):
+                os.remove(out)
+            try:
+                ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy").save_screenshot(out)
+                wait_for_file(out)
+                counts = colour_counts(out)
+            except Exception as e:  # the viewer may still be starting
+                counts = f"no screenshot yet ({e})"
+            if isinstance(counts, dict) and all(n >= MIN_PIXELS for n in counts.values()):
+                print(f"viewer_check: every path is drawn, pixels per colour: {counts}")
+                return
+            time.sleep(3)
+    finally:
+        os.killpg(viewer.pid, 15)
+        viewer.wait(10)
+    sys.exit(f"viewer_check: FAIL: not every path is visible in {out}: {counts} "
+             f"(need {MIN_PIXELS} pixels of each colour; viewer log: {out}.log)")
+
+
+if __name__ == "__main__":
+    main()
