@@ -270,6 +270,26 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         assert_eq!(v.1, class, "{name}");
         assert_eq!(v.3, contents, "{name}");
     }
+    // The E3 − E2 plot is framed around (R − I)·t = (−5, −1) with a margin of
+    // max(0.15 · 4, 0.5) = 0.6 m, so its flat lines are not drawn on the plot's edges.
+    let offset_view = find("E3 − E2 at every point");
+    let axis: Vec<rerun::components::Range1D> = entities[&format!("{}/ScalarAxis", offset_view.0)]
+        .iter()
+        .flat_map(|c| {
+            c.iter_component::<rerun::components::Range1D>(
+                rerun::external::re_sdk_types::blueprint::archetypes::ScalarAxis::descriptor_range(
+                )
+                .component,
+            )
+            .flat_map(|r| r.to_vec())
+        })
+        .collect();
+    assert_eq!(axis.len(), 1);
+    let [lo, hi] = axis[0].0.0;
+    assert!(
+        (lo + 5.6).abs() < 1e-12 && (hi + 0.4).abs() < 1e-12,
+        "{lo} … {hi}"
+    );
     // Every 2D view shows the whole history up to the cursor on both timelines, and its pose
     // markers only the latest pose.
     let two_d: Vec<_> = views.iter().filter(|v| v.1 == "2D").collect();
@@ -355,7 +375,7 @@ fn the_committed_rbl_is_what_the_code_generates() {
     let committed = rrd::read(
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("blueprints/four_windows.rbl"),
     );
-    let (msgs, activation) = odolab::viz::blueprint::messages(0, None).unwrap();
+    let (msgs, activation) = odolab::viz::blueprint::messages(0, Default::default()).unwrap();
     let generated = rrd::from_messages(msgs);
     let (old, new) = (
         rrd::canonical(&committed.blueprint),

@@ -17,8 +17,8 @@ use rerun::blueprint::components::{
 };
 use rerun::external::re_log_types::{BlueprintActivationCommand, EntityPath, LogMsg};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, TimeAxis, TimePanelBlueprint, ViewBlueprint,
-    ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
+    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimeAxis, TimePanelBlueprint,
+    ViewBlueprint, ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::components::{Name, Visible};
 use rerun::external::re_sdk_types::datatypes::{
@@ -40,6 +40,24 @@ const POSE_WINDOW_NS: i64 = 50_000_000 - 1;
 /// A fixed, valid (version 4 layout) uuid per container and view.
 const fn id(n: u128) -> Uuid {
     Uuid::from_u128(0x0d01_ab00_0000_4000_8000_0000_0000_0000 | n)
+}
+
+/// What the layout can know of a run in advance, to frame its views; the default frames nothing
+/// (the committed `.rbl`, which serves every run).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Framing<'a> {
+    /// Where each track can go (Track::ALL order, see [`super::scenery`]): the 2D views' bounds.
+    pub tracks: Option<&'a [Rect; 5]>,
+    /// The predicted E3 − E2 = (R − I)·t: the range of its plot, so its two flat lines sit
+    /// inside the plot instead of on its top and bottom edges.
+    pub offset: Option<glam::DVec2>,
+}
+
+/// The plotted range for the E3 − E2 series (x and y of `offset`), with a margin.
+fn offset_axis(offset: glam::DVec2) -> [f64; 2] {
+    let (lo, hi) = (offset.x.min(offset.y), offset.x.max(offset.y));
+    let pad = (0.15 * (hi - lo)).max(0.5);
+    [lo - pad, hi + pad]
 }
 
 /// What a view shows and how.
@@ -300,7 +318,7 @@ fn visual_bounds(tracks: &[Track], bounds: &[Rect; 5]) -> Option<VisualBounds2D>
     ))
 }
 
-fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> anyhow::Result<()> {
+fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow::Result<()> {
     match node {
         Node::Container {
             kind,
@@ -311,7 +329,7 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
             ..
         } => {
             for child in children {
-                log_node(rec, child, bounds)?;
+                log_node(rec, child, framing)?;
             }
             let mut arch = ContainerBlueprint::new(*kind)
                 .with_display_name(Name((*name).into()))
@@ -368,10 +386,18 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
                             end: TimeRangeBoundary::Infinite,
                         }),
                     )?;
+                    if let Some(offset) = framing.offset
+                        && v.contents == include(&[paths::OFFSET])
+                    {
+                        rec.log(
+                            format!("{base}/ScalarAxis"),
+                            &ScalarAxis::new().with_range(offset_axis(offset)),
+                        )?;
+                    }
                 }
                 "2D" => {
                     rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
-                    if let Some(vb) = bounds.and_then(|b| visual_bounds(&v.tracks, b)) {
+                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(&v.tracks, b)) {
                         rec.log(format!("{base}/VisualBounds2D"), &vb)?;
                     }
                     // The markers of the current step override the view's range with "latest
@@ -397,11 +423,11 @@ fn log_node(rec: &RecordingStream, node: &Node, bounds: Option<&[Rect; 5]>) -> a
 
 /// The blueprint as messages of a blueprint store, and the command that activates it (as the
 /// active and the default layout). Opens on tab `active_tab` (0-based; 0 everywhere but in
-/// screenshots of the other tabs). With `bounds` (per track, see [`super::scenery`]) the 2D views
-/// frame the whole arena from the start; without, the viewer frames them itself.
+/// screenshots of the other tabs). With track bounds in `framing` the 2D views frame the whole
+/// arena from the start; without, the viewer frames them itself.
 pub fn messages(
     active_tab: usize,
-    bounds: Option<&[Rect; 5]>,
+    framing: Framing<'_>,
 ) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
     let (rec, storage) = RecordingStreamBuilder::new(APP_ID)
         .recording_id(BLUEPRINT_ID)
@@ -413,7 +439,7 @@ pub fn messages(
     rec.set_log_tick_enabled(false);
     rec.set_time_sequence("blueprint", 0);
     let root = four_windows(active_tab);
-    log_node(&rec, &root, bounds)?;
+    log_node(&rec, &root, framing)?;
     // Room for the plots: the side panels start collapsed (one click opens them).
     for panel in ["blueprint_panel", "selection_panel"] {
         rec.log(
@@ -455,8 +481,8 @@ pub fn messages(
 }
 
 /// Sends the blueprint into a recording stream (before any data, so a saved file opens with it).
-pub fn send(rec: &RecordingStream, bounds: Option<&[Rect; 5]>) -> anyhow::Result<()> {
-    let (msgs, activation) = messages(0, bounds)?;
+pub fn send(rec: &RecordingStream, framing: Framing<'_>) -> anyhow::Result<()> {
+    let (msgs, activation) = messages(0, framing)?;
     rec.send_blueprint(msgs, activation);
     Ok(())
 }
@@ -464,7 +490,7 @@ pub fn send(rec: &RecordingStream, bounds: Option<&[Rect; 5]>) -> anyhow::Result
 /// Writes the blueprint as an `.rbl` file that `rerun recording.rrd layout.rbl` applies: the
 /// blueprint messages followed by the activation command.
 pub fn write_rbl(path: &std::path::Path, active_tab: usize) -> anyhow::Result<()> {
-    let (msgs, activation) = messages(active_tab, None)?;
+    let (msgs, activation) = messages(active_tab, Framing::default())?;
     let sink = rerun::sink::FileSink::new(path)
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     for msg in msgs {

@@ -114,6 +114,8 @@ pub struct RerunSink {
     /// Where each track went (Track::ALL order), to frame the 2D views at the end of a run
     /// whose arena was not known up front (CoppeliaSim).
     extents: Option<[Option<Rect>; 5]>,
+    /// The predicted E3 − E2, which frames its plot.
+    offset: glam::DVec2,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
@@ -130,13 +132,20 @@ impl RerunSink {
         scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
         let description = describe(run);
+        let offset = run.estimator.experiments.predicted_offset();
         let doc = TextDocument::from_markdown(description.clone());
         let streams = outputs
             .live
             .iter()
             .chain(outputs.file.as_ref().map(|(rec, _)| rec));
         for rec in streams {
-            blueprint::send(rec, scenery.map(|s| &s.bounds))?;
+            blueprint::send(
+                rec,
+                blueprint::Framing {
+                    tracks: scenery.map(|s| &s.bounds),
+                    offset: Some(offset),
+                },
+            )?;
             style::log_styling(rec)?;
             if let Some(scenery) = scenery {
                 style::log_arena(rec, &scenery.outlines)?;
@@ -162,6 +171,7 @@ impl RerunSink {
         }
         Ok(Self {
             description,
+            offset,
             extents: scenery.is_none().then_some([None; 5]),
             framer: Framer::new(run.rot_deg),
             rows: RowWriter::default(),
@@ -231,7 +241,13 @@ impl Sink for RerunSink {
             && let Some(bounds) = framing(&extents)
         {
             for rec in self.live.iter().chain(self.file.as_ref().map(|f| &f.rec)) {
-                blueprint::send(rec, Some(&bounds))?;
+                blueprint::send(
+                    rec,
+                    blueprint::Framing {
+                        tracks: Some(&bounds),
+                        offset: Some(self.offset),
+                    },
+                )?;
             }
         }
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
