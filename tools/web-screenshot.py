@@ -4,7 +4,8 @@
 Needs Debian's chromium (apt-get install -y chromium) and websocket-client in the Python that
 runs this. Drives Chromium over the DevTools protocol: a one-shot --screenshot does not wait for
 the viewer's wasm to load. WebGL2 on SwiftShader renders correctly (WebGPU on SwiftShader does not).
-Usage: web-screenshot.py URL OUT.png      (env WAIT: seconds before the shot, default 25)
+Usage: web-screenshot.py URL OUT.png      (env WAIT: seconds before the shot, default 25;
+       CLICK=x,y: click there first, e.g. on a tab, then shoot 3 s later)
 Example: odolab run --web --speed 2 &  then
          web-screenshot.py 'http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9877/proxy' shot.png"""
 import base64, json, os, socket, subprocess, sys, tempfile, time, urllib.request
@@ -49,6 +50,11 @@ try:
     call("Emulation.setDeviceMetricsOverride", width=1600, height=1000, deviceScaleFactor=1, mobile=False)
     call("Page.navigate", url=url)
     time.sleep(float(os.environ.get("WAIT", "25")))
+    if os.environ.get("CLICK"):
+        x, y = (float(v) for v in os.environ["CLICK"].split(","))
+        for kind in ("mousePressed", "mouseReleased"):
+            call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
+        time.sleep(3)
     shot = call("Page.captureScreenshot", format="png")["result"]["data"]
     with open(out, "wb") as f:
         f.write(base64.b64decode(shot))

@@ -65,7 +65,7 @@ pub fn describe(run: &RunDescription) -> String {
          so every point of the path is shifted by the same vector. Here R·t = ({rtx:.4}, {rty:.4}) \
          and **(R − I)·t = ({ox:.4}, {oy:.4}) m**, zero only if t = 0 or R = I. \
          The window *3 Experiments* plots the measured E3 − E2 at every step: two flat lines; \
-         in *4 Overlay* the white arrow from the current E2 pose to the current E3 pose is that \
+         in *4 Overlay* the teal arrow from the current E2 pose to the current E3 pose is that \
          vector, the same length and direction all run long.\n",
         source = run.source,
         r = g.wheel_radius,

@@ -4,17 +4,18 @@
 use super::paths::{Series, Track};
 use crate::estimator::StepRecord;
 
-/// RGB colours chosen to stay distinct on the viewer's dark background (and for the common
-/// colour-vision deficiencies: blue/orange carry the main ODO/GT contrast).
+/// RGB colours chosen to stay distinct and readable on the native viewer's dark background and on
+/// the light one a browser in light mode gives the web viewer (and for the common colour-vision
+/// deficiencies: blue/orange carry the main ODO/GT contrast).
 pub const GT_COLOR: [u8; 3] = [255, 167, 38]; // orange: the truth
 pub const ODO_COLOR: [u8; 3] = [66, 165, 245]; // blue: what odometry believes
 pub const E1_COLOR: [u8; 3] = [171, 71, 188]; // purple
 pub const E2_COLOR: [u8; 3] = [102, 187, 106]; // green
 pub const E3_COLOR: [u8; 3] = [239, 83, 80]; // red
-pub const ERROR_COLOR: [u8; 3] = [255, 238, 88]; // yellow: odo − gt
+pub const ERROR_COLOR: [u8; 3] = [216, 27, 96]; // magenta: odo − gt (yellow vanished on white)
 pub const WHEEL_LEFT_COLOR: [u8; 3] = [38, 198, 218]; // cyan
-pub const WHEEL_RIGHT_COLOR: [u8; 3] = [236, 64, 122]; // pink
-pub const OFFSET_ARROW_COLOR: [u8; 3] = [236, 239, 241]; // near white: neither E2 nor E3
+pub const WHEEL_RIGHT_COLOR: [u8; 3] = [175, 180, 43]; // olive
+pub const OFFSET_ARROW_COLOR: [u8; 3] = [0, 150, 136]; // teal: neither E2 nor E3, seen on both themes
 
 /// Line width of the time series, UI points.
 pub const SERIES_WIDTH: f32 = 2.0;
