@@ -304,3 +304,41 @@ fn the_config_file_takes_the_new_keys() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(summary_json(&json)["steps"], 20);
 }
+
+#[test]
+fn a_step_held_by_another_stepping_client_is_reported_and_continues_when_it_steps() {
+    // CoppeliaSim (and the twin) advance only when every stepping client has called `step`:
+    // a second client that enabled stepping and does not step holds odolab's step.
+    let server = ServeSim::start(&["--scene", "circle"]);
+    let mut other = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
+    other.set_stepping(true).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args([
+            "run",
+            "--sim",
+            "coppelia",
+            "--sim-url",
+            &server.endpoint,
+            "--duration",
+            "1",
+            "--save",
+        ])
+        .arg(dir.path().join("held.rrd"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(3500));
+    // Now the other client lets go: odolab's run goes on to its end.
+    other.set_stepping(false).unwrap();
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("`sim.step` has waited 2 s for the simulation to advance"),
+        "{err}"
+    );
+    assert_eq!(err.matches("has waited").count(), 1, "told once: {err}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("steps                            20"));
+}

@@ -122,6 +122,9 @@ pub struct Client {
 const WAITS_BEFORE_BACKOFF: u64 = 4;
 const WAIT_BACKOFF: Duration = Duration::from_millis(2);
 
+/// A call kept waiting this long (wait rounds, not silence) is worth telling the user about.
+const LONG_WAIT: Duration = Duration::from_secs(2);
+
 /// How long the goodbye (`_*end*_`) may take: the run's data is already safe by then.
 const END_TIMEOUT: Duration = Duration::from_millis(300);
 
@@ -264,6 +267,8 @@ impl Client {
             result: Option<Result<Vec<Value>, CallError>>,
         }
         let timeout = self.options.timeout;
+        let started = Instant::now();
+        let mut told_long_wait = false;
         let mut pending = Vec::with_capacity(calls.len());
         for (i, call) in calls.iter().enumerate() {
             let bytes = self.encode(&call.func, &call.args);
@@ -317,7 +322,18 @@ impl Client {
                         }));
                         None
                     }
-                    Ok(Reply::Wait) => Some(self.encode(EXECUTED, &[])),
+                    Ok(Reply::Wait) => {
+                        if !told_long_wait && started.elapsed() >= LONG_WAIT {
+                            told_long_wait = true;
+                            crate::progress::say(&format!(
+                                "odolab: `{func}` has waited {} s for the simulation to advance \
+                                 (paused in CoppeliaSim, or another stepping client is not \
+                                 stepping); still waiting — Ctrl-C ends the run",
+                                LONG_WAIT.as_secs()
+                            ));
+                        }
+                        Some(self.encode(EXECUTED, &[]))
+                    }
                     Ok(Reply::Repeat) => Some(pending[i].last.clone()),
                     // odolab registers no callbacks: answer with no results, as the official
                     // client does for a callback it does not know.
