@@ -81,7 +81,7 @@ impl FileOutput {
             }
             if Instant::now() >= deadline {
                 return Err(format!(
-                    "the file writer took nothing for {} s",
+                    "the file writer did not finish within {} s",
                     WRITE_PATIENCE.as_secs()
                 ));
             }
