@@ -30,10 +30,8 @@ impl<S: Subscriber> Layer<S> for Forward {
     }
 
     fn on_event(&self, event: &Event<'_>, _: Context<'_, S>) {
+        // Only warnings and errors get here (`enabled` above).
         let level = *event.metadata().level();
-        if level > Level::WARN {
-            return;
-        }
         let mut text = Text::default();
         event.record(&mut text);
         let word = if level == Level::ERROR {

@@ -31,7 +31,7 @@ struct FileOutput {
 }
 
 /// Whether writing a chunk waits for the file writer to have it.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Wait {
     /// Mid-run: the writer works in parallel; a failure it reported is caught at the next chunk.
     No,
@@ -93,6 +93,19 @@ impl FileOutput {
     fn abandon(self) {
         std::mem::forget(self.rec);
     }
+}
+
+/// Writes the file's buffered steps (if there is a file); a file that failed is taken out of
+/// `slot` and abandoned, so nothing else tries to write or drop it.
+fn write_chunk_or_abandon(slot: &mut Option<FileOutput>, wait: Wait) -> anyhow::Result<()> {
+    let Some(file) = slot else {
+        return Ok(());
+    };
+    file.write_chunk(wait).inspect_err(|_| {
+        if let Some(failed) = slot.take() {
+            failed.abandon();
+        }
+    })
 }
 
 /// How long the file writer may take to accept a chunk before the file counts as failed.
@@ -160,15 +173,8 @@ impl RerunSink {
             oldest: None,
             steps: 0,
         });
-        if let Some(f) = &mut file
-            && let Err(e) = f.write_chunk(Wait::ForWriter)
-        {
-            // A file that cannot take even the layout fails now, before the run starts.
-            if let Some(f) = file.take() {
-                f.abandon();
-            }
-            return Err(e);
-        }
+        // A file that cannot take even the layout fails now, before the run starts.
+        write_chunk_or_abandon(&mut file, Wait::ForWriter)?;
         Ok(Self {
             description,
             offset,
@@ -216,14 +222,10 @@ impl Sink for RerunSink {
             file.buffer.push(&frame);
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
-            if (file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE)
-                && let Err(e) = file.write_chunk(Wait::No)
-            {
-                // Nothing more can go to this file; the live viewers still get the summary.
-                if let Some(file) = self.file.take() {
-                    file.abandon();
-                }
-                return Err(e);
+            if file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
+                // After a failure nothing more goes to this file; the live viewers still get
+                // the summary.
+                write_chunk_or_abandon(&mut self.file, Wait::No)?;
             }
         }
         Ok(())
@@ -260,13 +262,12 @@ impl Sink for RerunSink {
             // A viewer that went away must not hold the run: bounded wait.
             let _ = live.flush_with_timeout(Duration::from_secs(5));
         }
-        if let Some(mut file) = self.file.take() {
+        if let Some(file) = &self.file {
             file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
             file.rec.log_static(EXPERIMENT_DOC, &doc)?;
-            if let Err(e) = file.write_chunk(Wait::ForWriter) {
-                file.abandon();
-                return Err(e);
-            }
+        }
+        write_chunk_or_abandon(&mut self.file, Wait::ForWriter)?;
+        if let Some(file) = self.file.take() {
             // Dropping the last handle closes the file and writes its footer.
             drop(file.rec);
             let bytes = std::fs::metadata(&file.path).map(|m| m.len()).unwrap_or(0);
