@@ -174,16 +174,13 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         }
     }
     let tabs = tabs.expect("a Tabs container");
-    let children: Vec<String> = entities[&tabs]
-        .iter()
-        .flat_map(|ch| {
-            ch.iter_component::<rerun::blueprint::components::IncludedContent>(
-                ContainerBlueprint::descriptor_contents().component,
-            )
-            .flat_map(|v| v.to_vec())
-        })
-        .map(|ic| ic.0.to_string())
-        .collect();
+    let children: Vec<String> = rrd::values::<rerun::blueprint::components::IncludedContent>(
+        &entities[&tabs],
+        ContainerBlueprint::descriptor_contents().component,
+    )
+    .iter()
+    .map(|ic| ic.0.to_string())
+    .collect();
     let names: Vec<String> = children
         .iter()
         .map(|child| {
@@ -205,16 +202,13 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
                 .next()
             {
                 let name = one(path, ViewBlueprint::descriptor_display_name().component).unwrap();
-                let contents: Vec<String> = entities[&format!("{path}/ViewContents")]
-                    .iter()
-                    .flat_map(|c| {
-                        c.iter_component::<QueryExpression>(
-                            ViewContents::descriptor_query().component,
-                        )
-                        .flat_map(|v| v.to_vec())
-                    })
-                    .map(|q| q.0.to_string())
-                    .collect();
+                let contents: Vec<String> = rrd::values::<QueryExpression>(
+                    &entities[&format!("{path}/ViewContents")],
+                    ViewContents::descriptor_query().component,
+                )
+                .iter()
+                .map(|q| q.0.to_string())
+                .collect();
                 views.push((path.clone(), class[0].0.to_string(), name, contents));
             }
         }
@@ -273,17 +267,11 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
     // The E3 − E2 plot is framed around (R − I)·t = (−5, −1) with a margin of
     // max(0.15 · 4, 0.5) = 0.6 m, so its flat lines are not drawn on the plot's edges.
     let offset_view = find("E3 − E2 at every point");
-    let axis: Vec<rerun::components::Range1D> = entities[&format!("{}/ScalarAxis", offset_view.0)]
-        .iter()
-        .flat_map(|c| {
-            c.iter_component::<rerun::components::Range1D>(
-                rerun::external::re_sdk_types::blueprint::archetypes::ScalarAxis::descriptor_range(
-                )
-                .component,
-            )
-            .flat_map(|r| r.to_vec())
-        })
-        .collect();
+    let axis: Vec<rerun::components::Range1D> = rrd::values(
+        &entities[&format!("{}/ScalarAxis", offset_view.0)],
+        rerun::external::re_sdk_types::blueprint::archetypes::ScalarAxis::descriptor_range()
+            .component,
+    );
     assert_eq!(axis.len(), 1);
     let [lo, hi] = axis[0].0.0;
     assert!(
@@ -295,15 +283,10 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
     let two_d: Vec<_> = views.iter().filter(|v| v.1 == "2D").collect();
     assert_eq!(two_d.len(), 5);
     for v in two_d {
-        let ranges: Vec<VisibleTimeRange> = entities[&format!("{}/VisibleTimeRanges", v.0)]
-            .iter()
-            .flat_map(|c| {
-                c.iter_component::<VisibleTimeRange>(
-                    VisibleTimeRanges::descriptor_ranges().component,
-                )
-                .flat_map(|r| r.to_vec())
-            })
-            .collect();
+        let ranges: Vec<VisibleTimeRange> = rrd::values(
+            &entities[&format!("{}/VisibleTimeRanges", v.0)],
+            VisibleTimeRanges::descriptor_ranges().component,
+        );
         let timelines: Vec<String> = ranges.iter().map(|r| r.0.timeline.to_string()).collect();
         assert_eq!(timelines, ["sim_time", "step"], "{}", v.2);
         for r in &ranges {
@@ -320,10 +303,11 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
                 v.2
             );
         }
-        let overridden: Vec<&str> = entities
+        let mut overridden: Vec<String> = entities
             .keys()
             .filter_map(|p| p.strip_prefix(&format!("{}/ViewContents/overrides/", v.0)))
             .filter_map(|p| p.strip_suffix("/visualizers"))
+            .map(str::to_owned)
             .collect();
         // Every content but the arena marks the current step: a track's pose, or the E2 → E3
         // arrow; each of those shows only the latest step.
@@ -338,7 +322,6 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
                 }
             })
             .collect();
-        let mut overridden: Vec<String> = overridden.iter().map(|p| p.to_string()).collect();
         markers.sort();
         overridden.sort();
         assert_eq!(
@@ -347,16 +330,10 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             v.2
         );
         for marker in &markers {
-            let ranges: Vec<VisibleTimeRange> = entities
-                [&format!("{}/ViewContents/overrides/{marker}/visualizers", v.0)]
-                .iter()
-                .flat_map(|c| {
-                    c.iter_component::<VisibleTimeRange>(
-                        VisibleTimeRanges::descriptor_ranges().component,
-                    )
-                    .flat_map(|r| r.to_vec())
-                })
-                .collect();
+            let ranges: Vec<VisibleTimeRange> = rrd::values(
+                &entities[&format!("{}/ViewContents/overrides/{marker}/visualizers", v.0)],
+                VisibleTimeRanges::descriptor_ranges().component,
+            );
             let step = ranges
                 .iter()
                 .find(|r| r.0.timeline.as_str() == "step")

@@ -90,6 +90,18 @@ pub fn static_value<C: Component + Clone>(
         .next_back()
 }
 
+/// Every value of one component in some chunks (one entity's, from [`blueprint_entities`]).
+pub fn values<C: Component + Clone>(chunks: &[&Chunk], component: ComponentIdentifier) -> Vec<C> {
+    chunks
+        .iter()
+        .flat_map(|c| {
+            c.iter_component::<C>(component)
+                .flat_map(|v| v.to_vec())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
 /// The blueprint rows of one entity path prefix: path → chunks.
 pub fn blueprint_entities(chunks: &[Chunk]) -> BTreeMap<String, Vec<&Chunk>> {
     let mut m: BTreeMap<String, Vec<&Chunk>> = BTreeMap::new();
