@@ -4,25 +4,34 @@
 mod common;
 
 use common::{ServeSim, assert_bad_input, dead_endpoint, odolab, stderr};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// `odolab run --sim coppelia` against `endpoint` for `duration` s, saving to `rrd`, as a
+/// child process with stdout and stderr piped; `extra` flags are added.
+fn spawn_coppelia(endpoint: &str, duration: &str, rrd: &std::path::Path, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--sim", "coppelia", "--sim-url", endpoint])
+        .args(["--duration", duration, "--save"])
+        .arg(rrd)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
 
 /// `odolab run --sim coppelia` against `endpoint` for `duration` s, writing the summary JSON
 /// (and the recording next to it).
 fn run_coppelia(endpoint: &str, duration: &str, summary: &std::path::Path) -> std::process::Output {
-    odolab(&[
-        "run",
-        "--sim",
-        "coppelia",
-        "--sim-url",
+    spawn_coppelia(
         endpoint,
-        "--duration",
         duration,
-        "--summary",
-        summary.to_str().unwrap(),
-        "--save",
-        summary.with_extension("rrd").to_str().unwrap(),
-    ])
+        &summary.with_extension("rrd"),
+        &["--summary", summary.to_str().unwrap()],
+    )
+    .wait_with_output()
+    .unwrap()
 }
 
 fn summary_json(path: &std::path::Path) -> serde_json::Value {
@@ -118,16 +127,12 @@ fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acqu
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("k.json");
     let rrd = dir.path().join("k.rrd");
-    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args(["run", "--sim", "coppelia", "--sim-url", &server.endpoint])
-        .args(["--sim-timeout", "1", "--duration", "60", "--summary"])
-        .arg(&json)
-        .arg("--save")
-        .arg(&rrd)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_coppelia(
+        &server.endpoint,
+        "60",
+        &rrd,
+        &["--sim-timeout", "1", "--summary", json.to_str().unwrap()],
+    );
     std::thread::sleep(Duration::from_millis(1500));
     server.kill();
     let killed = Instant::now();
@@ -165,22 +170,7 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     let server = ServeSim::start(&["--scene", "circle", "--realtime"]);
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("paused.rrd");
-    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args([
-            "run",
-            "--sim",
-            "coppelia",
-            "--sim-url",
-            &server.endpoint,
-            "--duration",
-            "60",
-            "--save",
-            rrd.to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_coppelia(&server.endpoint, "60", &rrd, &[]);
     std::thread::sleep(Duration::from_millis(700));
     let mut control = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     control.pause_simulation().unwrap();
@@ -313,22 +303,7 @@ fn a_step_held_by_another_stepping_client_is_reported_and_continues_when_it_step
     let mut other = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     other.set_stepping(true).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let run = Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args([
-            "run",
-            "--sim",
-            "coppelia",
-            "--sim-url",
-            &server.endpoint,
-            "--duration",
-            "1",
-            "--save",
-        ])
-        .arg(dir.path().join("held.rrd"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_coppelia(&server.endpoint, "1", &dir.path().join("held.rrd"), &[]);
     std::thread::sleep(Duration::from_millis(3500));
     // Now the other client lets go: odolab's run goes on to its end.
     other.set_stepping(false).unwrap();
