@@ -8,14 +8,14 @@ recording and the layout, then takes screenshots until the 2D view shows every p
 (GT orange, ODO blue, E1 purple, E2 green, E3 red; see src/viz/style.rs), or fails after
 VIEWER_PATIENCE seconds (default 120) with the pixel counts it saw. Needs mesa-vulkan-drivers."""
 import os
-import socket
-import subprocess
 import sys
 import time
 
 import numpy as np
 from PIL import Image
-from rerun.experimental import ViewerClient
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "tools"))
+import headless_viewer  # noqa: E402  (the viewer start and screenshot the docs use too)
 
 COLOURS = {
     "GT": (255, 167, 38),
@@ -40,41 +40,19 @@ def colour_counts(png):
     }
 
 
-def wait_for_file(path):
-    """The viewer writes the screenshot asynchronously: wait until it stops growing."""
-    last = -1
-    for _ in range(100):
-        size = os.path.getsize(path) if os.path.exists(path) else 0
-        if size > 0 and size == last:
-            return
-        last = size
-        time.sleep(0.2)
-
-
 def main():
     if len(sys.argv) != 4:
         sys.exit(__doc__)
     rrd, layout, out = sys.argv[1:]
     out = os.path.abspath(out)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    rerun_bin = os.path.join(os.path.dirname(sys.executable), "rerun")
-    viewer = subprocess.Popen(
-        [rerun_bin, "--headless", "--bind", "127.0.0.1", "--port", str(port),
-         "--window-size", "1600x1000", "--hide-welcome-screen", rrd, layout],
-        stdout=subprocess.DEVNULL, stderr=open(out + ".log", "w"),
-        env=dict(os.environ, RERUN_ANALYTICS="0"), start_new_session=True)
+    viewer, url = headless_viewer.start([rrd, layout], out + ".log")
     deadline = time.monotonic() + float(os.environ.get("VIEWER_PATIENCE", "120"))
     counts = None
     try:
         time.sleep(8)
         while time.monotonic() < deadline:
-            if os.path.exists(out):
-                os.remove(out)
             try:
-                ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy").save_screenshot(out)
-                wait_for_file(out)
+                headless_viewer.screenshot(url, out)
                 counts = colour_counts(out)
             except Exception as e:  # the viewer may still be starting
                 counts = f"no screenshot yet ({e})"
@@ -83,8 +61,7 @@ def main():
                 return
             time.sleep(3)
     finally:
-        os.killpg(viewer.pid, 15)
-        viewer.wait(10)
+        headless_viewer.stop(viewer)
     sys.exit(f"viewer_check: FAIL: not every path is visible in {out}: {counts} "
              f"(need {MIN_PIXELS} pixels of each colour; viewer log: {out}.log)")
 
