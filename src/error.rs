@@ -10,6 +10,9 @@ pub enum Failure {
     /// The simulator cannot be reached or spoke something we do not understand.
     #[error("{0}")]
     Simulator(String),
+    /// Ctrl-C (or SIGTERM) ended a wait before the run began: nothing was acquired.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl Failure {
@@ -17,6 +20,7 @@ impl Failure {
         match self {
             Failure::BadInput(_) => 2,
             Failure::Simulator(_) => 3,
+            Failure::Interrupted(_) => EXIT_INTERRUPTED,
         }
     }
 }

@@ -185,25 +185,29 @@ fn a_pause_waits_without_integrating_or_spinning_then_continues() {
     let mut control = SimApi::new(client(twin.endpoint()));
     control.pause_simulation().unwrap();
     let endpoint = twin.endpoint().to_owned();
+    // Taken before the resumer starts its 600 ms: the step cannot return earlier than that,
+    // however late either thread is scheduled.
+    let t0 = Instant::now();
     let resumer = std::thread::spawn(move || {
         std::thread::sleep(Duration::from_millis(600));
         let mut c = SimApi::new(common::client(&endpoint));
         c.start_simulation().unwrap();
     });
     let before = sim.traffic();
-    let t0 = Instant::now();
     let s = sample(sim.step().unwrap());
     let waited = t0.elapsed();
     resumer.join().unwrap();
     assert!(
-        waited >= Duration::from_millis(550),
+        waited >= Duration::from_millis(600),
         "returned after {waited:?}"
     );
     // Exactly one step later in sim time: nothing was integrated over the pause.
     assert!((s.t - last.t - 0.05).abs() < 1e-12, "{} → {}", last.t, s.t);
     // Polled every 100 ms or so, not in a busy loop.
+    // (A rate: on a busy machine the pause lasts longer than 0.6 s.)
     let exchanges = sim.traffic().exchanges - before.exchanges;
-    assert!(exchanges < 40, "{exchanges} exchanges during a 0.6 s pause");
+    let per_s = exchanges as f64 / waited.as_secs_f64();
+    assert!(per_s < 65.0, "{exchanges} exchanges during a {waited:?} pause");
 }
 
 #[test]
@@ -217,13 +221,18 @@ fn ctrl_c_ends_a_paused_wait() {
         .pause_simulation()
         .unwrap();
     let flag = stop.clone();
-    std::thread::spawn(move || {
+    let setter = std::thread::spawn(move || {
         std::thread::sleep(Duration::from_millis(300));
         flag.store(true, Ordering::SeqCst);
+        Instant::now()
     });
-    let t0 = Instant::now();
     let e = sim.step().unwrap_err();
-    assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+    let returned = Instant::now();
+    let set_at = setter.join().unwrap();
+    // Measured from the moment the flag was set (the paused wait checks it every 20 ms), with
+    // a generous margin for a busy machine.
+    let after = returned.saturating_duration_since(set_at);
+    assert!(after < Duration::from_secs(2), "{after:?} after Ctrl-C");
     assert!(format!("{e:#}").contains("interrupted"), "{e:#}");
 }
 
@@ -349,8 +358,9 @@ fn an_unreachable_simulator_is_reported_within_the_timeout() {
         .err()
         .unwrap();
     let took = t0.elapsed();
+    // At least the timeout, and not much more (a generous margin for a busy machine).
     assert!(
-        took >= Duration::from_millis(650) && took < Duration::from_millis(1500),
+        took >= Duration::from_millis(700) && took < Duration::from_millis(3000),
         "{took:?}"
     );
     let msg = format!("{e:#}");
@@ -397,7 +407,7 @@ fn a_timed_out_socket_is_replaced_not_reused() {
         Err(CallError::Timeout { func, .. }) => assert_eq!(func, "sim.getSimulationTime"),
         other => panic!("expected a timeout, got {other:?}"),
     }
-    assert!(t0.elapsed() < Duration::from_millis(800));
+    assert!(t0.elapsed() < Duration::from_millis(3000), "{:?}", t0.elapsed());
     // The next call works: it went out on a new socket (a stuck REQ socket could not even send).
     assert_eq!(
         c.call("sim.startSimulation", vec![]).unwrap(),

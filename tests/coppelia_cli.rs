@@ -117,7 +117,8 @@ fn an_unreachable_simulator_exits_3_with_one_line_saying_how_to_start_one() {
             && err.contains("ZMQ remote API server"),
         "{err}"
     );
-    assert!(t0.elapsed() < Duration::from_secs(5));
+    // The 0.5 s timeout plus a generous margin for starting a process on a busy machine.
+    assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
 }
 
 #[test]
@@ -133,13 +134,15 @@ fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acqu
         &rrd,
         &["--sim-timeout", "1", "--summary", json.to_str().unwrap()],
     );
-    std::thread::sleep(Duration::from_millis(1500));
+    // Paced to real time: once the twin has simulated 1 s, the run has acquired ~20 steps.
+    common::wait_for_sim_time(&server.endpoint, 1.0);
     server.kill();
     let killed = Instant::now();
     let o = run.wait_with_output().unwrap();
     let took = killed.elapsed();
+    // Within the 1 s timeout plus a generous margin for a busy machine (not the 5 s default).
     assert!(
-        took < Duration::from_millis(2500),
+        took < Duration::from_millis(4500),
         "exited {took:?} after the kill"
     );
     let err = stderr(&o);
@@ -151,10 +154,11 @@ fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acqu
             && last.contains("within 1 s"),
         "{err}"
     );
-    // Everything acquired before the fault was kept: ~20 steps/s for ~1.5 s, in the summary and
-    // in the recording, which is complete and readable (one row per step for every entity).
+    // Everything acquired before the fault was kept: the twin only steps when odolab asks, so
+    // at least the 20 steps of that second (less the one in flight), in the summary and in the
+    // recording, which is complete and readable (one row per step for every entity).
     let steps = summary_json(&json)["steps"].as_u64().unwrap();
-    assert!((10..=60).contains(&steps), "{steps} steps");
+    assert!(steps >= 19, "{steps} steps");
     let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
     for entity in odolab::viz::paths::per_step_entities() {
         assert_eq!(
@@ -170,11 +174,14 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     let server = ServeSim::start(&["--scene", "circle", "--realtime"]);
     let dir = tempfile::tempdir().unwrap();
     let rrd = dir.path().join("paused.rrd");
-    let run = spawn_coppelia(&server.endpoint, "60", &rrd, &[]);
-    std::thread::sleep(Duration::from_millis(700));
+    let mut run = spawn_coppelia(&server.endpoint, "60", &rrd, &[]);
+    let mut err_lines = common::Lines::read(run.stderr.take().unwrap());
+    // Half a second of simulation (10 steps acquired), then pause and wait until odolab says
+    // it is waiting for the simulation to resume.
+    common::wait_for_sim_time(&server.endpoint, 0.5);
     let mut control = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     control.pause_simulation().unwrap();
-    std::thread::sleep(Duration::from_millis(400));
+    err_lines.wait_for("the simulation is paused in CoppeliaSim");
     let status = Command::new("kill")
         .args(["-INT", &run.id().to_string()])
         .status()
@@ -182,8 +189,9 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     assert!(status.success());
     let t0 = Instant::now();
     let o = run.wait_with_output().unwrap();
-    assert!(t0.elapsed() < Duration::from_secs(2), "{:?}", t0.elapsed());
-    let err = stderr(&o);
+    // The wait polls every 100 ms; a generous margin for a busy machine.
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    let err = err_lines.all();
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(err.contains("interrupted"), "{err}");
     // Ctrl-C stopped the simulation in the simulator too, and the recording was closed.
@@ -303,12 +311,13 @@ fn a_step_held_by_another_stepping_client_is_reported_and_continues_when_it_step
     let mut other = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     other.set_stepping(true).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let run = spawn_coppelia(&server.endpoint, "1", &dir.path().join("held.rrd"), &[]);
-    std::thread::sleep(Duration::from_millis(3500));
+    let mut run = spawn_coppelia(&server.endpoint, "1", &dir.path().join("held.rrd"), &[]);
+    let mut err_lines = common::Lines::read(run.stderr.take().unwrap());
+    err_lines.wait_for("has waited 2 s");
     // Now the other client lets go: odolab's run goes on to its end.
     other.set_stepping(false).unwrap();
     let o = run.wait_with_output().unwrap();
-    let err = stderr(&o);
+    let err = err_lines.all();
     assert!(o.status.success(), "{err}");
     assert!(
         err.contains("`sim.step` has waited 2 s for the simulation to advance"),

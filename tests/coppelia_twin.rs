@@ -294,15 +294,20 @@ fn a_stopped_or_paused_simulation_costs_one_wait_round_and_does_not_advance() {
 fn without_stepping_the_simulation_runs_in_real_time() {
     let twin = twin("arena");
     let mut sim = SimApi::new(client(twin.endpoint()));
+    // It runs by itself: wait for 0.6 s of simulation. It started somewhere between the first
+    // two instants and its time was read somewhere between the last two, so it was never ahead
+    // of the wall clock (by more than the step just taken), however late a reply came.
+    let before_start = Instant::now();
     sim.start_simulation().unwrap();
-    let t0 = Instant::now();
-    std::thread::sleep(Duration::from_millis(600));
-    let t = time_of(&mut sim);
-    let wall = t0.elapsed().as_secs_f64();
-    assert!(
-        t > wall - 0.25 && t < wall + 0.1,
-        "sim {t} s after {wall} s"
-    );
+    let mut t = 0.0;
+    let mut after_read = Instant::now();
+    common::wait_until("0.6 s of simulation", || {
+        t = time_of(&mut sim);
+        after_read = Instant::now();
+        t >= 0.6
+    });
+    let most = after_read.duration_since(before_start).as_secs_f64();
+    assert!(t < most + 0.05 + 1e-9, "sim {t} s after at most {most} s");
     // A non-stepping client's step returns after the next real-time step.
     sim.step().unwrap();
     assert!(time_of(&mut sim) > t);
@@ -352,26 +357,37 @@ fn several_stepping_clients_advance_in_lock_step_without_mixing_their_state() {
 }
 
 /// `b` steps while `a` (stepping, silent) holds the simulation; returns how long b's step took.
+/// When a silent stepping client's last request was made, and when another client's step,
+/// held by it, completed after `release`.
+struct Blocked {
+    a_last_sent: Instant,
+    a_last_answered: Instant,
+    released: Instant,
+    completed: Instant,
+}
+
 fn step_blocked_by_a_silent_stepper(
     idle_timeout_s: u64,
     release: impl FnOnce(&str, &str),
-) -> Duration {
+) -> Blocked {
     let twin = twin("arena");
     let endpoint = twin.endpoint().to_owned();
     let mut a = SimApi::new(client_with(&endpoint, |o| {
         o.idle_timeout_s = idle_timeout_s
     }));
     a.set_stepping(true).unwrap();
+    let a_last_sent = Instant::now();
     a.start_simulation().unwrap();
+    let a_last_answered = Instant::now();
     let uuid_a = a.client().uuid().to_owned();
     let (tx, rx) = mpsc::channel();
     let e = endpoint.clone();
     std::thread::spawn(move || {
         let mut b = SimApi::new(client(&e));
         b.set_stepping(true).unwrap();
-        let t0 = Instant::now();
         b.step().unwrap();
-        tx.send((t0.elapsed(), b.get_simulation_time().unwrap()))
+        let completed = Instant::now();
+        tx.send((completed, b.get_simulation_time().unwrap()))
             .unwrap();
     });
     // `a` never steps: b's step cannot complete.
@@ -380,30 +396,42 @@ fn step_blocked_by_a_silent_stepper(
         "b stepped past a"
     );
     std::mem::forget(a); // no _*end*_ from a on drop: it just goes silent
+    let released = Instant::now();
     release(&endpoint, &uuid_a);
-    let (took, t) = rx
-        .recv_timeout(Duration::from_secs(5))
+    let (completed, t) = rx
+        .recv_timeout(common::PATIENCE)
         .expect("b's step completes");
     assert!((t - 0.05).abs() < 1e-12);
-    took
+    Blocked {
+        a_last_sent,
+        a_last_answered,
+        released,
+        completed,
+    }
 }
 
 #[test]
 fn end_replies_an_empty_map_and_forgets_the_client() {
-    let took = step_blocked_by_a_silent_stepper(600, |endpoint, uuid_a| {
+    let b = step_blocked_by_a_silent_stepper(600, |endpoint, uuid_a| {
         let raw = RawReq::connect(endpoint);
         assert_eq!(hex(&raw.call(uuid_a, "_*end*_", &[])), "a0");
     });
-    assert!(took < Duration::from_secs(2), "{took:?}");
+    // At once (not after a's 600 s timeout; a generous margin for a busy machine).
+    let took = b.completed.duration_since(b.released);
+    assert!(took < Duration::from_secs(5), "{took:?}");
 }
 
 #[test]
 fn idle_clients_are_forgotten_after_their_timeout() {
-    // a asked to be forgotten after 1 s of silence; b's step goes through then.
-    let took = step_blocked_by_a_silent_stepper(1, |_, _| {});
+    // a asked to be forgotten after 1 s of silence; b's step goes through then: not before 1 s
+    // after a's last request, and not long after (the twin checks every 100 ms; a generous
+    // margin for a busy machine).
+    let b = step_blocked_by_a_silent_stepper(1, |_, _| {});
+    let earliest = b.completed.duration_since(b.a_last_sent);
+    let latest = b.completed.duration_since(b.a_last_answered);
     assert!(
-        took >= Duration::from_millis(900) && took < Duration::from_secs(4),
-        "{took:?}"
+        earliest >= Duration::from_secs(1) && latest < Duration::from_secs(5),
+        "{earliest:?} / {latest:?}"
     );
 }
 

@@ -12,7 +12,8 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("interrupted.rrd");
     // Paced at real time so the run is still going when the signal comes.
-    let child = Command::new(env!("CARGO_BIN_EXE_odolab"))
+    let spawned = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
         .args([
             "run",
             "--speed",
@@ -26,6 +27,11 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let mut stdout_lines = common::Lines::read(child.stdout.take().unwrap());
+    // The run has begun acquiring; it is paced to real time, so let 2.5 s of it pass (a
+    // duration of the experiment, not a guess at how fast this machine is).
+    stdout_lines.wait_for("running");
+    let running = Instant::now();
     std::thread::sleep(Duration::from_millis(2500));
     let sent = Instant::now();
     let kill = Command::new("kill")
@@ -34,13 +40,13 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
         .unwrap();
     assert!(kill.success());
     let out = child.wait_with_output().unwrap();
+    let stdout = stdout_lines.all();
     assert!(
         sent.elapsed() < Duration::from_secs(5),
         "took {:?} to stop",
         sent.elapsed()
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
-    let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     // The summary names the steps acquired; the file holds exactly those, for every entity.
@@ -52,9 +58,13 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
                 .map(|v| v.trim().parse().unwrap())
         })
         .expect("a summary");
+    // Real-time pacing at 20 steps/s: never more than the wall time since the start allows,
+    // and at least half of the 2.5 s after the run was under way (a busy machine may lag).
+    let wall = sent.duration_since(spawned).as_secs_f64();
     assert!(
-        (20..=80).contains(&steps),
-        "{steps} steps in ~2.5 s at real time"
+        steps >= 25 && steps as f64 <= 20.0 * wall + 2.0,
+        "{steps} steps, {:.2} s after the run began, {wall:.2} s after the start",
+        sent.duration_since(running).as_secs_f64()
     );
     let contents = rrd::read(&path);
     let rows = rrd::rows_per_entity(&contents.recording);

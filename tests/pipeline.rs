@@ -84,10 +84,14 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
         pacing: Pacing::RealTime { speed: 100.0 },
         stop: stop.clone(),
     };
+    // Stop once more than 100 steps reached the sink, however long that takes.
     let stopper = {
-        let stop = stop.clone();
+        let (stop, steps) = (stop.clone(), steps.clone());
         std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(300));
+            let deadline = std::time::Instant::now() + Duration::from_secs(60);
+            while steps.lock().unwrap().len() <= 100 && std::time::Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(5));
+            }
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
         })
     };
@@ -95,7 +99,7 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
     stopper.join().unwrap();
     assert_eq!(outcome.ending, Ending::Interrupted);
     let n = steps.lock().unwrap().len() as u64;
-    // ~0.3 s at 100x real time is ~600 steps; every one acquired reached the sink.
+    // Every step acquired reached the sink.
     assert!(n > 100, "{n}");
     assert_eq!(*finished.lock().unwrap(), Some(n - 1));
     assert_eq!(outcome.summary.steps, n - 1);

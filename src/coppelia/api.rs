@@ -245,7 +245,12 @@ pub fn integer(func: &str, ret: &[Value], endpoint: &str) -> Result<i64, CallErr
         protocol(
             func,
             endpoint,
-            &format!("expected an integer, got {}", shown(ret)),
+            &format!(
+                "expected an integer from {} to {}, got {}",
+                i64::MIN,
+                i64::MAX,
+                shown(ret)
+            ),
         )
     })
 }
@@ -286,9 +291,13 @@ fn float_array<const N: usize>(v: &Value) -> Option<[f64; N]> {
     Some(out)
 }
 
+/// What a function returned, for a message: nothing, one value (numbers with their value,
+/// so "an integer" is never the answer to "expected an integer"), or how many.
 fn shown(ret: &[Value]) -> String {
     match ret {
         [] => "nothing".to_owned(),
+        [Value::Integer(i)] => format!("the integer {}", i128::from(*i)),
+        [Value::Float(x)] => format!("the float {x}"),
         [one] => codec::kind(one).to_owned(),
         many => format!("{} values", many.len()),
     }
@@ -297,6 +306,22 @@ fn shown(ret: &[Value]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_handle_out_of_range_is_named_with_its_value() {
+        let ret = [Value::Integer(u64::MAX.into())];
+        let e = integer("sim.getObject", &ret, "tcp://127.0.0.1:1").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "CoppeliaSim at tcp://127.0.0.1:1 sent a reply to `sim.getObject` odolab cannot \
+             use: expected an integer from -9223372036854775808 to 9223372036854775807, got \
+             the integer 18446744073709551615"
+        );
+        let e = integer("sim.getObject", &[Value::Float(1.5)], "e").unwrap_err();
+        assert!(e.to_string().ends_with("got the float 1.5"), "{e}");
+        let e = number("sim.getSimulationTime", &[codec::text("x")], "e").unwrap_err();
+        assert!(e.to_string().ends_with("expected a number, got text"), "{e}");
+    }
 
     #[test]
     fn yaw_comes_from_the_quaternion_even_when_the_body_tilts() {

@@ -106,14 +106,39 @@ pub struct CoppeliaSim {
     last_t: f64,
 }
 
-/// Turns a call failure into odolab's simulator failure (exit 3), one line.
+/// Turns a call failure into odolab's simulator failure (exit 3), one line; an interrupted
+/// call is an interruption (exit 130).
 fn sim_failure(e: CallError) -> anyhow::Error {
-    Failure::Simulator(e.to_string()).into()
+    match e {
+        CallError::Interrupted { .. } => Failure::Interrupted(e.to_string()).into(),
+        e => Failure::Simulator(e.to_string()).into(),
+    }
 }
 
+/// The largest simulation time odolab believes (about 32 years of simulation): beyond it, a
+/// time is a broken or hostile server's, and would only fill the summary with absurd numbers.
+pub const MAX_SIM_TIME_S: f64 = 1e9;
+
+/// Going back this far at most (or to within 20 steps of 0, if that is more) is a restart,
+/// which starts again at 0; going back elsewhere is no simulation's time.
+pub const RESTART_WITHIN_S: f64 = 2.0;
+
 impl CoppeliaSim {
-    /// Connects, finds the robot and reads its geometry. `stop` (Ctrl-C) ends a paused wait.
+    /// Connects, finds the robot and reads its geometry. `stop` (Ctrl-C) ends a paused wait,
+    /// and any wait during set-up (then the error is an interruption, exit 130).
     pub fn connect(options: &BackendOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Self> {
+        let result = Self::set_up(options, stop.clone());
+        match result {
+            Err(e) if stop.load(Ordering::SeqCst) => Err(Failure::Interrupted(format!(
+                "interrupted while connecting to CoppeliaSim at {} ({e:#})",
+                options.url
+            ))
+            .into()),
+            other => other,
+        }
+    }
+
+    fn set_up(options: &BackendOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Self> {
         let client = Client::connect(
             &options.url,
             ClientOptions {
@@ -182,8 +207,14 @@ impl CoppeliaSim {
         let endpoint = self.options.url.as_str();
         let n = |i: usize| api::number(&calls[i].func, &rets[i], endpoint).map_err(sim_failure);
         let pose = api::pose(&rets[5], endpoint).map_err(sim_failure)?;
+        let t = n(0)?;
+        if !(0.0..=MAX_SIM_TIME_S).contains(&t) {
+            return Err(self.bad_time(&format!(
+                "{t} s is not a simulation time"
+            )));
+        }
         Ok(Sample {
-            t: n(0)?,
+            t,
             omega_l: n(1)?,
             omega_r: n(2)?,
             angle_l: n(3)?,
@@ -206,6 +237,18 @@ impl CoppeliaSim {
             r.map_err(sim_failure)?;
         }
         Ok(())
+    }
+
+    /// A simulation time odolab cannot use: a protocol failure (exit 3).
+    fn bad_time(&self, what: &str) -> anyhow::Error {
+        sim_failure(CallError::Protocol {
+            func: SimApi::time_call().func,
+            endpoint: self.options.url.clone(),
+            detail: format!(
+                "{what}; accepted: a finite time from 0 to {MAX_SIM_TIME_S:e} s that only goes \
+                 forward, or back to near 0 when the simulation restarts"
+            ),
+        })
     }
 
     fn state(&mut self) -> anyhow::Result<i64> {
@@ -333,6 +376,13 @@ impl Simulator for CoppeliaSim {
                 continue;
             }
             if went_back {
+                if s.t > RESTART_WITHIN_S.max(20.0 * self.geometry.dt) {
+                    return Err(self.bad_time(&format!(
+                        "the time went back from {} s to {} s, which is not a restart (that \
+                         starts again at 0)",
+                        self.last_t, s.t
+                    )));
+                }
                 self.restore_stepping()?;
                 self.last_t = s.t;
                 return Ok(SimEvent::Restarted(s));
@@ -384,7 +434,7 @@ fn find_robot(api: &mut SimApi, paths: &ObjectPaths) -> anyhow::Result<Robot> {
             Ok(h) => Ok((h, path)),
             Err(CallError::Remote { message, .. }) => Err(bad_input(format!(
                 "the CoppeliaSim scene has no {role} at `{path}` ({}); give its path with {flag}",
-                message.lines().next().unwrap_or("")
+                crate::untrusted::for_terminal(message.lines().next().unwrap_or(""))
             ))),
             Err(e) => Err(sim_failure(e)),
         }
@@ -438,7 +488,7 @@ fn read_geometry(api: &mut SimApi, robot: &Robot) -> anyhow::Result<Geometry> {
             return Err(bad_input(format!(
                 "`{wheel}` is not a shape CoppeliaSim can describe ({}); give the right wheel's \
                  primitive cylinder with --right-wheel-path",
-                message.lines().next().unwrap_or("")
+                crate::untrusted::for_terminal(message.lines().next().unwrap_or(""))
             )));
         }
         Err(e) => return Err(sim_failure(e)),

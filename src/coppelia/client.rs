@@ -8,6 +8,7 @@
 //! batch of independent reads costs one round-trip latency instead of one per read.
 
 use super::codec::{self, EXECUTED, Hello, Reply, Value};
+use crate::untrusted;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -53,11 +54,17 @@ pub enum CallError {
         endpoint: String,
         after_s: f64,
     },
-    /// CoppeliaSim answered with an error.
-    #[error("CoppeliaSim refused `{func}`: {message}")]
+    /// CoppeliaSim answered with an error (its text as sent: print it through [`Display`],
+    /// which shows it as one safe line).
+    ///
+    /// [`Display`]: std::fmt::Display
+    #[error("CoppeliaSim refused `{func}`: {}", untrusted::for_terminal(.message))]
     Remote { func: String, message: String },
     /// The reply could not be understood.
-    #[error("CoppeliaSim at {endpoint} sent a reply to `{func}` odolab cannot use: {detail}")]
+    #[error(
+        "CoppeliaSim at {endpoint} sent a reply to `{func}` odolab cannot use: {}",
+        untrusted::for_terminal_within(.detail, 400)
+    )]
     Protocol {
         func: String,
         endpoint: String,
@@ -127,6 +134,14 @@ const LONG_WAIT: Duration = Duration::from_secs(2);
 
 /// How long the goodbye (`_*end*_`) may take: the run's data is already safe by then.
 const END_TIMEOUT: Duration = Duration::from_millis(300);
+
+/// ZeroMQ drops a connection whose message is larger than this without reading it into memory
+/// (the call then times out). Replies between [`codec::REPLY_LIMITS`]' size and this one are
+/// read and refused with a message saying so.
+const MAX_WIRE_REPLY_BYTES: i64 = 64 << 20;
+
+/// How often a call waiting for its reply looks at the interrupt flag (Ctrl-C).
+const INTERRUPT_CHECK: Duration = Duration::from_millis(50);
 
 impl Client {
     /// Creates the client. ZeroMQ connects in the background, so nothing is known about the
@@ -208,6 +223,9 @@ impl Client {
             let socket = self.context.socket(zmq::REQ).map_err(transport)?;
             // Closing must never wait for unsent messages to a dead server.
             socket.set_linger(0).map_err(transport)?;
+            socket
+                .set_maxmsgsize(MAX_WIRE_REPLY_BYTES)
+                .map_err(transport)?;
             socket.connect(&self.endpoint).map_err(transport)?;
             self.sockets[index] = Some(socket);
         }
@@ -268,6 +286,9 @@ impl Client {
         }
         let timeout = self.options.timeout;
         let started = Instant::now();
+        // Ctrl-C ends a call it catches waiting for its reply (a dead server during set-up);
+        // a call made after it (stopping the simulation on the way out) gets its own timeout.
+        let interruptible = !self.interrupted();
         let mut told_long_wait = false;
         let mut pending = Vec::with_capacity(calls.len());
         for (i, call) in calls.iter().enumerate() {
@@ -302,7 +323,19 @@ impl Client {
                     after_s: timeout.as_secs_f64(),
                 });
             }
-            let wait_ms = (deadline - now).as_millis().clamp(1, i64::MAX as u128) as i64;
+            if interruptible && self.interrupted() {
+                // The sockets still waiting are stuck in the REQ state machine.
+                for &i in &open {
+                    self.sockets[i] = None;
+                }
+                return Err(CallError::Interrupted {
+                    func: calls[open[0]].func.clone(),
+                });
+            }
+            let wait_ms = (deadline - now)
+                .min(INTERRUPT_CHECK)
+                .as_millis()
+                .clamp(1, i64::MAX as u128) as i64;
             for i in self.readable(&open, wait_ms, &calls[open[0]].func)? {
                 let func = calls[i].func.as_str();
                 let bytes = self.sockets[i]

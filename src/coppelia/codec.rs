@@ -123,11 +123,47 @@ fn write_float(out: &mut Vec<u8>, x: f64, floats: Floats) {
 #[error("{0}")]
 pub struct DecodeError(pub String);
 
-/// Decodes exactly one data item (trailing bytes are an error: one message is one item).
+/// How much a peer may make the decoder build. Checked by [`check_size`] on the raw bytes,
+/// before anything is copied or decoded, so a hostile message costs at most its own bytes to
+/// look at: a million zero bytes in an array would otherwise become a million decoded values
+/// (each 32 bytes of memory, and as much time).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// The whole message.
+    pub max_bytes: usize,
+    /// Data items in the message, containers and their contents all counted.
+    pub max_items: usize,
+    /// Containers (arrays, maps, tags) inside one another.
+    pub max_depth: usize,
+}
+
+/// What the twin accepts in one request: the calls it serves take a few small arguments.
+pub const REQUEST_LIMITS: Limits = Limits {
+    max_bytes: 1 << 20,
+    max_items: 1 << 16,
+    max_depth: 32,
+};
+
+/// What odolab's client accepts in one reply: far more than any call it makes returns (a few
+/// numbers), and enough for a mesh or an image through the generic call.
+pub const REPLY_LIMITS: Limits = Limits {
+    max_bytes: 16 << 20,
+    max_items: 1 << 20,
+    max_depth: 32,
+};
+
+/// Decodes exactly one data item (trailing bytes are an error: one message is one item),
+/// within [`REPLY_LIMITS`] (the more generous ones).
 pub fn decode(bytes: &[u8]) -> Result<Value, DecodeError> {
+    decode_within(bytes, &REPLY_LIMITS)
+}
+
+/// Decodes exactly one data item after [`check_size`] found it within `limits`.
+pub fn decode_within(bytes: &[u8], limits: &Limits) -> Result<Value, DecodeError> {
+    check_size(bytes, limits)?;
     let mut rest = bytes;
     let value: Value = ciborium::from_reader(&mut rest)
-        .map_err(|e| DecodeError(format!("not valid CBOR ({e})")))?;
+        .map_err(|e| DecodeError(format!("not valid CBOR: {}", cbor_error_in_words(&e))))?;
     if !rest.is_empty() {
         return Err(DecodeError(format!(
             "{} bytes after the end of the CBOR data item",
@@ -135,6 +171,154 @@ pub fn decode(bytes: &[u8]) -> Result<Value, DecodeError> {
         )));
     }
     Ok(value)
+}
+
+/// ciborium's errors (`Io(Error { kind: UnexpectedEof … })`, `Syntax(0)`) in words.
+fn cbor_error_in_words(e: &ciborium::de::Error<std::io::Error>) -> String {
+    use ciborium::de::Error;
+    match e {
+        Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            "the message ends in the middle of a data item".to_owned()
+        }
+        Error::Io(io) => format!("it could not be read ({io})"),
+        Error::Syntax(at) => format!("malformed data item at byte {at}"),
+        Error::Semantic(Some(at), what) => format!("{what} at byte {at}"),
+        Error::Semantic(None, what) => what.clone(),
+        Error::RecursionLimitExceeded => "containers nested too deeply".to_owned(),
+    }
+}
+
+/// An open container while [`check_size`] walks a message: items still expected (`None`:
+/// indefinite, until a break), and for an indefinite string the major type of its chunks.
+struct Open {
+    left: Option<u64>,
+    chunks_of: Option<u8>,
+}
+
+/// Walks the data item's heads without decoding anything and refuses it if it is larger than
+/// `limits` allow, or is not one well-formed item — so the decoder only ever sees bounded work.
+pub fn check_size(bytes: &[u8], limits: &Limits) -> Result<(), DecodeError> {
+    const TRUNCATED: &str = "not valid CBOR: the message ends in the middle of a data item";
+    if bytes.len() > limits.max_bytes {
+        return Err(DecodeError(format!(
+            "{} bytes long; at most {} are accepted",
+            bytes.len(),
+            limits.max_bytes
+        )));
+    }
+    let malformed =
+        |at: usize, what: &str| Err(DecodeError(format!("not valid CBOR: {what} at byte {at}")));
+    // Each item is counted against its container when it starts (a container's own items then
+    // follow on the stack).
+    let started = |stack: &mut Vec<Open>| {
+        if let Some(Open { left: Some(n), .. }) = stack.last_mut() {
+            *n -= 1;
+        }
+    };
+    let mut stack: Vec<Open> = Vec::new();
+    let mut items = 0usize;
+    let mut at = 0usize;
+    loop {
+        while let Some(Open { left: Some(0), .. }) = stack.last() {
+            stack.pop();
+        }
+        if stack.is_empty() && items > 0 {
+            // One complete item; trailing bytes are the decoder's to report.
+            return Ok(());
+        }
+        let Some(&initial) = bytes.get(at) else {
+            return Err(DecodeError(TRUNCATED.to_owned()));
+        };
+        let (major, info) = (initial >> 5, initial & 0x1f);
+        let head_at = at;
+        at += 1;
+        if initial == 0xff {
+            // A break ends the innermost indefinite container.
+            if let Some(Open { left: None, .. }) = stack.last() {
+                stack.pop();
+                continue;
+            }
+            return malformed(head_at, "a break outside an indefinite-length item");
+        }
+        if let Some(Open {
+            chunks_of: Some(m), ..
+        }) = stack.last()
+            && (major != *m || info == 31)
+        {
+            return malformed(
+                head_at,
+                "a chunk of another kind in an indefinite-length string",
+            );
+        }
+        items += 1;
+        if items > limits.max_items {
+            return Err(DecodeError(format!(
+                "more than {} data items; at most that many are accepted",
+                limits.max_items
+            )));
+        }
+        let argument = match info {
+            0..=23 => Some(u64::from(info)),
+            24..=27 => {
+                let n = 1usize << (info - 24);
+                let Some(b) = bytes.get(at..at + n) else {
+                    return Err(DecodeError(TRUNCATED.to_owned()));
+                };
+                at += n;
+                Some(b.iter().fold(0u64, |acc, &x| (acc << 8) | u64::from(x)))
+            }
+            31 => None,
+            _ => return malformed(head_at, "a reserved length code"),
+        };
+        let remaining = (bytes.len() - at) as u64;
+        started(&mut stack);
+        match (major, argument) {
+            (0 | 1 | 7, Some(_)) => {}
+            (2 | 3, Some(len)) => {
+                if len > remaining {
+                    return Err(DecodeError(format!(
+                        "not valid CBOR: a string of {len} bytes at byte {head_at}, but only \
+                         {remaining} follow"
+                    )));
+                }
+                at += len as usize;
+            }
+            (4 | 5, Some(n)) => {
+                // Every item takes at least one byte: a count beyond the bytes left is a lie.
+                let wanted = if major == 5 { n.saturating_mul(2) } else { n };
+                if wanted > remaining {
+                    return Err(DecodeError(format!(
+                        "not valid CBOR: {} of {n} at byte {head_at}, but only {remaining} bytes \
+                         follow",
+                        if major == 5 { "a map" } else { "an array" }
+                    )));
+                }
+                stack.push(Open {
+                    left: Some(wanted),
+                    chunks_of: None,
+                });
+            }
+            (6, Some(_)) => stack.push(Open {
+                left: Some(1),
+                chunks_of: None,
+            }),
+            (2 | 3, None) => stack.push(Open {
+                left: None,
+                chunks_of: Some(major),
+            }),
+            (4 | 5, None) => stack.push(Open {
+                left: None,
+                chunks_of: None,
+            }),
+            _ => return malformed(head_at, "an indefinite length on an item that has none"),
+        }
+        if stack.len() > limits.max_depth {
+            return Err(DecodeError(format!(
+                "containers nested more than {} deep; at most that is accepted",
+                limits.max_depth
+            )));
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -248,7 +432,8 @@ pub struct ProtocolError(pub String);
 /// Decodes a reply as real CoppeliaSim sends it: `ret` as an array or an empty map, keys in any
 /// order, text or byte strings; `err`; or a `func` (wait, repeat, callback).
 pub fn decode_reply(bytes: &[u8]) -> Result<Reply, ProtocolError> {
-    let value = decode(bytes).map_err(|e| ProtocolError(format!("the reply is {e}")))?;
+    let value = decode_within(bytes, &REPLY_LIMITS)
+        .map_err(|e| ProtocolError(format!("the reply is {e}")))?;
     let Value::Map(map) = &value else {
         return Err(ProtocolError(format!(
             "the reply is not a map but {}",
@@ -256,8 +441,14 @@ pub fn decode_reply(bytes: &[u8]) -> Result<Reply, ProtocolError> {
         )));
     };
     if let Some(err) = get(map, "err") {
-        let text = as_text(err).unwrap_or_else(|| format!("{err:?}"));
-        return Ok(Reply::Err(unescape_error(&text)));
+        // CoppeliaSim's errors are text; anything else is not an answer to the call.
+        let text = as_text(err).ok_or_else(|| {
+            ProtocolError(format!(
+                "the reply's `err` is {}, not an error text",
+                kind(err)
+            ))
+        })?;
+        return Ok(Reply::Err(unescape_error(cut(&text, MAX_ERROR_BYTES))));
     }
     if let Some(ret) = get(map, "ret") {
         return return_values(ret).map(Reply::Ret);
@@ -287,6 +478,21 @@ pub fn decode_reply(bytes: &[u8]) -> Result<Reply, ProtocolError> {
     Err(ProtocolError(
         "the reply has neither `ret` nor `err`".to_owned(),
     ))
+}
+
+/// How much of an error text a reply's decoder keeps (the rest is not worth the memory).
+pub const MAX_ERROR_BYTES: usize = 4096;
+
+/// At most `max` bytes of `s`, cut at a character boundary.
+fn cut(s: &str, max: usize) -> &str {
+    if s.len() <= max {
+        return s;
+    }
+    let mut end = max;
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    &s[..end]
 }
 
 /// `ret` is an array; Lua encodes an empty table (no return values) as an empty map, and a table

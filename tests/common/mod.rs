@@ -10,7 +10,8 @@ use odolab::coppelia::server::{self, TwinHandle, TwinOptions};
 use odolab::sim::builtin::scene::Scene;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
-use std::time::Duration;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
 /// A twin serving a built-in scene on a free port, on its own thread.
 pub fn twin(scene: &str) -> TwinHandle {
@@ -155,5 +156,94 @@ impl ServeSim {
 impl Drop for ServeSim {
     fn drop(&mut self) {
         self.kill();
+    }
+}
+
+/// How long a test waits for a condition before it gives up: generous, because a busy 2-core
+/// machine may be many times slower than a developer's, and a condition that holds returns at
+/// once anyway.
+pub const PATIENCE: Duration = Duration::from_secs(60);
+
+/// Waits until `cond` holds (checked every 20 ms); panics naming `what` after [`PATIENCE`].
+pub fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
+    let deadline = Instant::now() + PATIENCE;
+    while !cond() {
+        assert!(
+            Instant::now() < deadline,
+            "gave up after {PATIENCE:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The simulation time of the twin at `endpoint`, as a non-stepping client sees it.
+pub fn sim_time_of(endpoint: &str) -> f64 {
+    odolab::coppelia::api::SimApi::new(client(endpoint))
+        .get_simulation_time()
+        .expect("the twin answers")
+}
+
+/// Waits until the twin at `endpoint` has simulated at least `t` seconds (a run against it
+/// has acquired that much).
+pub fn wait_for_sim_time(endpoint: &str, t: f64) {
+    let mut api = odolab::coppelia::api::SimApi::new(client(endpoint));
+    wait_until(&format!("{t} s of simulation at {endpoint}"), || {
+        api.get_simulation_time().expect("the twin answers") >= t
+    });
+}
+
+/// A child's output pipe read line by line as it comes, so a test can wait for a line.
+pub struct Lines {
+    rx: mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Lines {
+    pub fn read(pipe: impl std::io::Read + Send + 'static) -> Lines {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Lines {
+            rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits (up to [`PATIENCE`]) for a line containing `needle` and returns it.
+    pub fn wait_for(&mut self, needle: &str) -> String {
+        if let Some(l) = self.seen.iter().find(|l| l.contains(needle)) {
+            return l.clone();
+        }
+        let deadline = Instant::now() + PATIENCE;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(line) => {
+                    self.seen.push(line.clone());
+                    if line.contains(needle) {
+                        return line;
+                    }
+                }
+                Err(_) => panic!(
+                    "no line containing {needle:?} within {PATIENCE:?}; got:\n{}",
+                    self.seen.join("\n")
+                ),
+            }
+        }
+    }
+
+    /// Everything the pipe carried, once it is closed (the child exited).
+    pub fn all(mut self) -> String {
+        while let Ok(line) = self.rx.recv() {
+            self.seen.push(line);
+        }
+        let mut s = self.seen.join("\n");
+        s.push('\n');
+        s
     }
 }

@@ -26,6 +26,10 @@ pub struct ClientInfo {
     pub timeout: Duration,
 }
 
+/// The most clients the twin remembers at once (each costs memory until it leaves or idles
+/// out; a classroom needs a few dozen).
+pub const MAX_CLIENTS: usize = 1024;
+
 /// What the official client asks for when it says nothing (10 minutes).
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);
 
@@ -35,15 +39,19 @@ pub struct Clients {
 }
 
 impl Clients {
-    /// The client `uuid`, registered on first contact with its `timeout` (seconds).
+    /// The client `uuid`, registered on first contact with its `timeout` (seconds); `None`
+    /// when it is new and [`MAX_CLIENTS`] are already known.
     pub fn touch(
         &mut self,
         uuid: &str,
         now: Instant,
         timeout_s: Option<f64>,
         current_step: u64,
-    ) -> (&mut ClientInfo, bool) {
+    ) -> Option<(&mut ClientInfo, bool)> {
         let new = !self.map.contains_key(uuid);
+        if new && self.map.len() >= MAX_CLIENTS {
+            return None;
+        }
         let info = self
             .map
             .entry(uuid.to_owned())
@@ -57,7 +65,7 @@ impl Clients {
                     .map_or(DEFAULT_TIMEOUT, Duration::from_secs_f64),
             });
         info.idle_since = now;
-        (info, new)
+        Some((info, new))
     }
 
     pub fn get_mut(&mut self, uuid: &str) -> Option<&mut ClientInfo> {
@@ -120,8 +128,8 @@ mod tests {
     fn idle_clients_are_forgotten_after_their_own_timeout() {
         let mut c = Clients::default();
         let t0 = Instant::now();
-        c.touch("a", t0, Some(1.0), 0);
-        c.touch("b", t0, None, 0);
+        c.touch("a", t0, Some(1.0), 0).unwrap();
+        c.touch("b", t0, None, 0).unwrap();
         assert!(c.forget_idle(t0 + Duration::from_millis(900)).is_empty());
         assert_eq!(c.forget_idle(t0 + Duration::from_millis(1100)), vec!["a"]);
         assert_eq!(c.len(), 1);
@@ -132,11 +140,11 @@ mod tests {
     fn a_stepping_client_holds_the_simulation_until_it_steps() {
         let mut c = Clients::default();
         let t0 = Instant::now();
-        c.touch("a", t0, None, 5).0.stepping_level = 1;
+        c.touch("a", t0, None, 5).unwrap().0.stepping_level = 1;
         assert!(!c.steppers_ready(5));
         c.get_mut("a").unwrap().desired_step = 6;
         assert!(c.steppers_ready(5));
-        c.touch("b", t0, None, 5).0.stepping_level = 1;
+        c.touch("b", t0, None, 5).unwrap().0.stepping_level = 1;
         assert!(!c.steppers_ready(5), "b has not stepped");
         c.reset_stepping();
         assert!(!c.any_stepping());

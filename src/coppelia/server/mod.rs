@@ -23,8 +23,9 @@ use std::time::Instant;
 /// The alias of the robot base in the stock CoppeliaSim scene.
 pub const DEFAULT_ROBOT_ALIAS: &str = "PioneerP3DX";
 
-/// Requests larger than this are refused by ZeroMQ (the connection is dropped).
-const MAX_MESSAGE_BYTES: i64 = 64 << 20;
+/// Requests larger than this are refused by ZeroMQ without being read (the connection is
+/// dropped); smaller ones beyond [`crate::coppelia::codec::REQUEST_LIMITS`] get an error reply.
+const MAX_MESSAGE_BYTES: i64 = 16 << 20;
 
 /// What the twin serves and how.
 #[derive(Debug, Clone)]

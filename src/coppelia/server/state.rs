@@ -7,7 +7,7 @@
 //! and fuzzed directly. It never panics on any input.
 
 use super::TwinOptions;
-use super::clients::{Clients, StepWait};
+use super::clients::{self, Clients, StepWait};
 use super::functions;
 use super::model::Model;
 use super::simulation::{Advance, RunState, Simulation};
@@ -47,6 +47,12 @@ const MAX_HOLD: Duration = Duration::from_millis(5);
 /// The most arguments a request may carry (`argsL` may not claim more).
 const MAX_ARGS: usize = 64;
 
+/// The longest client uuid kept (the official clients send a 36-character uuid4).
+pub const MAX_UUID_BYTES: usize = 128;
+
+/// The longest idle timeout a client may ask for (a day; the official client asks for 600 s).
+pub const MAX_IDLE_TIMEOUT_S: f64 = 86_400.0;
+
 pub struct TwinState {
     pub(super) simulation: Simulation,
     pub(super) clients: Clients,
@@ -69,9 +75,14 @@ impl TwinState {
     }
 
     /// One line on stderr about what happened (clients, start/stop, addLog), if logging.
+    /// `message` may carry a client's text (its `lang`, uuid, `sim.addLog` text): it is shown
+    /// as one safe line.
     pub(super) fn note(&self, message: &str) {
         if self.log {
-            eprintln!("odolab serve-sim: {message}");
+            eprintln!(
+                "odolab serve-sim: {}",
+                crate::untrusted::for_terminal_within(message, 400)
+            );
         }
     }
 
@@ -82,7 +93,9 @@ impl TwinState {
     /// Answers one request.
     pub fn handle(&mut self, request: &[u8], now: Instant) -> Response {
         let err = |message: String| Response::now(codec::encode_err(&message));
-        let value = match codec::decode(request) {
+        // Bounded before anything is copied or decoded (a huge `args` array costs only its
+        // bytes to refuse).
+        let value = match codec::decode_within(request, &codec::REQUEST_LIMITS) {
             Ok(v) => v,
             Err(e) => return err(format!("cannot decode the request: {e}")),
         };
@@ -114,6 +127,14 @@ impl TwinState {
                 codec::kind(uuid_value)
             ));
         };
+        if uuid.len() > MAX_UUID_BYTES {
+            // Kept for as long as the client is remembered: bounded.
+            return err(format!(
+                "the request's `uuid` is {} bytes long; the odolab twin accepts at most \
+                 {MAX_UUID_BYTES} (a uuid4 has 36)",
+                uuid.len()
+            ));
+        }
         let func = match get(&map, "func").map(|f| (as_text(f), f)) {
             Some((Some(f), _)) if !f.is_empty() => f,
             Some((_, f)) => {
@@ -134,9 +155,26 @@ impl TwinState {
             Ok(a) => a,
             Err(message) => return err(format!("in {func}: {message}")),
         };
-        let timeout = get(&map, "timeout").and_then(as_f64);
+        let timeout = match get(&map, "timeout") {
+            None => None,
+            Some(t) => match as_f64(t) {
+                Some(t) if t > 0.0 && t <= MAX_IDLE_TIMEOUT_S => Some(t),
+                _ => {
+                    return err(format!(
+                        "the request's `timeout` is not a number of seconds above 0 and at \
+                         most {MAX_IDLE_TIMEOUT_S} (how long an idle client is remembered)"
+                    ));
+                }
+            },
+        };
         let steps = self.simulation.steps();
-        let (_, new) = self.clients.touch(&uuid, now, timeout, steps);
+        let Some((_, new)) = self.clients.touch(&uuid, now, timeout, steps) else {
+            return err(format!(
+                "the odolab twin already serves {} clients, the most it keeps; a client that \
+                 leaves (`_*end*_`) or stays idle past its timeout makes room",
+                clients::MAX_CLIENTS
+            ));
+        };
         if new {
             let lang = get(&map, "lang").and_then(as_text).unwrap_or_default();
             self.note(&format!(
@@ -305,10 +343,10 @@ impl TwinState {
 /// `args` (an array; Lua's empty table may come as an empty map), cut or padded with nil to
 /// `argsL` as Lua's `unpack(args, 1, argsL)` does, and `_*NIL*_` turned into nil.
 fn arguments(map: &[(Value, Value)]) -> Result<Vec<Value>, String> {
-    let mut args = match get(map, "args") {
-        None => Vec::new(),
-        Some(Value::Array(a)) => a.clone(),
-        Some(Value::Map(m)) if m.is_empty() => Vec::new(),
+    let given: &[Value] = match get(map, "args") {
+        None => &[],
+        Some(Value::Array(a)) => a,
+        Some(Value::Map(m)) if m.is_empty() => &[],
         Some(other) => {
             return Err(format!(
                 "`args` is {}, not an array of arguments",
@@ -316,12 +354,14 @@ fn arguments(map: &[(Value, Value)]) -> Result<Vec<Value>, String> {
             ));
         }
     };
-    if args.len() > MAX_ARGS {
+    // Counted before anything is copied.
+    if given.len() > MAX_ARGS {
         return Err(format!(
             "{} arguments; the odolab twin accepts at most {MAX_ARGS}",
-            args.len()
+            given.len()
         ));
     }
+    let mut args = given.to_vec();
     if let Some(n) = get(map, "argsL") {
         let n = as_i64(n)
             .filter(|n| (0..=MAX_ARGS as i64).contains(n))
