@@ -123,6 +123,15 @@ pub const MAX_SIM_TIME_S: f64 = 1e9;
 /// which starts again at 0; going back elsewhere is no simulation's time.
 pub const RESTART_WITHIN_S: f64 = 2.0;
 
+/// A time for a message: `1e308`, not 309 digits.
+fn shown_time(t: f64) -> String {
+    if t != 0.0 && !(1e-3..1e6).contains(&t.abs()) {
+        format!("{t:e}")
+    } else {
+        format!("{t}")
+    }
+}
+
 impl CoppeliaSim {
     /// Connects, finds the robot and reads its geometry. `stop` (Ctrl-C) ends a paused wait,
     /// and any wait during set-up (then the error is an interruption, exit 130).
@@ -210,7 +219,8 @@ impl CoppeliaSim {
         let t = n(0)?;
         if !(0.0..=MAX_SIM_TIME_S).contains(&t) {
             return Err(self.bad_time(&format!(
-                "{t} s is not a simulation time"
+                "{} s is not a simulation time",
+                shown_time(t)
             )));
         }
         Ok(Sample {
@@ -380,7 +390,8 @@ impl Simulator for CoppeliaSim {
                     return Err(self.bad_time(&format!(
                         "the time went back from {} s to {} s, which is not a restart (that \
                          starts again at 0)",
-                        self.last_t, s.t
+                        shown_time(self.last_t),
+                        shown_time(s.t)
                     )));
                 }
                 self.restore_stepping()?;

@@ -247,3 +247,149 @@ impl Lines {
         s
     }
 }
+
+/// A hostile CoppeliaSim: a REP socket in front of a real twin that passes every request on
+/// and lets `rewrite(func, reply)` change the reply (a time of NaN, a garbage `err`, …) — so
+/// the rest of the conversation is the real thing. Stops when dropped.
+pub struct Proxy {
+    pub endpoint: String,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Proxy {
+    pub fn start(
+        upstream: &str,
+        mut rewrite: impl FnMut(&str, Vec<u8>) -> Vec<u8> + Send + 'static,
+    ) -> Proxy {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let context = zmq::Context::new();
+        let front = context.socket(zmq::REP).unwrap();
+        front.set_linger(0).unwrap();
+        front.bind("tcp://127.0.0.1:*").unwrap();
+        let endpoint = front.get_last_endpoint().unwrap().unwrap();
+        let back = context.socket(zmq::REQ).unwrap();
+        back.set_linger(0).unwrap();
+        back.connect(upstream).unwrap();
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let _context = context;
+            while !flag.load(Ordering::SeqCst) {
+                if front.poll(zmq::POLLIN, 50).unwrap_or(0) == 0 {
+                    continue;
+                }
+                let request = front.recv_bytes(0).unwrap();
+                let func = match codec::decode(&request) {
+                    Ok(Value::Map(m)) => codec::get(&m, "func")
+                        .and_then(codec::as_text)
+                        .unwrap_or_default(),
+                    _ => String::new(),
+                };
+                back.send(&request, 0).unwrap();
+                while back.poll(zmq::POLLIN, 50).unwrap_or(0) == 0 {
+                    if flag.load(Ordering::SeqCst) {
+                        return;
+                    }
+                }
+                let reply = back.recv_bytes(0).unwrap();
+                let _ = front.send(rewrite(&func, reply), 0);
+            }
+        });
+        Proxy {
+            endpoint,
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for Proxy {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// A scripted CoppeliaSim: `answer(func, request)` gives the reply bytes, or `None` to never
+/// answer (the server hangs from then on). Every function name received is sent on the
+/// returned channel as it arrives. Stops when dropped.
+pub struct Scripted {
+    pub endpoint: String,
+    pub received: mpsc::Receiver<String>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Scripted {
+    pub fn start(mut answer: impl FnMut(&str, &[u8]) -> Option<Vec<u8>> + Send + 'static) -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let context = zmq::Context::new();
+        let rep = context.socket(zmq::REP).unwrap();
+        rep.set_linger(0).unwrap();
+        rep.bind("tcp://127.0.0.1:*").unwrap();
+        let endpoint = rep.get_last_endpoint().unwrap().unwrap();
+        let (tx, received) = mpsc::channel();
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let _context = context;
+            let mut hung = false;
+            while !flag.load(Ordering::SeqCst) {
+                if hung || rep.poll(zmq::POLLIN, 50).unwrap_or(0) == 0 {
+                    std::thread::sleep(Duration::from_millis(20));
+                    continue;
+                }
+                let request = rep.recv_bytes(0).unwrap();
+                let func = match codec::decode(&request) {
+                    Ok(Value::Map(m)) => codec::get(&m, "func")
+                        .and_then(codec::as_text)
+                        .unwrap_or_default(),
+                    _ => String::new(),
+                };
+                let _ = tx.send(func.clone());
+                match answer(&func, &request) {
+                    Some(reply) => {
+                        let _ = rep.send(reply, 0);
+                    }
+                    None => hung = true,
+                }
+            }
+        });
+        Scripted {
+            endpoint,
+            received,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Waits (up to [`PATIENCE`]) until `func` has been received.
+    pub fn wait_for(&self, func: &str) {
+        let deadline = Instant::now() + PATIENCE;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.received.recv_timeout(left) {
+                Ok(f) if f == func => return,
+                Ok(_) => {}
+                Err(_) => panic!("`{func}` never arrived within {PATIENCE:?}"),
+            }
+        }
+    }
+}
+
+impl Drop for Scripted {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// `{ret: [value]}` as CoppeliaSim encodes it.
+pub fn ret1(value: Value) -> Vec<u8> {
+    codec::encode_ret(&[value])
+}
