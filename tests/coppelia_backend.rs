@@ -207,7 +207,10 @@ fn a_pause_waits_without_integrating_or_spinning_then_continues() {
     // (A rate: on a busy machine the pause lasts longer than 0.6 s.)
     let exchanges = sim.traffic().exchanges - before.exchanges;
     let per_s = exchanges as f64 / waited.as_secs_f64();
-    assert!(per_s < 65.0, "{exchanges} exchanges during a {waited:?} pause");
+    assert!(
+        per_s < 65.0,
+        "{exchanges} exchanges during a {waited:?} pause"
+    );
 }
 
 #[test]
@@ -407,7 +410,11 @@ fn a_timed_out_socket_is_replaced_not_reused() {
         Err(CallError::Timeout { func, .. }) => assert_eq!(func, "sim.getSimulationTime"),
         other => panic!("expected a timeout, got {other:?}"),
     }
-    assert!(t0.elapsed() < Duration::from_millis(3000), "{:?}", t0.elapsed());
+    assert!(
+        t0.elapsed() < Duration::from_millis(3000),
+        "{:?}",
+        t0.elapsed()
+    );
     // The next call works: it went out on a new socket (a stuck REQ socket could not even send).
     assert_eq!(
         c.call("sim.startSimulation", vec![]).unwrap(),

@@ -177,11 +177,12 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     let mut run = spawn_coppelia(&server.endpoint, "60", &rrd, &[]);
     let mut err_lines = common::Lines::read(run.stderr.take().unwrap());
     // Half a second of simulation (10 steps acquired), then pause and wait until odolab says
-    // it is waiting for the simulation to resume.
+    // it is waiting for the simulation ("the simulation is paused in CoppeliaSim; waiting…",
+    // or, held in a step, "`sim.step` has waited 2 s … (paused in CoppeliaSim, or …)").
     common::wait_for_sim_time(&server.endpoint, 0.5);
     let mut control = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     control.pause_simulation().unwrap();
-    err_lines.wait_for("the simulation is paused in CoppeliaSim");
+    err_lines.wait_for("paused in CoppeliaSim");
     let status = Command::new("kill")
         .args(["-INT", &run.id().to_string()])
         .status()

@@ -89,8 +89,13 @@ fn an_absurd_first_sim_time_is_a_protocol_failure() {
 #[test]
 fn an_absurd_later_sim_time_is_a_protocol_failure() {
     for (shown, value) in absurd_times() {
-        let (_twin, proxy) =
-            twin_with_times("circle", move |n, real| if n < 4 { Value::Float(real) } else { value.clone() });
+        let (_twin, proxy) = twin_with_times("circle", move |n, real| {
+            if n < 4 {
+                Value::Float(real)
+            } else {
+                value.clone()
+            }
+        });
         let mut sim = connect(&proxy.endpoint).unwrap();
         sim.initial().unwrap();
         for _ in 0..3 {
@@ -243,7 +248,11 @@ fn interrupted_while_waiting_for(func: &'static str) {
     );
     let o = child.wait_with_output().unwrap();
     // Well before the 60 s timeout (checked every 50 ms; a generous margin for a busy machine).
-    assert!(sent.elapsed() < Duration::from_secs(10), "{:?}", sent.elapsed());
+    assert!(
+        sent.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        sent.elapsed()
+    );
     let err = common::stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{func}: {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -301,7 +310,10 @@ fn an_error_text_reaches_the_terminal_as_one_short_safe_line() {
     let mut long = forged.to_owned();
     // 10 MiB: within the reply size limit (a 20 MiB one is refused for its size).
     long.push_str(&"A".repeat(10 << 20));
-    let reply = codec::encode(&Value::Map(vec![(text("err"), text(&long))]), Floats::Double);
+    let reply = codec::encode(
+        &Value::Map(vec![(text("err"), text(&long))]),
+        Floats::Double,
+    );
     let server = Scripted::start(move |_, _| Some(reply.clone()));
     let e = client(&server.endpoint)
         .call("sim.getObject", vec![text("/x")])
@@ -321,8 +333,14 @@ fn an_error_text_reaches_the_terminal_as_one_short_safe_line() {
 #[test]
 fn a_cbor_error_is_told_in_words() {
     for (bytes, words) in [
-        (vec![0xa1, 0x63, b'r', b'e', b't'], "ends in the middle of a data item"),
-        (vec![0xa1, 0x63, b'r', b'e', b't', 0x1c], "a reserved length code at byte 5"),
+        (
+            vec![0xa1, 0x63, b'r', b'e', b't'],
+            "ends in the middle of a data item",
+        ),
+        (
+            vec![0xa1, 0x63, b'r', b'e', b't', 0x1c],
+            "a reserved length code at byte 5",
+        ),
         (vec![0xa1, 0x63, b'r', b'e', b't', 0xff], "a break outside"),
     ] {
         let server = Scripted::start(move |_, _| Some(bytes.clone()));
@@ -378,7 +396,10 @@ fn a_huge_args_array_is_refused_before_it_is_decoded() {
     assert!(e.contains("more than 65536 data items"), "{e}");
     // 65 arguments in a small request: the argument count says so.
     let e = err_of(&raw.call("u", "sim.getSimulationTime", &vec![int(0); 65]));
-    assert!(e.contains("65 arguments; the odolab twin accepts at most 64"), "{e}");
+    assert!(
+        e.contains("65 arguments; the odolab twin accepts at most 64"),
+        "{e}"
+    );
     // The twin still serves.
     let ok = raw.call("u", "sim.getSimulationTime", &[]);
     assert!(matches!(codec::decode_reply(&ok), Ok(codec::Reply::Ret(_))));
@@ -402,7 +423,13 @@ fn a_long_uuid_an_absurd_timeout_and_too_many_clients_are_refused() {
         e.contains("`uuid` is 32768 bytes long; the odolab twin accepts at most 128"),
         "{e}"
     );
-    for bad in [Value::Float(1e9), Value::Float(f64::NAN), int(0), int(-5), text("600")] {
+    for bad in [
+        Value::Float(1e9),
+        Value::Float(f64::NAN),
+        int(0),
+        int(-5),
+        text("600"),
+    ] {
         let e = err_of(&call("t", vec![(text("timeout"), bad.clone())]));
         assert!(
             e.contains("`timeout` is not a number of seconds above 0 and at most 86400"),
@@ -414,7 +441,10 @@ fn a_long_uuid_an_absurd_timeout_and_too_many_clients_are_refused() {
     // 1024 clients are remembered (one is already known); the 1025th is told why not.
     for i in 1..1024 {
         let ok = call(&format!("client-{i}"), vec![]);
-        assert!(matches!(codec::decode_reply(&ok), Ok(codec::Reply::Ret(_))), "{i}");
+        assert!(
+            matches!(codec::decode_reply(&ok), Ok(codec::Reply::Ret(_))),
+            "{i}"
+        );
     }
     let e = err_of(&call("one-too-many", vec![]));
     assert!(e.contains("already serves 1024 clients"), "{e}");
@@ -500,5 +530,8 @@ fn serve_sim_prints_a_clients_log_text_and_lang_as_safe_lines() {
         assert!(line.starts_with("odolab serve-sim: "), "{line:?}");
         assert!(!line.contains('\x1b') && !line.contains('\r'), "{line:?}");
     }
-    assert!(!all.contains("odolab serve-sim: simulation stopped\n"), "{all}");
+    assert!(
+        !all.contains("odolab serve-sim: simulation stopped\n"),
+        "{all}"
+    );
 }

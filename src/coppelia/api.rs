@@ -320,7 +320,10 @@ mod tests {
         let e = integer("sim.getObject", &[Value::Float(1.5)], "e").unwrap_err();
         assert!(e.to_string().ends_with("got the float 1.5"), "{e}");
         let e = number("sim.getSimulationTime", &[codec::text("x")], "e").unwrap_err();
-        assert!(e.to_string().ends_with("expected a number, got text"), "{e}");
+        assert!(
+            e.to_string().ends_with("expected a number, got text"),
+            "{e}"
+        );
     }
 
     #[test]

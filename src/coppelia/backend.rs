@@ -218,10 +218,7 @@ impl CoppeliaSim {
         let pose = api::pose(&rets[5], endpoint).map_err(sim_failure)?;
         let t = n(0)?;
         if !(0.0..=MAX_SIM_TIME_S).contains(&t) {
-            return Err(self.bad_time(&format!(
-                "{} s is not a simulation time",
-                shown_time(t)
-            )));
+            return Err(self.bad_time(&format!("{} s is not a simulation time", shown_time(t))));
         }
         Ok(Sample {
             t,
