@@ -252,7 +252,39 @@ fn any_func(rng: &mut ChaCha8Rng) -> Value {
     }
 }
 
+/// A call the twin serves, with arguments of the right types (values still anything).
+fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
+    let name = SIM_FUNCTIONS[rng.random_range(0..SIM_FUNCTIONS.len())];
+    // The twin's objects are 15 (base) and 50–53 (motors, wheels); some misses too.
+    let handle = |rng: &mut ChaCha8Rng| {
+        int([15, 50, 51, 52, 53, 15, 50, 51, 53, -1, 16, 9999][rng.random_range(0..12)])
+    };
+    let args = match name {
+        "getObject" => vec![text(NASTY_TEXT[rng.random_range(6..11)])],
+        "getObjectPosition" | "getObjectOrientation" | "getObjectQuaternion" | "getObjectPose" => {
+            vec![handle(rng), int([-1, -1, 15, 50][rng.random_range(0..4)])]
+        }
+        "getObjectAlias" | "getObjectParent" | "getJointPosition" | "getJointVelocity"
+        | "getShapeGeomInfo" => vec![handle(rng)],
+        "setJointTargetVelocity" => vec![handle(rng), Value::Float(any_float(rng))],
+        "setStepping" => vec![Value::Bool(rng.random())],
+        "addLog" => vec![int(450), text(&any_text(rng))],
+        _ => vec![],
+    };
+    (format!("sim.{name}"), args)
+}
+
 fn generated_request(rng: &mut ChaCha8Rng) -> Vec<u8> {
+    if rng.random_bool(0.5) {
+        // As the official client sends it: right keys, right types.
+        let (func, args) = if rng.random_bool(0.1) {
+            ("_*executed*_".to_owned(), vec![])
+        } else {
+            well_typed_call(rng)
+        };
+        let uuid = UUIDS[rng.random_range(0..UUIDS.len())];
+        return codec::encode_request(&func, &args, uuid, None);
+    }
     let mut map = Vec::new();
     if rng.random_bool(0.95) {
         map.push((text("func"), any_func(rng)));
@@ -327,7 +359,7 @@ fn the_twin_answers_every_generated_or_mutated_request_with_a_well_formed_reply(
     let mut state = TwinState::new(&TwinOptions::local(Scene::load("arena").unwrap()));
     let started = Instant::now();
     let mut now = Instant::now();
-    let (mut panics, mut errors, mut largest_reply) = (0u64, 0u64, 0usize);
+    let (mut panics, mut errors, mut rets, mut largest_reply) = (0u64, 0u64, 0u64, 0usize);
     for case in 0..n {
         let request = any_request(&mut rng);
         now += Duration::from_micros(rng.random_range(0..100_000));
@@ -350,8 +382,15 @@ fn the_twin_answers_every_generated_or_mutated_request_with_a_well_formed_reply(
         // protocol-v1 answer to a request without a uuid.
         match codec::decode(&response.bytes) {
             Ok(Value::Map(m)) => {
-                if codec::get(&m, "err").is_some() {
+                if codec::get(&m, "ret").is_some() {
+                    rets += 1;
+                }
+                if let Some(e) = codec::get(&m, "err") {
                     errors += 1;
+                    if std::env::var("ODOLAB_FUZZ_DEBUG").is_ok() {
+                        let e = codec::as_text(e).unwrap_or_default();
+                        eprintln!("ERR {}", e.chars().take(50).collect::<String>());
+                    }
                 }
             }
             other => panic!(
@@ -363,8 +402,8 @@ fn the_twin_answers_every_generated_or_mutated_request_with_a_well_formed_reply(
     let took = started.elapsed();
     let peak = peak_rss_mib();
     println!(
-        "twin: {n} requests in {:.1} s ({:.0}/s), {panics} panics, {errors} error replies, \
-         largest reply {largest_reply} bytes, peak RSS {peak:.0} MiB",
+        "twin: {n} requests in {:.1} s ({:.0}/s), {panics} panics; {rets} ret, {errors} err \
+         replies; largest reply {largest_reply} bytes, peak RSS {peak:.0} MiB",
         took.as_secs_f64(),
         n as f64 / took.as_secs_f64()
     );
