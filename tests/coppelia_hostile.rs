@@ -535,3 +535,38 @@ fn serve_sim_prints_a_clients_log_text_and_lang_as_safe_lines() {
         "{all}"
     );
 }
+
+/// Peak resident memory of process `pid` so far, in MiB (Linux: VmHWM).
+fn peak_rss_mib(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap();
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .unwrap();
+    kb / 1024.0
+}
+
+#[test]
+fn serve_sim_memory_stays_bounded_under_huge_requests() {
+    let server = common::ServeSim::start(&[]);
+    let raw = common::RawReq::connect(&server.endpoint);
+    // 15 MiB of zero bytes as `args` (15 million values, half a gigabyte, if decoded), and
+    // 32 KiB uuids (kept as long as the client is remembered, if accepted).
+    let n: u32 = 15 << 20;
+    let mut big = vec![0xa2, 0x64, b'u', b'u', b'i', b'd', 0x61, b'u'];
+    big.extend_from_slice(&[0x64, b'a', b'r', b'g', b's', 0x9a]);
+    big.extend_from_slice(&n.to_be_bytes());
+    big.resize(big.len() + n as usize, 0);
+    for _ in 0..10 {
+        assert!(err_of(&raw.roundtrip(&big)).contains("at most 1048576"));
+    }
+    for i in 0..20 {
+        let uuid = format!("{i}{}", "u".repeat(32 << 10));
+        let e = err_of(&raw.call(&uuid, "sim.getSimulationTime", &[]));
+        assert!(e.contains("accepts at most 128"), "{e}");
+    }
+    let peak = peak_rss_mib(server.child.id());
+    // The messages themselves (ZeroMQ's buffers) and the twin: well under 200 MiB.
+    assert!(peak < 200.0, "serve-sim peaked at {peak:.0} MiB");
+}

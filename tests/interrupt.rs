@@ -40,6 +40,7 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
         .unwrap();
     assert!(kill.success());
     let out = child.wait_with_output().unwrap();
+    let exited = Instant::now();
     let stdout = stdout_lines.all();
     assert!(
         sent.elapsed() < Duration::from_secs(5),
@@ -58,12 +59,13 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
                 .map(|v| v.trim().parse().unwrap())
         })
         .expect("a summary");
-    // Real-time pacing at 20 steps/s: never more than the wall time since the start allows,
-    // and at least half of the 2.5 s after the run was under way (a busy machine may lag).
-    let wall = sent.duration_since(spawned).as_secs_f64();
+    // Real-time pacing at 20 steps/s: never more than the wall time from the start to the exit
+    // allows (the signal itself may take a while to arrive on a busy machine), and at least half
+    // of the 2.5 s after the run was under way (a busy machine may lag).
+    let wall = exited.duration_since(spawned).as_secs_f64();
     assert!(
         steps >= 25 && steps as f64 <= 20.0 * wall + 2.0,
-        "{steps} steps, {:.2} s after the run began, {wall:.2} s after the start",
+        "{steps} steps, signalled {:.2} s after the run began, exited {wall:.2} s after the start",
         sent.duration_since(running).as_secs_f64()
     );
     let contents = rrd::read(&path);

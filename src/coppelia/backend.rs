@@ -138,8 +138,9 @@ impl CoppeliaSim {
     pub fn connect(options: &BackendOptions, stop: Arc<AtomicBool>) -> anyhow::Result<Self> {
         let result = Self::set_up(options, stop.clone());
         match result {
-            Err(e) if stop.load(Ordering::SeqCst) => Err(Failure::Interrupted(format!(
-                "interrupted while connecting to CoppeliaSim at {} ({e:#})",
+            Err(_) if stop.load(Ordering::SeqCst) => Err(Failure::Interrupted(format!(
+                "interrupted while connecting to CoppeliaSim at {} (finding the robot and \
+                 reading its geometry); nothing was acquired",
                 options.url
             ))
             .into()),
