@@ -122,7 +122,7 @@ fn main() {
             pacing: Pacing::Fast,
             stop: Arc::new(AtomicBool::new(false)),
         },
-        Box::new(NullSink),
+        NullSink,
     )
     .expect("run");
     let wall = t0.elapsed().as_secs_f64();

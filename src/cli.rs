@@ -1,10 +1,15 @@
 //! Command-line definitions (clap). Flags carry no clap defaults: a flag the user did not give
-//! stays `None`, so a `--config` file can fill it; `config.rs` applies the documented defaults.
+//! stays `None`, so a `--config` file can fill it; `config` applies the documented defaults.
+//!
+//! [`RunArgs`] is also what a `--config` file deserializes into (same keys, same value types
+//! from `config::values`): each setting is defined once, here.
 
 use crate::config::SimKind;
-use crate::coppelia::backend::DriveProgram;
+use crate::config::values::{Checked, Finite, Seconds, Seed, SimUrl, Speed, Timeout, value_enum};
 use crate::odometry::{InputMode, Integrator};
+use crate::sim::drive::DriveProgram;
 use clap::{Args, Parser, Subcommand};
+use serde::{Deserialize, Serialize};
 use std::net::IpAddr;
 use std::path::PathBuf;
 
@@ -51,11 +56,13 @@ pub struct BlueprintArgs {
     pub tab: u8,
 }
 
-#[derive(Debug, Clone, Default, Args)]
+#[derive(Debug, Clone, Default, Args, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RunArgs {
     /// Experiment settings from a TOML file with the same keys as these flags (`rot-deg = 45` or
     /// `rot_deg = 45`); flags given here override the file.
     #[arg(long, value_name = "FILE.toml")]
+    #[serde(skip)]
     pub config: Option<PathBuf>,
 
     /// Scene for the built-in simulator: a .toml file or a built-in name (arena, square-cw,
@@ -64,33 +71,35 @@ pub struct RunArgs {
     pub scene: Option<String>,
 
     /// Simulated seconds to run [default: 60]
-    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds, allow_negative_numbers = true)]
-    pub duration: Option<f64>,
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true)]
+    pub duration: Option<Seconds>,
 
     /// How each step's motion is integrated [default: euler]
     #[arg(long, value_enum)]
+    #[serde(deserialize_with = "value_enum")]
     pub integrator: Option<Integrator>,
 
     /// What odometry integrates: measured wheel velocity × Δt, or encoder (joint-angle)
     /// increments [default: velocity]
     #[arg(long, value_enum)]
+    #[serde(deserialize_with = "value_enum")]
     pub input: Option<InputMode>,
 
     /// ROT_DEG: rotation of the experiments' R = Rz(ROT_DEG), degrees [default: 90]
-    #[arg(long, value_name = "DEG", value_parser = finite, allow_negative_numbers = true)]
-    pub rot_deg: Option<f64>,
+    #[arg(long, value_name = "DEG", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub rot_deg: Option<Finite>,
 
     /// TX: x of the experiments' translation T, metres [default: 2]
-    #[arg(long, value_name = "METRES", value_parser = finite, allow_negative_numbers = true)]
-    pub tx: Option<f64>,
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub tx: Option<Finite>,
 
     /// TY: y of the experiments' translation T, metres [default: 3]
-    #[arg(long, value_name = "METRES", value_parser = finite, allow_negative_numbers = true)]
-    pub ty: Option<f64>,
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub ty: Option<Finite>,
 
     /// Seed of the simulator's noise [default: the scene's `seed`]
-    #[arg(long, value_name = "N", value_parser = seed, allow_negative_numbers = true)]
-    pub seed: Option<u64>,
+    #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
+    pub seed: Option<Seed>,
 
     /// Also write the summary as JSON to this file
     #[arg(long, value_name = "FILE.json")]
@@ -154,8 +163,8 @@ pub struct RunArgs {
 
     /// Pace: simulated seconds per wall-clock second with a live viewer (2 = twice real time)
     /// [default: 1]
-    #[arg(long, value_name = "FACTOR", value_parser = positive_factor, allow_negative_numbers = true, help_heading = "Pacing")]
-    pub speed: Option<f64>,
+    #[arg(long, value_name = "FACTOR", value_parser = Speed::parse, allow_negative_numbers = true, help_heading = "Pacing")]
+    pub speed: Option<Speed>,
 
     /// Run as fast as possible even with a live viewer (without one, runs are always unpaced)
     #[arg(long, help_heading = "Pacing")]
@@ -168,17 +177,18 @@ pub struct RunArgs {
     /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API
     /// [default: builtin]
     #[arg(long, value_enum, help_heading = "Simulator")]
+    #[serde(deserialize_with = "value_enum")]
     pub sim: Option<SimKind>,
 
     /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia)
     /// [default: tcp://127.0.0.1:23000]
-    #[arg(long, value_name = "URL", value_parser = sim_url, help_heading = "Simulator")]
-    pub sim_url: Option<String>,
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
+    pub sim_url: Option<SimUrl>,
 
     /// Seconds to wait for CoppeliaSim to answer, on connecting and on every call
     /// (--sim coppelia) [default: 5]
-    #[arg(long, value_name = "SECONDS", value_parser = timeout_seconds, allow_negative_numbers = true, help_heading = "Simulator")]
-    pub sim_timeout: Option<f64>,
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_timeout: Option<Timeout>,
 
     /// Let CoppeliaSim run freely and poll its time instead of stepping it (--sim coppelia)
     /// [default: off: odolab steps the simulation]
@@ -188,6 +198,7 @@ pub struct RunArgs {
     /// Command the wheels each step with a built-in drive program (--sim coppelia)
     /// [default: the scene's own script drives]
     #[arg(long, value_enum, value_name = "PROGRAM", help_heading = "Simulator")]
+    #[serde(deserialize_with = "value_enum")]
     pub drive: Option<DriveProgram>,
 
     /// CoppeliaSim object path of the robot base
@@ -209,18 +220,6 @@ pub struct RunArgs {
     pub right_wheel_path: Option<String>,
 }
 
-/// A finite speed factor greater than zero.
-pub fn positive_factor(s: &str) -> Result<f64, String> {
-    let v = finite(s)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "`{s}` is not positive; accepted: a finite factor > 0 (1 = real time)"
-        ))
-    }
-}
-
 #[derive(Debug, Clone, Default, Args)]
 pub struct ServeSimArgs {
     /// Scene to serve: a .toml file or a built-in name (arena, square-cw, square-ccw, circle,
@@ -234,12 +233,12 @@ pub struct ServeSimArgs {
     pub bind: Option<String>,
 
     /// Seed of the simulator's noise [default: the scene's `seed`]
-    #[arg(long, value_name = "N", value_parser = seed, allow_negative_numbers = true)]
-    pub seed: Option<u64>,
+    #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
+    pub seed: Option<Seed>,
 
     /// Press Stop after this many simulated seconds, as a user would [default: never]
-    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds, allow_negative_numbers = true)]
-    pub stop_after: Option<f64>,
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true)]
+    pub stop_after: Option<Seconds>,
 
     /// Never step faster than real time (unstepped, the twin always runs in real time)
     /// [default: off: each sim.step is served at once]
@@ -255,66 +254,9 @@ pub struct ServeSimArgs {
     pub quiet: bool,
 }
 
-/// The longest accepted `--sim-timeout`, seconds (a day).
-pub const MAX_TIMEOUT_S: f64 = 86_400.0;
-
-/// A timeout: seconds > 0, at most a day.
-pub fn timeout_seconds(s: &str) -> Result<f64, String> {
-    let v = positive_seconds(s)?;
-    if v <= MAX_TIMEOUT_S {
-        Ok(v)
-    } else {
-        Err(format!(
-            "`{s}` is too long; accepted: a number of seconds > 0 and at most {MAX_TIMEOUT_S}"
-        ))
-    }
-}
-
-/// A ZeroMQ endpoint to connect to: `tcp://HOST:PORT`.
-pub fn sim_url(s: &str) -> Result<String, String> {
-    crate::coppelia::check_endpoint(s.trim(), false)
-}
-
 /// A ZeroMQ endpoint to bind: `tcp://HOST:PORT` or `tcp://HOST:*`.
 pub fn bind_endpoint(s: &str) -> Result<String, String> {
     crate::coppelia::check_endpoint(s.trim(), true)
-}
-
-/// A finite number (rejects NaN and ±inf).
-pub fn finite(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number; accepted: a finite decimal number"))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!(
-            "`{s}` is not finite; accepted: a finite decimal number"
-        ))
-    }
-}
-
-/// A noise seed: a whole number that fits in 64 bits.
-pub fn seed(s: &str) -> Result<u64, String> {
-    s.trim().parse().map_err(|_| {
-        format!(
-            "`{s}` is not a seed; accepted: a whole number from 0 to {}",
-            u64::MAX
-        )
-    })
-}
-
-/// A finite number of seconds greater than zero.
-pub fn positive_seconds(s: &str) -> Result<f64, String> {
-    let v = finite(s)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "`{s}` is not positive; accepted: a finite number of seconds > 0"
-        ))
-    }
 }
 
 #[cfg(test)]
@@ -325,16 +267,5 @@ mod tests {
     #[test]
     fn cli_definition_is_consistent() {
         Cli::command().debug_assert();
-    }
-
-    #[test]
-    fn number_parsers_reject_non_finite_and_non_positive() {
-        assert_eq!(finite("-2.5"), Ok(-2.5));
-        for bad in ["nan", "NaN", "inf", "-inf", "abc", ""] {
-            assert!(finite(bad).is_err(), "{bad}");
-        }
-        assert!(positive_seconds("0").is_err());
-        assert!(positive_seconds("-5").is_err());
-        assert_eq!(positive_seconds("12.5"), Ok(12.5));
     }
 }

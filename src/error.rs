@@ -1,15 +1,20 @@
 //! The failures odolab tells apart, each with its exit code (DESIGN.md: 0 success, 2 bad input,
 //! 3 simulator unreachable or protocol failure, 130 interrupted).
 
+/// The error a failure was made from: a message for the user, or the original error itself
+/// (kept, so its type and its own sources stay reachable through the chain).
+pub type Cause = Box<dyn std::error::Error + Send + Sync>;
+
 /// A failure with a known exit code; anything else exits 1.
 #[derive(Debug, thiserror::Error)]
 pub enum Failure {
-    /// Bad flags, config or scene: the message names what was wrong and what is accepted.
-    #[error("{0}")]
-    BadInput(String),
+    /// Bad flags, config or scene, or an output that cannot be opened: the message names what
+    /// was wrong and what is accepted.
+    #[error(transparent)]
+    BadInput(Cause),
     /// The simulator cannot be reached or spoke something we do not understand.
-    #[error("{0}")]
-    Simulator(String),
+    #[error(transparent)]
+    Simulator(Cause),
 }
 
 impl Failure {
@@ -24,9 +29,14 @@ impl Failure {
 /// Exit code after a clean flush following Ctrl-C.
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-/// Shorthand for a bad-input error.
-pub fn bad_input(message: impl Into<String>) -> anyhow::Error {
-    Failure::BadInput(message.into()).into()
+/// A bad-input error from a message, or from the error that says what was wrong.
+pub fn bad_input(cause: impl Into<Cause>) -> anyhow::Error {
+    Failure::BadInput(cause.into()).into()
+}
+
+/// A simulator failure from a message, or from the error that made it.
+pub fn simulator_failure(cause: impl Into<Cause>) -> anyhow::Error {
+    Failure::Simulator(cause.into()).into()
 }
 
 /// The exit code for any error: the [`Failure`] inside the chain, else 1.
@@ -34,4 +44,25 @@ pub fn exit_code_of(err: &anyhow::Error) -> u8 {
     err.chain()
         .find_map(|e| e.downcast_ref::<Failure>())
         .map_or(1, Failure::exit_code)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("the cause")]
+    struct Original;
+
+    #[test]
+    fn failures_keep_their_cause_and_its_exit_code() {
+        let err = simulator_failure(Original);
+        assert_eq!(exit_code_of(&err), 3);
+        assert_eq!(format!("{err:#}"), "the cause");
+        assert!(err.chain().any(|e| e.downcast_ref::<Original>().is_some()));
+        let err = bad_input(format!("--tx {}: not finite", f64::NAN));
+        assert_eq!(exit_code_of(&err), 2);
+        assert_eq!(err.to_string(), "--tx NaN: not finite");
+        assert_eq!(exit_code_of(&anyhow::anyhow!("other")), 1);
+    }
 }

@@ -15,6 +15,9 @@ pub struct StepRecord {
     pub step: u64,
     /// Simulation time, seconds.
     pub t: f64,
+    /// Simulated seconds since the run started, over every segment (a restart sets the
+    /// simulator's time back, not this): what `--duration`, the pacing and the summary count.
+    pub elapsed: f64,
     /// This step's own Δt (0 for the initial record).
     pub dt: f64,
     /// Odometry pose in the initial frame.
@@ -45,7 +48,12 @@ pub struct Estimator {
     geometry: Geometry,
     initial_gt: Pose2,
     odometry: Odometry,
+    /// Sim time of the last record.
+    last_t: f64,
     step: u64,
+    /// Sim time at the start of the current segment, and the time covered by earlier segments.
+    segment_start: f64,
+    elapsed_before: f64,
 }
 
 impl Estimator {
@@ -67,7 +75,10 @@ impl Estimator {
             geometry,
             initial_gt: first.gt_world,
             odometry,
+            last_t: first.t,
             step: 0,
+            segment_start: first.t,
+            elapsed_before: 0.0,
         };
         let rec = est.record(first, 0.0);
         (est, rec)
@@ -77,25 +88,22 @@ impl Estimator {
     /// odometry and the initial frame are reset, exactly as at the start of a run.
     pub fn restart(&mut self, first: &Sample) -> StepRecord {
         let step = self.step + 1;
-        let (fresh, mut rec) = Self::start(self.config, self.geometry, first);
-        *self = Self { step, ..fresh };
-        rec.step = step;
-        rec
+        let elapsed_before = self.elapsed_before + (self.last_t - self.segment_start);
+        let (fresh, _) = Self::start(self.config, self.geometry, first);
+        *self = Self {
+            step,
+            elapsed_before,
+            ..fresh
+        };
+        self.record(first, 0.0)
     }
 
     /// Integrates one step ending at `sample`.
     pub fn update(&mut self, sample: &Sample) -> StepRecord {
         self.step += 1;
         let (_, dt) = self.odometry.update(sample.wheel_reading());
+        self.last_t = sample.t;
         self.record(sample, dt)
-    }
-
-    pub fn config(&self) -> &EstimatorConfig {
-        &self.config
-    }
-
-    pub fn geometry(&self) -> Geometry {
-        self.geometry
     }
 
     fn record(&self, sample: &Sample, dt: f64) -> StepRecord {
@@ -104,6 +112,7 @@ impl Estimator {
         StepRecord {
             step: self.step,
             t: sample.t,
+            elapsed: self.elapsed_before + (sample.t - self.segment_start),
             dt,
             odo,
             gt,
@@ -187,13 +196,13 @@ mod tests {
         assert_eq!(rec.step, 2);
         assert_eq!(rec.odo, Pose2::ORIGIN);
         assert!(rec.gt.position().length() < 1e-15);
-        assert_eq!(
-            est.update(&Sample {
-                t: 0.05,
-                ..Default::default()
-            })
-            .step,
-            3
-        );
+        // The time covered so far carries over the restart: 0.05 s before it.
+        assert_eq!(rec.elapsed, 0.05);
+        let next = est.update(&Sample {
+            t: 0.05,
+            ..Default::default()
+        });
+        assert_eq!(next.step, 3);
+        assert_eq!(next.elapsed, 0.1);
     }
 }

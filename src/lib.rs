@@ -17,4 +17,5 @@ pub mod pipeline;
 pub mod progress;
 pub mod run;
 pub mod sim;
+pub mod terminal;
 pub mod viz;

@@ -31,7 +31,7 @@ pub struct SummaryAccumulator {
 pub struct RunSummary {
     /// Integration steps (records after the initial one).
     pub steps: u64,
-    /// Simulated seconds covered (the sum of the steps' Δt, so restarts do not count back).
+    /// Simulated seconds covered (over every segment: restarts do not count back).
     pub sim_time_s: f64,
     /// Ground-truth path length, metres.
     pub distance_m: f64,
@@ -77,13 +77,13 @@ impl SummaryAccumulator {
         let gt = rec.gt.position();
         if self.started {
             self.steps += 1;
-            self.sim_time += rec.dt;
             let e = rec.error.position_norm();
             self.sum_sq += e * e;
             self.sum += e;
             self.max = self.max.max(e);
         }
         self.started = true;
+        self.sim_time = rec.elapsed;
         if let Some(prev) = self.last_gt {
             self.distance += gt.distance(prev);
         }
@@ -216,6 +216,7 @@ mod tests {
         StepRecord {
             step,
             t,
+            elapsed: step as f64 * 0.5,
             dt: if step == 0 { 0.0 } else { 0.5 },
             odo,
             gt,

@@ -28,6 +28,13 @@ impl WheelGeometry {
         let v_l = self.wheel_radius * omega_l;
         ((v_r + v_l) / 2.0, (v_r - v_l) / (2.0 * self.half_track))
     }
+
+    /// The inverse: wheel angular velocities (ω_l, ω_r) for a body twist (v m/s, ω rad/s):
+    /// ω_l = (v − ω·L_half)/R, ω_r = (v + ω·L_half)/R.
+    pub fn wheel_speeds(&self, v: f64, omega: f64) -> (f64, f64) {
+        let (r, l) = (self.wheel_radius, self.half_track);
+        ((v - omega * l) / r, (v + omega * l) / r)
+    }
 }
 
 /// How one step's body displacement is turned into a pose change.
@@ -151,16 +158,10 @@ impl Odometry {
             InputMode::Encoder => {
                 // Joint angles may wrap at ±π between readings: the increment is the short way
                 // round, valid while a wheel turns less than half a revolution per step.
+                // The twist formula is linear, so wheel angle increments give (Δs, Δθ).
                 let dl = wrap_pi(reading.angle_l - self.previous.angle_l);
                 let dr = wrap_pi(reading.angle_r - self.previous.angle_r);
-                let (sl, sr) = (
-                    self.geometry.wheel_radius * dl,
-                    self.geometry.wheel_radius * dr,
-                );
-                (
-                    (sr + sl) / 2.0,
-                    (sr - sl) / (2.0 * self.geometry.half_track),
-                )
+                self.geometry.body_twist(dl, dr)
             }
         };
         self.pose = integrate(self.pose, ds, dtheta, self.integrator);

@@ -53,14 +53,14 @@ pub enum Ending {
 }
 
 /// The result of a run: always a summary of what was acquired, and the fault if any.
-pub struct Outcome {
+pub struct Outcome<S> {
     pub summary: RunSummary,
     pub ending: Ending,
     pub fault: Option<anyhow::Error>,
     /// How often acquisition had to wait for a full channel (warned about when paced).
     pub backpressure_waits: u64,
     /// The sink, finished; the caller decides when it goes (a web viewer serves while it lives).
-    pub sink: Box<dyn Sink>,
+    pub sink: S,
 }
 
 /// Loop settings.
@@ -78,12 +78,12 @@ enum Msg {
 
 /// Runs the loop until the duration, a simulator stop, Ctrl-C or a fault; the sink is flushed in
 /// every case. Errors before the first step (the initial read) are returned as errors.
-pub fn run(
+pub fn run<S: Sink + 'static>(
     sim: &mut dyn Simulator,
     config: EstimatorConfig,
     options: &LoopOptions,
-    sink: Box<dyn Sink>,
-) -> anyhow::Result<Outcome> {
+    sink: S,
+) -> anyhow::Result<Outcome<S>> {
     let geometry = sim.geometry();
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, geometry, &first);
@@ -95,7 +95,7 @@ pub fn run(
     let failed = sink_failed.clone();
     let logger = std::thread::Builder::new()
         .name("odolab-logger".into())
-        .spawn(move || -> (Box<dyn Sink>, Option<anyhow::Error>) {
+        .spawn(move || -> (S, Option<anyhow::Error>) {
             let mut sink = sink;
             let mut error = None;
             for msg in rx {
@@ -123,15 +123,7 @@ pub fn run(
     };
     acc.add(&rec0);
     feed.send(Msg::Record(rec0));
-    let (ending, fault) = acquire(
-        sim,
-        est,
-        first.t,
-        options,
-        &sink_failed,
-        &mut acc,
-        &mut feed,
-    );
+    let (ending, fault) = acquire(sim, est, options, &sink_failed, &mut acc, &mut feed);
     let waits = feed.waits;
     drop(feed);
 
@@ -171,7 +163,7 @@ impl Feed {
                 self.waits += 1;
                 if !self.warned {
                     self.warned = true;
-                    crate::progress::say(&format!(
+                    crate::terminal::say(&format!(
                         "odolab: warning: the viewer/recorder is {CHANNEL_DEPTH} steps behind; \
                          the simulation now waits for it to keep up (no step is dropped)"
                     ));
@@ -187,16 +179,12 @@ impl Feed {
 fn acquire(
     sim: &mut dyn Simulator,
     mut est: Estimator,
-    mut t0: f64,
     options: &LoopOptions,
     sink_failed: &AtomicBool,
     acc: &mut SummaryAccumulator,
     feed: &mut Feed,
 ) -> (Ending, Option<anyhow::Error>) {
     let wall0 = Instant::now();
-    // Sim time already covered by finished segments (restarts), for pacing and duration.
-    let mut elapsed_before = 0.0;
-    let mut last_t = t0;
     loop {
         if options.stop.load(Ordering::SeqCst) {
             return (Ending::Interrupted, None);
@@ -218,8 +206,6 @@ fn acquire(
         let rec = match event {
             SimEvent::Sample(s) => est.update(&s),
             SimEvent::Restarted(s) => {
-                elapsed_before += last_t - t0;
-                t0 = s.t;
                 feed.send(Msg::SegmentBreak);
                 acc.break_path();
                 est.restart(&s)
@@ -228,20 +214,40 @@ fn acquire(
         };
         acc.add(&rec);
         feed.send(Msg::Record(rec));
-        last_t = rec.t;
-        let sim_elapsed = elapsed_before + (rec.t - t0);
         if let Some(d) = options.duration
-            && sim_elapsed >= d - 1e-9
+            && rec.elapsed >= d - 1e-9
         {
             return (Ending::Duration, None);
         }
-        if let Pacing::RealTime { speed } = options.pacing {
-            let due = wall0 + Duration::from_secs_f64((sim_elapsed / speed).max(0.0));
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
+        if let Pacing::RealTime { speed } = options.pacing
+            && !wait_until_due(wall0, rec.elapsed / speed, &options.stop)
+        {
+            return (Ending::Interrupted, None);
         }
+    }
+}
+
+/// The longest a paced run sleeps before it looks at the stop flag again: a stop is acted on
+/// within this, however slow the pace.
+pub const STOP_CHECK: Duration = Duration::from_millis(50);
+
+/// Sleeps until `wall_seconds` after `start` (the moment the paced sim time falls due), in slices
+/// of at most [`STOP_CHECK`]; false if `stop` was raised meanwhile.
+fn wait_until_due(start: Instant, wall_seconds: f64, stop: &AtomicBool) -> bool {
+    // A due time beyond what a Duration holds is simply never reached.
+    let due = Duration::try_from_secs_f64(wall_seconds.max(0.0))
+        .ok()
+        .and_then(|d| start.checked_add(d));
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            return false;
+        }
+        let now = Instant::now();
+        let left = due.map_or(STOP_CHECK, |due| due.saturating_duration_since(now));
+        if left.is_zero() {
+            return true;
+        }
+        std::thread::sleep(left.min(STOP_CHECK));
     }
 }
 

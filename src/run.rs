@@ -1,56 +1,41 @@
-//! `odolab run`: resolve the configuration, build the simulator and the sinks, run the loop,
-//! report.
+//! `odolab run`: wires the resolved settings to a source, the estimator and the sinks, runs the
+//! loop, reports. Every decision about the settings is made in `config`.
 
 use crate::cli::RunArgs;
-use crate::config::{RunConfig, SimKind};
-use crate::coppelia::backend::CoppeliaSim;
-use crate::error::{EXIT_INTERRUPTED, bad_input};
+use crate::config::RunSettings;
+use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
-use crate::frames::{Experiments, Pose2};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
-use crate::sim::Simulator;
-use crate::sim::builtin::BuiltinSim;
-use crate::sim::builtin::scene::Scene;
-use crate::sim::builtin::world::World;
+use crate::progress::Progress;
+use crate::terminal;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
 use crate::viz::scenery::Scenery;
 use crate::viz::sink::RerunSink;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Where `run` saves when no output is chosen.
-pub const DEFAULT_SAVE: &str = "odolab.rrd";
-
 /// Runs the experiment; returns the process exit code.
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
-    let mut cfg = RunConfig::resolve(args)?;
+    let settings = RunSettings::resolve(args)?;
     let stop = install_ctrl_c()?;
-    let Source {
-        mut sim,
-        name,
-        arena,
-    } = build_source(&cfg, stop.clone())?;
-    if !cfg.outputs.has_live_sink() && cfg.outputs.save.is_none() {
-        cfg.outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
-    }
-    let pacing = pacing(&cfg);
+    let mut sim = crate::sim::open(&settings.source, stop.clone())?;
     let estimator = EstimatorConfig {
-        integrator: cfg.integrator,
-        input: cfg.input,
-        experiments: Experiments::new(cfg.rot_deg, cfg.tx, cfg.ty),
+        integrator: settings.integrator,
+        input: settings.input,
+        experiments: settings.experiment.transforms(),
     };
     let geometry = sim.geometry();
+    let ex = settings.experiment;
     let description = RunDescription {
         source: sim.describe(),
         geometry,
         estimator,
-        rot_deg: cfg.rot_deg,
-        tx: cfg.tx,
-        ty: cfg.ty,
+        rot_deg: ex.rot_deg,
+        tx: ex.tx,
+        ty: ex.ty,
     };
-    let outputs = outputs::open(&cfg.outputs, &format!("odolab · {name}"))?;
+    let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
     println!(
         "odolab {} — {}",
         env!("CARGO_PKG_VERSION"),
@@ -61,45 +46,45 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         geometry.wheel_radius,
         geometry.half_track,
         geometry.dt,
-        cfg.integrator.name(),
-        cfg.input.name(),
-        cfg.rot_deg,
-        cfg.tx,
-        cfg.ty
+        settings.integrator.name(),
+        settings.input.name(),
+        ex.rot_deg,
+        ex.tx,
+        ex.ty
     );
     for notice in &outputs.notices {
         println!("{notice}");
     }
-    match pacing {
+    match settings.pacing {
         Pacing::Fast => println!(
             "running {} s of simulation as fast as possible…",
-            cfg.duration
+            settings.duration
         ),
         Pacing::RealTime { speed } => println!(
             "running {} s of simulation at {speed}× real time (Ctrl-C stops and keeps what was recorded)…",
-            cfg.duration
+            settings.duration
         ),
     }
-    let scenery =
-        arena.and_then(|(world, start)| Scenery::of(&world, start, &estimator.experiments));
+    let scenery = sim
+        .arena()
+        .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
     let sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
-    let saved = sink.saved_file();
     let options = LoopOptions {
-        duration: Some(cfg.duration),
-        pacing,
+        duration: Some(settings.duration),
+        pacing: settings.pacing,
         stop: stop.clone(),
     };
-    let sink = crate::progress::wrap(Box::new(sink), cfg.duration);
+    let sink = Progress::new(sink, settings.duration);
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink)?;
 
     println!("\nsummary:\n{}", outcome.summary);
-    if let Some(path) = &cfg.summary {
+    if let Some(path) = &settings.summary {
         let json = serde_json::to_string_pretty(&outcome.summary)?;
         std::fs::write(path, json + "\n")
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
-    if let Some(file) = saved.lock().expect("not poisoned").as_ref() {
+    if let Some(file) = outcome.sink.inner().saved_file() {
         println!(
             "saved {} steps to {} ({:.1} KB, {:.0} B/step); open it with `rerun {}` \
              (Rerun viewer {RERUN_VERSION}: `{VIEWER_INSTALL}`)",
@@ -117,7 +102,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         eprintln!("odolab: interrupted; everything acquired so far was kept");
         return Ok(EXIT_INTERRUPTED);
     }
-    if cfg.outputs.web && cfg.linger {
+    if settings.outputs.web && settings.linger {
         println!("the run is over; still serving the web viewer for late joiners — Ctrl-C to stop");
         while !stop.load(Ordering::SeqCst) {
             std::thread::sleep(std::time::Duration::from_millis(200));
@@ -127,61 +112,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     Ok(0)
 }
 
-/// The simulator of a run, with what the viewer should know about it.
-struct Source {
-    sim: Box<dyn Simulator>,
-    /// Shown as the recording's name.
-    name: String,
-    /// The built-in arena and the robot's start, for the viewer's scenery.
-    arena: Option<(World, Pose2)>,
-}
-
-/// The simulator `cfg` asks for; `stop` (Ctrl-C) can end its waits.
-fn build_source(cfg: &RunConfig, stop: Arc<AtomicBool>) -> anyhow::Result<Source> {
-    match cfg.sim {
-        SimKind::Builtin => {
-            if cfg.coppelia.drive.is_some() {
-                return Err(bad_input(
-                    "--drive commands a CoppeliaSim robot (--sim coppelia); the built-in \
-                     simulator drives with its scene's program: choose one with --scene",
-                ));
-            }
-            let scene = Scene::load(&cfg.scene).map_err(|e| bad_input(e.to_string()))?;
-            let sim = BuiltinSim::new(scene, cfg.seed);
-            Ok(Source {
-                name: sim.scene().name.clone(),
-                arena: Some((sim.world().clone(), sim.current().gt_world)),
-                sim: Box::new(sim),
-            })
-        }
-        SimKind::Coppelia => Ok(Source {
-            sim: Box::new(CoppeliaSim::connect(&cfg.coppelia, stop)?),
-            name: "CoppeliaSim".into(),
-            arena: None,
-        }),
-    }
-}
-
-/// Real time with a live viewer (or an explicit `--speed`), unless `--fast`; otherwise unpaced.
-fn pacing(cfg: &RunConfig) -> Pacing {
-    if cfg.fast {
-        Pacing::Fast
-    } else if cfg.outputs.has_live_sink() || cfg.speed.is_some() {
-        Pacing::RealTime {
-            speed: cfg.speed.unwrap_or(1.0),
-        }
-    } else {
-        Pacing::Fast
-    }
-}
-
-/// Ctrl-C (and SIGTERM) set a flag the loop checks every step; a second Ctrl-C exits at once.
+/// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every
+/// [`pipeline::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
+/// still being written, and the file must get its footer (every wait that follows is bounded).
 fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
-            std::process::exit(i32::from(EXIT_INTERRUPTED));
+            terminal::say(
+                "odolab: stopping — closing the recording so that nothing acquired is lost",
+            );
         }
     })?;
     Ok(stop)

@@ -6,13 +6,14 @@ mod common;
 
 use common::{client, dead_endpoint, twin, twin_with};
 use odolab::coppelia::api::SimApi;
-use odolab::coppelia::backend::{BackendOptions, CoppeliaSim, DriveProgram, ObjectPaths};
+use odolab::coppelia::backend::{BackendOptions, CoppeliaSim, ObjectPaths};
 use odolab::coppelia::client::{CallError, Client, ClientOptions};
 use odolab::coppelia::codec::{self, Value};
 use odolab::coppelia::consts;
 use odolab::error::exit_code_of;
 use odolab::sim::builtin::BuiltinSim;
 use odolab::sim::builtin::scene::Scene;
+use odolab::sim::drive::DriveProgram;
 use odolab::sim::{Geometry, Sample, SimEvent, Simulator};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

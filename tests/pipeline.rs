@@ -56,7 +56,7 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
         pacing: Pacing::RealTime { speed: 10_000.0 },
         stop: Arc::new(AtomicBool::new(false)),
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::Duration);
     assert!(outcome.backpressure_waits > 0, "the channel never filled");
     let got = steps.lock().unwrap().clone();
@@ -91,7 +91,7 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
         })
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     stopper.join().unwrap();
     assert_eq!(outcome.ending, Ending::Interrupted);
     let n = steps.lock().unwrap().len() as u64;
@@ -133,7 +133,7 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         pacing: Pacing::Fast,
         stop: Arc::new(AtomicBool::new(false)),
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, Box::new(sink)).unwrap();
+    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::SinkFailed);
     assert_eq!(
         format!("{:#}", outcome.fault.expect("the sink's error")),

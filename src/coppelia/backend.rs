@@ -9,10 +9,9 @@
 use super::api::{self, SimApi};
 use super::client::{CallError, Client, ClientOptions};
 use super::consts::{HANDLE_WORLD, SIMULATION_PAUSED, SIMULATION_STOPPED, VERBOSITY_SCRIPTINFOS};
-use crate::error::{Failure, bad_input};
+use crate::error::bad_input;
 use crate::frames::{Pose2, wrap_pi};
-use crate::sim::builtin::drive::{Program, Schedule};
-use crate::sim::builtin::scene::Drive;
+use crate::sim::drive::{DriveProgram, Program, Schedule};
 use crate::sim::{Geometry, Sample, SimEvent, Simulator};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,31 +23,6 @@ pub const DEFAULT_BASE_PATHS: [&str; 3] = ["/PioneerP3DX", "/Pioneer3DX", "Pione
 
 /// Seconds to wait for each answer by default.
 pub const DEFAULT_TIMEOUT_S: f64 = 5.0;
-
-/// A built-in drive program odolab can command the wheels with (`--drive`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum DriveProgram {
-    Straight,
-    Square,
-    Circle,
-    Figure8,
-}
-
-impl DriveProgram {
-    /// The program with the built-in simulator's default parameters (as a scene file that only
-    /// names the program gets them).
-    pub fn drive(self) -> Drive {
-        let name = match self {
-            DriveProgram::Straight => "straight",
-            DriveProgram::Square => "square",
-            DriveProgram::Circle => "circle",
-            DriveProgram::Figure8 => "figure8",
-        };
-        serde_json::from_value(serde_json::json!({ "program": name }))
-            .expect("every drive program has defaults for all its parameters")
-    }
-}
 
 /// Object paths; `None` means the default.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -108,7 +82,7 @@ pub struct CoppeliaSim {
 
 /// Turns a call failure into odolab's simulator failure (exit 3), one line.
 fn sim_failure(e: CallError) -> anyhow::Error {
-    Failure::Simulator(e.to_string()).into()
+    crate::error::simulator_failure(e)
 }
 
 impl CoppeliaSim {
@@ -215,7 +189,7 @@ impl CoppeliaSim {
     /// Paused: poll the state every 100 ms (no busy loop) until it runs again or stops.
     /// Returns whether it stopped.
     fn wait_while_paused(&mut self) -> anyhow::Result<bool> {
-        crate::progress::say(
+        crate::terminal::say(
             "odolab: the simulation is paused in CoppeliaSim; waiting for it to resume \
              (Ctrl-C ends the run)",
         );
@@ -231,7 +205,7 @@ impl CoppeliaSim {
                 return Ok(true);
             }
             if state & SIMULATION_PAUSED == 0 {
-                crate::progress::say("odolab: the simulation resumed");
+                crate::terminal::say("odolab: the simulation resumed");
                 return Ok(false);
             }
         }
@@ -253,6 +227,10 @@ impl CoppeliaSim {
 impl Simulator for CoppeliaSim {
     fn geometry(&self) -> Geometry {
         self.geometry
+    }
+
+    fn name(&self) -> String {
+        "CoppeliaSim".to_owned()
     }
 
     fn describe(&self) -> String {
@@ -481,28 +459,6 @@ fn read_geometry(api: &mut SimApi, robot: &Robot) -> anyhow::Result<Geometry> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn drive_programs_have_the_built_in_defaults() {
-        assert_eq!(DriveProgram::Circle.drive().name(), "circle");
-        assert_eq!(
-            DriveProgram::Square.drive(),
-            Drive::Square {
-                side: 4.0,
-                direction: crate::sim::builtin::scene::Turn::Ccw,
-                speed: 2.0,
-                turn_speed: 1.0,
-                pause: 0.5
-            }
-        );
-        for p in [
-            DriveProgram::Straight,
-            DriveProgram::Figure8,
-            DriveProgram::Circle,
-        ] {
-            assert_eq!(p.drive().name(), format!("{p:?}").to_lowercase());
-        }
-    }
 
     #[test]
     fn child_paths_follow_paths_or_old_names() {

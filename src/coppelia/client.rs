@@ -325,7 +325,7 @@ impl Client {
                     Ok(Reply::Wait) => {
                         if !told_long_wait && started.elapsed() >= LONG_WAIT {
                             told_long_wait = true;
-                            crate::progress::say(&format!(
+                            crate::terminal::say(&format!(
                                 "odolab: `{func}` has waited {} s for the simulation to advance \
                                  (paused in CoppeliaSim, or another stepping client is not \
                                  stepping); still waiting — Ctrl-C ends the run",

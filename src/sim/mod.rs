@@ -1,13 +1,26 @@
-//! What a simulator gives odolab: the geometry read once, then one [`Sample`] per step.
+//! What a simulator gives odolab: the geometry read once, then one [`Sample`] per step — and the
+//! vocabulary the rest of the program speaks about simulators: [`drive`] programs, the
+//! [`arena`], and [`open`], the one place a source is built.
 //!
 //! Two sources implement [`Simulator`]: the embedded P3DX simulator ([`builtin`]) and the
-//! CoppeliaSim ZMQ Remote API backend (`crate::coppelia`).
+//! CoppeliaSim ZMQ Remote API backend (`crate::coppelia`). Outside `sim/`, only the twin server
+//! (`coppelia::server`, built on the built-in simulator by design) reaches into [`builtin`].
 
+pub mod arena;
 pub mod builtin;
+pub mod drive;
 
+use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
+use crate::error::bad_input;
 use crate::frames::Pose2;
 use crate::odometry::{WheelGeometry, WheelReading};
+use arena::Arena;
 use serde::Serialize;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// The built-in simulator's scene when none is named.
+pub const DEFAULT_SCENE: &str = "arena";
 
 /// Geometry read from the simulator once, before the run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -71,8 +84,14 @@ pub enum SimEvent {
 pub trait Simulator: Send {
     /// The geometry odometry will use (read from the simulator, never hard-coded).
     fn geometry(&self) -> Geometry;
+    /// A short name for the recording ("arena", "CoppeliaSim").
+    fn name(&self) -> String;
     /// A one-line description of the source for the experiment text ("built-in: arena", …).
     fn describe(&self) -> String;
+    /// The arena in the robot's initial frame, when the simulator knows it.
+    fn arena(&self) -> Option<Arena> {
+        None
+    }
     /// The state at the start of the run, before the first step.
     fn initial(&mut self) -> anyhow::Result<Sample>;
     /// Advances one step and reads it.
@@ -80,5 +99,26 @@ pub trait Simulator: Send {
     /// Ends the run on the simulator side (stop the simulation); called once at the end.
     fn finish(&mut self) -> anyhow::Result<()> {
         Ok(())
+    }
+}
+
+/// Which simulator a run reads, with what only that simulator needs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// The built-in simulator on a scene (a file or a built-in name), with the noise seed (the
+    /// scene's own when None).
+    Builtin { scene: String, seed: Option<u64> },
+    /// CoppeliaSim (or `odolab serve-sim`) over the ZMQ Remote API.
+    Coppelia(BackendOptions),
+}
+
+/// Builds the simulator `source` names; `stop` (Ctrl-C) can end its waits while connecting.
+pub fn open(source: &Source, stop: Arc<AtomicBool>) -> anyhow::Result<Box<dyn Simulator>> {
+    match source {
+        Source::Builtin { scene, seed } => {
+            let scene = builtin::scene::Scene::load(scene).map_err(bad_input)?;
+            Ok(Box::new(builtin::BuiltinSim::new(scene, *seed)))
+        }
+        Source::Coppelia(options) => Ok(Box::new(CoppeliaSim::connect(options, stop)?)),
     }
 }

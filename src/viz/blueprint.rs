@@ -9,7 +9,7 @@
 //! Every id is fixed, so the generated layout is reproducible (and checked against the committed
 //! `blueprints/four_windows.rbl`).
 
-use super::paths::{self, APP_ID, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{self, APP_ID, PerTrack, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use super::scenery::Rect;
 use rerun::blueprint::components::{
     ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, PanelState, PlayState,
@@ -33,9 +33,9 @@ pub const TAB_NAMES: [&str; 4] = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 
 /// The blueprint store's id: fixed, so every sink and the `.rbl` carry the same layout.
 const BLUEPRINT_ID: &str = "odolab-four-windows";
 
-/// A pose marker is shown for the samples in (cursor − 50 ms, cursor]: exactly the latest one at
-/// the P3DX's 50 ms step, whether the cursor sits on a sample or between two.
-const POSE_WINDOW_NS: i64 = 50_000_000 - 1;
+/// The simulation step a layout assumes when it is not told the run's own (the committed `.rbl`,
+/// which serves every run): the stock P3DX scene's 50 ms.
+pub const DEFAULT_STEP_S: f64 = 0.05;
 
 /// A fixed, valid (version 4 layout) uuid per container and view.
 const fn id(n: u128) -> Uuid {
@@ -44,13 +44,32 @@ const fn id(n: u128) -> Uuid {
 
 /// What the layout can know of a run in advance, to frame its views; the default frames nothing
 /// (the committed `.rbl`, which serves every run).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Framing<'a> {
-    /// Where each track can go (Track::ALL order, see [`super::scenery`]): the 2D views' bounds.
-    pub tracks: Option<&'a [Rect; 5]>,
+    /// Where each track can go (see [`super::scenery`]): the 2D views' bounds.
+    pub tracks: Option<&'a PerTrack<Rect>>,
     /// The predicted E3 − E2 = (R − I)·t: the range of its plot, so its two flat lines sit
     /// inside the plot instead of on its top and bottom edges.
     pub offset: Option<glam::DVec2>,
+    /// The run's simulation step, seconds: a pose marker shows the samples of the last step
+    /// before the cursor.
+    pub step_s: f64,
+}
+
+impl Default for Framing<'_> {
+    fn default() -> Self {
+        Self {
+            tracks: None,
+            offset: None,
+            step_s: DEFAULT_STEP_S,
+        }
+    }
+}
+
+/// The marker window for a step of `step_s` seconds: (cursor − step, cursor] holds exactly the
+/// latest sample, whether the cursor sits on a sample or between two.
+fn pose_window_ns(step_s: f64) -> i64 {
+    ((step_s * 1e9).round() as i64 - 1).max(0)
 }
 
 /// The plotted range for the E3 − E2 series (x and y of `offset`), with a margin.
@@ -60,17 +79,36 @@ fn offset_axis(offset: glam::DVec2) -> [f64; 2] {
     [lo - pad, hi + pad]
 }
 
+/// What kind of view, with what only that kind needs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ViewKind {
+    /// Scalars over time; `offset_axis`: the E3 − E2 plot, framed around (R − I)·t.
+    TimeSeries { offset_axis: bool },
+    /// A top view of these tracks' paths (and their markers).
+    Spatial2D { tracks: Vec<Track> },
+    /// Markdown text.
+    Text,
+}
+
+impl ViewKind {
+    /// Rerun's name for the view class.
+    pub fn class(&self) -> &'static str {
+        match self {
+            ViewKind::TimeSeries { .. } => "TimeSeries",
+            ViewKind::Spatial2D { .. } => "2D",
+            ViewKind::Text => "TextDocument",
+        }
+    }
+}
+
 /// What a view shows and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ViewSpec {
     pub id: Uuid,
-    /// Rerun view class: `TimeSeries`, `2D` or `TextDocument`.
-    pub class: &'static str,
+    pub kind: ViewKind,
     pub name: &'static str,
     /// Entity query expressions, e.g. `+ /world/odo/**`.
     pub contents: Vec<String>,
-    /// The paths a 2D view draws (empty for other views).
-    pub tracks: Vec<Track>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -112,10 +150,9 @@ fn include(paths: &[&str]) -> Vec<String> {
 fn series(n: u128, name: &'static str, paths: &[&str]) -> Node {
     Node::View(ViewSpec {
         id: id(n),
-        class: "TimeSeries",
+        kind: ViewKind::TimeSeries { offset_axis: false },
         name,
         contents: include(paths),
-        tracks: Vec::new(),
     })
 }
 
@@ -126,10 +163,11 @@ fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
         .collect();
     Node::View(ViewSpec {
         id: id(n),
-        class: "2D",
+        kind: ViewKind::Spatial2D {
+            tracks: tracks.to_vec(),
+        },
         name,
         contents: include(&roots),
-        tracks: tracks.to_vec(),
     })
 }
 
@@ -217,11 +255,12 @@ pub fn four_windows(active_tab: usize) -> Node {
                     xy(34, "E3 = R·T·p over ODO", &[Track::Odo, Track::E3]),
                 ],
             ),
-            series(
-                35,
-                "E3 − E2 at every point = (R − I)·t [m]",
-                &[paths::OFFSET],
-            ),
+            Node::View(ViewSpec {
+                id: id(35),
+                kind: ViewKind::TimeSeries { offset_axis: true },
+                name: "E3 − E2 at every point = (R − I)·t [m]",
+                contents: include(&[paths::OFFSET]),
+            }),
         ],
     );
     let overlay = container(
@@ -239,10 +278,9 @@ pub fn four_windows(active_tab: usize) -> Node {
                 vec![
                     Node::View(ViewSpec {
                         id: id(43),
-                        class: "TextDocument",
+                        kind: ViewKind::Text,
                         name: "The experiment",
                         contents: include(&[paths::EXPERIMENT_DOC]),
-                        tracks: Vec::new(),
                     }),
                     series(44, "wheel speeds [rad/s]", &["wheels"]),
                 ],
@@ -287,12 +325,12 @@ fn latest_only_markers() -> impl Iterator<Item = (&'static str, &'static str)> {
 }
 
 /// Only the latest pose: the samples in (cursor − one step, cursor].
-fn latest_pose() -> VisibleTimeRanges {
+fn latest_pose(step_s: f64) -> VisibleTimeRanges {
     VisibleTimeRanges::new([
         dt::VisibleTimeRange {
             timeline: TIMELINE_SIM_TIME.into(),
             range: TimeRange {
-                start: TimeRangeBoundary::CursorRelative(TimeInt(-POSE_WINDOW_NS)),
+                start: TimeRangeBoundary::CursorRelative(TimeInt(-pose_window_ns(step_s))),
                 end: TimeRangeBoundary::AT_CURSOR,
             },
         },
@@ -305,11 +343,8 @@ fn latest_pose() -> VisibleTimeRanges {
 
 /// The rectangle a 2D view frames, in view coordinates (the world is mirrored in y for display,
 /// see `style::log_styling`).
-fn visual_bounds(tracks: &[Track], bounds: &[Rect; 5]) -> Option<VisualBounds2D> {
-    let rect = tracks
-        .iter()
-        .map(|t| bounds[Track::ALL.iter().position(|a| a == t).expect("a track")])
-        .reduce(Rect::union)?;
+fn visual_bounds(tracks: &[Track], bounds: &PerTrack<Rect>) -> Option<VisualBounds2D> {
+    let rect = tracks.iter().map(|&t| bounds[t]).reduce(Rect::union)?;
     Some(VisualBounds2D::new(
         rerun::blueprint::components::VisualBounds2D(dt::Range2D {
             x_range: [rect.min.x, rect.max.x].into(),
@@ -365,12 +400,14 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
             )?;
             rec.log(
                 base.as_str(),
-                &ViewBlueprint::new(ViewClass(v.class.into()))
+                &ViewBlueprint::new(ViewClass(v.kind.class().into()))
                     .with_display_name(Name(v.name.into()))
                     .with_space_origin("/"),
             )?;
-            match v.class {
-                "TimeSeries" => {
+            match &v.kind {
+                ViewKind::TimeSeries {
+                    offset_axis: frames_offset,
+                } => {
                     rec.log(
                         format!("{base}/PlotLegend"),
                         &PlotLegend::new()
@@ -387,7 +424,7 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         }),
                     )?;
                     if let Some(offset) = framing.offset
-                        && v.contents == include(&[paths::OFFSET])
+                        && *frames_offset
                     {
                         rec.log(
                             format!("{base}/ScalarAxis"),
@@ -395,9 +432,9 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         )?;
                     }
                 }
-                "2D" => {
+                ViewKind::Spatial2D { tracks } => {
                     rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
-                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(&v.tracks, b)) {
+                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
                         rec.log(format!("{base}/VisualBounds2D"), &vb)?;
                     }
                     // The markers of the current step override the view's range with "latest
@@ -409,12 +446,12 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                                 ViewContents::blueprint_base_visualizer_path_for_entity(
                                     v.id, &entity,
                                 ),
-                                &latest_pose(),
+                                &latest_pose(framing.step_s),
                             )?;
                         }
                     }
                 }
-                _ => {}
+                ViewKind::Text => {}
             }
         }
     }

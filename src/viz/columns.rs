@@ -3,7 +3,7 @@
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
 use rerun::{Arrows2D, LineStrips2D, RecordingStream, Scalars, TimeColumn};
 
 /// Buffered frames, column by column.
@@ -13,9 +13,8 @@ pub struct ColumnBuffer {
     steps: Vec<i64>,
     series: Vec<Vec<f64>>,
     offset: Vec<f64>,
-    segments: Vec<Vec<[[f32; 2]; 2]>>,
-    origins: Vec<Vec<[f32; 2]>>,
-    vectors: Vec<Vec<[f32; 2]>>,
+    segments: PerTrack<Vec<[[f32; 2]; 2]>>,
+    arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
     offset_arrows: Vec<([f32; 2], [f32; 2])>,
 }
 
@@ -23,9 +22,6 @@ impl ColumnBuffer {
     pub fn new() -> Self {
         Self {
             series: vec![Vec::new(); Series::ALL.len()],
-            segments: vec![Vec::new(); Track::ALL.len()],
-            origins: vec![Vec::new(); Track::ALL.len()],
-            vectors: vec![Vec::new(); Track::ALL.len()],
             ..Default::default()
         }
     }
@@ -45,10 +41,11 @@ impl ColumnBuffer {
             col.push(v);
         }
         self.offset.extend(f.offset);
-        for i in 0..Track::ALL.len() {
-            self.segments[i].push(f.segments[i]);
-            self.origins[i].push(f.arrows[i].0);
-            self.vectors[i].push(f.arrows[i].1);
+        for (track, segments) in self.segments.iter_mut() {
+            segments.push(f.segments[track]);
+        }
+        for (track, arrows) in self.arrows.iter_mut() {
+            arrows.push(f.arrows[track]);
         }
         self.offset_arrows.push(f.offset_arrow);
     }
@@ -77,17 +74,18 @@ impl ColumnBuffer {
             times(),
             Scalars::new(self.offset.iter().copied()).columns(std::iter::repeat_n(2, n))?,
         )?;
-        for (i, t) in Track::ALL.iter().enumerate() {
+        for (track, segments) in self.segments.iter() {
             rec.send_columns(
-                t.path(),
+                track.path(),
                 times(),
-                LineStrips2D::new(self.segments[i].iter().copied()).columns_of_unit_batches()?,
+                LineStrips2D::new(segments.iter().copied()).columns_of_unit_batches()?,
             )?;
+            let arrows = &self.arrows[track];
             rec.send_columns(
-                t.pose(),
+                track.pose(),
                 times(),
-                Arrows2D::from_vectors(self.vectors[i].iter().copied())
-                    .with_origins(self.origins[i].iter().copied())
+                Arrows2D::from_vectors(arrows.iter().map(|a| a.1))
+                    .with_origins(arrows.iter().map(|a| a.0))
                     .columns_of_unit_batches()?,
             )?;
         }

@@ -39,7 +39,7 @@ impl<S: Subscriber> Layer<S> for Forward {
         } else {
             "warning"
         };
-        crate::progress::say(&format!("odolab: rerun {word}: {}", text.0));
+        crate::terminal::say(&format!("odolab: rerun {word}: {}", text.0));
         if level == Level::ERROR
             && let Ok(mut last) = LAST_ERROR.lock()
         {

@@ -2,7 +2,7 @@
 //! and its pose arrow. Computed once per step and shared by the live (row) and file (column)
 //! writers, so both always log the same thing.
 
-use super::paths::{Series, Track};
+use super::paths::{PerTrack, Series, Track};
 use super::style::POSE_ARROW_LENGTH;
 use crate::estimator::StepRecord;
 
@@ -15,10 +15,10 @@ pub struct Frame {
     pub series: [f64; Series::ALL.len()],
     /// Measured E3 − E2 (x, y), metres.
     pub offset: [f64; 2],
-    /// In the order of [`Track::ALL`]: the segment from the previous point to this one.
-    pub segments: [[[f32; 2]; 2]; 5],
-    /// In the order of [`Track::ALL`]: arrow origin and vector (heading × arrow length).
-    pub arrows: [([f32; 2], [f32; 2]); 5],
+    /// Per track: the segment from the previous point to this one.
+    pub segments: PerTrack<[[f32; 2]; 2]>,
+    /// Per track: arrow origin and vector (heading × arrow length).
+    pub arrows: PerTrack<([f32; 2], [f32; 2])>,
     /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
     pub offset_arrow: ([f32; 2], [f32; 2]),
 }
@@ -27,7 +27,7 @@ pub struct Frame {
 #[derive(Debug, Clone)]
 pub struct Framer {
     rot_rad: f64,
-    previous: Option<[[f32; 2]; 5]>,
+    previous: Option<PerTrack<[f32; 2]>>,
 }
 
 impl Framer {
@@ -45,29 +45,20 @@ impl Framer {
     }
 
     pub fn frame(&mut self, rec: &StepRecord) -> Frame {
-        let mut points = [[0f32; 2]; 5];
-        let mut arrows = [([0f32; 2], [0f32; 2]); 5];
-        for (i, track) in Track::ALL.iter().enumerate() {
-            let (p, heading) = track.pose_of(rec, self.rot_rad);
-            points[i] = [p[0] as f32, p[1] as f32];
-            let (s, c) = heading.sin_cos();
-            arrows[i] = (
-                points[i],
-                [
-                    (c * POSE_ARROW_LENGTH) as f32,
-                    (s * POSE_ARROW_LENGTH) as f32,
-                ],
-            );
-        }
-        // The first point of a path is a zero-length segment, so every step has one row.
+        let poses = PerTrack::from_fn(|track| track.pose_of(rec, self.rot_rad));
+        let points = poses.map(|(p, _)| [p[0] as f32, p[1] as f32]);
+        let arrows = PerTrack::from_fn(|track| {
+            let (s, c) = poses[track].1.sin_cos();
+            let vector = [
+                (c * POSE_ARROW_LENGTH) as f32,
+                (s * POSE_ARROW_LENGTH) as f32,
+            ];
+            (points[track], vector)
+        });
         let previous = self.previous.unwrap_or(points);
-        let segments = std::array::from_fn(|i| [previous[i], points[i]]);
+        let segments = PerTrack::from_fn(|track| [previous[track], points[track]]);
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
-        let e2 = Track::ALL
-            .iter()
-            .position(|t| *t == Track::E2)
-            .expect("a track");
         Frame {
             t: rec.t,
             step: rec.step as i64,
@@ -75,7 +66,7 @@ impl Framer {
             offset: [offset.x, offset.y],
             segments,
             arrows,
-            offset_arrow: (points[e2], [offset.x as f32, offset.y as f32]),
+            offset_arrow: (points[Track::E2], [offset.x as f32, offset.y as f32]),
         }
     }
 }

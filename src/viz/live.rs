@@ -1,7 +1,7 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
 use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
 
 /// Logs frames one row at a time, with entity paths parsed once.
@@ -9,8 +9,8 @@ pub struct RowWriter {
     series: Vec<EntityPath>,
     offset: EntityPath,
     offset_arrow: EntityPath,
-    paths: Vec<EntityPath>,
-    poses: Vec<EntityPath>,
+    paths: PerTrack<EntityPath>,
+    poses: PerTrack<EntityPath>,
 }
 
 impl Default for RowWriter {
@@ -22,14 +22,8 @@ impl Default for RowWriter {
                 .collect(),
             offset: EntityPath::from(OFFSET),
             offset_arrow: EntityPath::from(OFFSET_ARROW),
-            paths: Track::ALL
-                .iter()
-                .map(|t| EntityPath::from(t.path()))
-                .collect(),
-            poses: Track::ALL
-                .iter()
-                .map(|t| EntityPath::from(t.pose()))
-                .collect(),
+            paths: PerTrack::from_fn(|t| EntityPath::from(t.path())),
+            poses: PerTrack::from_fn(|t| EntityPath::from(t.pose())),
         }
     }
 }
@@ -42,11 +36,11 @@ impl RowWriter {
             rec.log(path.clone(), &Scalars::single(v))?;
         }
         rec.log(self.offset.clone(), &Scalars::new(f.offset))?;
-        for i in 0..Track::ALL.len() {
-            rec.log(self.paths[i].clone(), &LineStrips2D::new([f.segments[i]]))?;
-            let (origin, vector) = f.arrows[i];
+        for (track, path) in self.paths.iter() {
+            rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
+            let (origin, vector) = f.arrows[track];
             rec.log(
-                self.poses[i].clone(),
+                self.poses[track].clone(),
                 &Arrows2D::from_vectors([vector]).with_origins([origin]),
             )?;
         }

@@ -84,6 +84,43 @@ impl Track {
     }
 }
 
+/// One value per track, indexed by [`Track`] (in [`Track::ALL`] order when iterated).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PerTrack<T>([T; 5]);
+
+impl<T> PerTrack<T> {
+    /// The value of each track, from a function of the track.
+    pub fn from_fn(mut f: impl FnMut(Track) -> T) -> Self {
+        PerTrack(Track::ALL.map(&mut f))
+    }
+
+    /// (track, value) in drawing order.
+    pub fn iter(&self) -> impl Iterator<Item = (Track, &T)> {
+        Track::ALL.into_iter().zip(&self.0)
+    }
+
+    pub fn iter_mut(&mut self) -> impl Iterator<Item = (Track, &mut T)> {
+        Track::ALL.into_iter().zip(&mut self.0)
+    }
+
+    pub fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> PerTrack<U> {
+        PerTrack::from_fn(|t| f(&self[t]))
+    }
+}
+
+impl<T> std::ops::Index<Track> for PerTrack<T> {
+    type Output = T;
+    fn index(&self, track: Track) -> &T {
+        &self.0[track as usize]
+    }
+}
+
+impl<T> std::ops::IndexMut<Track> for PerTrack<T> {
+    fn index_mut(&mut self, track: Track) -> &mut T {
+        &mut self.0[track as usize]
+    }
+}
+
 /// The scalar series, each an entity of its own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Series {

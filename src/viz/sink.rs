@@ -6,7 +6,7 @@ use super::experiment_doc::{RunDescription, describe};
 use super::frame::Framer;
 use super::live::RowWriter;
 use super::outputs::{Outputs, WebServerGuard};
-use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY};
+use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY, PerTrack};
 use super::scenery::{Rect, Scenery};
 use super::{blueprint, style};
 use crate::estimator::StepRecord;
@@ -124,16 +124,19 @@ pub struct RerunSink {
     rows: RowWriter,
     /// The experiment document (the summary is appended at the end of the run).
     description: String,
-    /// Where each track went (Track::ALL order), to frame the 2D views at the end of a run
-    /// whose arena was not known up front (CoppeliaSim).
-    extents: Option<[Option<Rect>; 5]>,
+    /// Where each track went, to frame the 2D views at the end of a run whose arena was not
+    /// known up front (CoppeliaSim).
+    extents: Option<PerTrack<Option<Rect>>>,
+    /// The run's simulation step (the pose markers' window).
+    step_s: f64,
     /// The predicted E3 − E2, which frames its plot.
     offset: glam::DVec2,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
     _web_server: Option<WebServerGuard>,
-    saved: std::sync::Arc<std::sync::Mutex<Option<SavedFile>>>,
+    /// What the file holds, once the sink has finished.
+    saved: Option<SavedFile>,
 }
 
 impl RerunSink {
@@ -144,6 +147,7 @@ impl RerunSink {
         run: &RunDescription,
         scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
+        let step_s = run.geometry.dt;
         let description = describe(run);
         let offset = run.estimator.experiments.predicted_offset();
         let doc = TextDocument::from_markdown(description.clone());
@@ -157,6 +161,7 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
                     offset: Some(offset),
+                    step_s,
                 },
             )?;
             style::log_styling(rec)?;
@@ -178,19 +183,20 @@ impl RerunSink {
         Ok(Self {
             description,
             offset,
-            extents: scenery.is_none().then_some([None; 5]),
+            extents: scenery.is_none().then(PerTrack::default),
+            step_s,
             framer: Framer::new(run.rot_deg),
             rows: RowWriter::default(),
             live: outputs.live,
             file,
             _web_server: outputs.web_server,
-            saved: Default::default(),
+            saved: None,
         })
     }
 
-    /// Where the file's final figures appear once the sink has finished.
-    pub fn saved_file(&self) -> std::sync::Arc<std::sync::Mutex<Option<SavedFile>>> {
-        self.saved.clone()
+    /// What the file holds, once the sink has finished (None without a file, or before).
+    pub fn saved_file(&self) -> Option<&SavedFile> {
+        self.saved.as_ref()
     }
 }
 
@@ -198,20 +204,22 @@ impl RerunSink {
 const DATA_FRAME_MARGIN: f64 = 0.3;
 
 /// Bounds per track from where the tracks went, with a margin; None before any step.
-fn framing(extents: &[Option<Rect>; 5]) -> Option<[Rect; 5]> {
-    let grown: Option<Vec<Rect>> = extents
-        .iter()
-        .map(|e| e.map(|r| r.grow(DATA_FRAME_MARGIN)))
-        .collect();
-    grown.map(|v| v.try_into().expect("five tracks"))
+fn framing(extents: &PerTrack<Option<Rect>>) -> Option<PerTrack<Rect>> {
+    extents.iter().all(|(_, e)| e.is_some()).then(|| {
+        extents.map(|e| {
+            e.expect("every track has an extent")
+                .grow(DATA_FRAME_MARGIN)
+        })
+    })
 }
 
 impl Sink for RerunSink {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
         let frame = self.framer.frame(rec);
         if let Some(extents) = &mut self.extents {
-            for (extent, segment) in extents.iter_mut().zip(&frame.segments) {
-                let p = glam::DVec2::new(f64::from(segment[1][0]), f64::from(segment[1][1]));
+            for (track, extent) in extents.iter_mut() {
+                let end = frame.segments[track][1];
+                let p = glam::DVec2::new(f64::from(end[0]), f64::from(end[1]));
                 *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
             }
         }
@@ -239,8 +247,8 @@ impl Sink for RerunSink {
     fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
         // Without a known arena the viewer framed the 2D views itself; now that the paths are
         // known, send the layout again with bounds that hold them (it replaces the first one).
-        if let Some(extents) = self.extents
-            && let Some(bounds) = framing(&extents)
+        if let Some(extents) = &self.extents
+            && let Some(bounds) = framing(extents)
         {
             for rec in self.live.iter().chain(self.file.as_ref().map(|f| &f.rec)) {
                 blueprint::send(
@@ -248,6 +256,7 @@ impl Sink for RerunSink {
                     blueprint::Framing {
                         tracks: Some(&bounds),
                         offset: Some(self.offset),
+                        step_s: self.step_s,
                     },
                 )?;
             }
@@ -271,7 +280,7 @@ impl Sink for RerunSink {
             // Dropping the last handle closes the file and writes its footer.
             drop(file.rec);
             let bytes = std::fs::metadata(&file.path).map(|m| m.len()).unwrap_or(0);
-            *self.saved.lock().expect("not poisoned") = Some(SavedFile {
+            self.saved = Some(SavedFile {
                 path: file.path,
                 steps: file.steps,
                 bytes,

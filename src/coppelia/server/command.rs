@@ -27,14 +27,14 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
              no authentication (use tcp://127.0.0.1:PORT to stay local)"
         );
     }
-    let seed = args.seed.unwrap_or(scene.seed);
+    let seed = args.seed.map_or(scene.seed, |s| s.0);
     let name = scene.name.clone();
     let drive = scene.drive.name();
     let mut twin = Twin::bind(TwinOptions {
         scene,
         seed: Some(seed),
         bind,
-        stop_after: args.stop_after,
+        stop_after: args.stop_after.map(|s| s.0),
         realtime: args.realtime,
         robot_alias: robot_alias.clone(),
         log: !args.quiet,
@@ -57,7 +57,7 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
         "  CoppeliaSim ZMQ remote API v2 twin: scene `{name}` (drive {drive}, seed {seed}), robot \
          /{robot_alias}; {}{}",
         match args.stop_after {
-            Some(s) => format!("presses Stop after {s} s of simulation; "),
+            Some(s) => format!("presses Stop after {} s of simulation; ", s.0),
             None => String::new(),
         },
         if args.realtime {

@@ -5,15 +5,16 @@
 //! cyclic revolute joint), while the robot it moves differs from the nominal one in the ways the
 //! scene sets — so odometry drifts from ground truth, as on a real robot.
 
-pub mod drive;
 pub mod physics;
 pub mod scene;
 pub mod sonar;
 pub mod world;
 
-use crate::frames::{Pose2, wrap_pi};
+use crate::frames::{Pose2, to_initial_frame, wrap_pi};
+use crate::sim::arena::Arena;
+use crate::sim::drive::Program;
 use crate::sim::{Geometry, Sample, SimEvent, Simulator};
-use drive::Program;
+use glam::DVec2;
 use physics::{Physics, RobotState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -37,6 +38,8 @@ pub struct BuiltinSim {
     target_override: [Option<f64>; 2],
     /// What the last step reported (read many times, drawn once).
     last: Sample,
+    /// The robot's pose in the world at the start: the origin of the initial frame.
+    start: Pose2,
 }
 
 impl BuiltinSim {
@@ -74,6 +77,7 @@ impl BuiltinSim {
             substeps,
             target_override: [None, None],
             last,
+            start,
         }
     }
 
@@ -161,6 +165,25 @@ impl BuiltinSim {
 impl Simulator for BuiltinSim {
     fn geometry(&self) -> Geometry {
         Self::nominal(&self.scene)
+    }
+
+    fn name(&self) -> String {
+        self.scene.name.clone()
+    }
+
+    /// The world's floor and shapes seen from where the robot starts.
+    fn arena(&self) -> Option<Arena> {
+        let start = self.start;
+        let to_initial = |p: DVec2| to_initial_frame(start, Pose2::new(p.x, p.y, 0.0)).position();
+        let world = self.world();
+        Some(Arena {
+            floor: world.floor_corners().map(|c| c.map(to_initial)),
+            outlines: world
+                .shapes
+                .iter()
+                .map(|shape| shape.outline().into_iter().map(to_initial).collect())
+                .collect(),
+        })
     }
 
     fn describe(&self) -> String {

@@ -2,6 +2,7 @@
 //! where it starts, the arena, and the drive program. Every key is documented in
 //! `scenes/README.md`; every value is checked before a run starts.
 
+use crate::sim::drive::Drive;
 use serde::Deserialize;
 use std::fmt;
 use std::path::Path;
@@ -18,8 +19,7 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("figure8", include_str!("../../../scenes/figure8.toml")),
 ];
 
-/// The default scene.
-pub const DEFAULT_SCENE: &str = "arena";
+pub use crate::sim::DEFAULT_SCENE;
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -149,115 +149,6 @@ pub enum ObstacleSpec {
     },
     /// A vertical cylinder: centre and radius.
     Cylinder { x: f64, y: f64, radius: f64 },
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Turn {
-    /// Counter-clockwise (left turns).
-    Ccw,
-    /// Clockwise (right turns).
-    Cw,
-}
-
-impl Turn {
-    /// +1 for left (counter-clockwise), −1 for right.
-    pub fn sign(self) -> f64 {
-        match self {
-            Turn::Ccw => 1.0,
-            Turn::Cw => -1.0,
-        }
-    }
-}
-
-fn ccw() -> Turn {
-    Turn::Ccw
-}
-
-/// The drive program and its parameters. Wheel speeds are in rad/s.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(tag = "program", rename_all = "lowercase", deny_unknown_fields)]
-pub enum Drive {
-    /// The stock P3DX Braitenberg obstacle avoidance (16 sonars).
-    Braitenberg {
-        #[serde(default = "default_v0")]
-        v0: f64,
-        #[serde(default = "default_no_detection")]
-        no_detection_dist: f64,
-        #[serde(default = "default_max_detection")]
-        max_detection_dist: f64,
-    },
-    /// Straight ahead at `speed`.
-    Straight {
-        #[serde(default = "default_speed")]
-        speed: f64,
-    },
-    /// The UMBmark square: `side` metres, 90° turns in place, `pause` seconds between moves.
-    Square {
-        #[serde(default = "default_side")]
-        side: f64,
-        #[serde(default = "ccw")]
-        direction: Turn,
-        #[serde(default = "default_speed")]
-        speed: f64,
-        #[serde(default = "default_turn_speed")]
-        turn_speed: f64,
-        #[serde(default = "default_pause")]
-        pause: f64,
-    },
-    /// A circle of `radius` metres at a mean wheel speed of `speed`.
-    Circle {
-        #[serde(default = "default_radius")]
-        radius: f64,
-        #[serde(default = "default_speed")]
-        speed: f64,
-        #[serde(default = "ccw")]
-        direction: Turn,
-    },
-    /// Two tangent circles of `radius`, the first to the left, then to the right.
-    Figure8 {
-        #[serde(default = "default_radius")]
-        radius: f64,
-        #[serde(default = "default_speed")]
-        speed: f64,
-    },
-}
-
-fn default_v0() -> f64 {
-    2.0
-}
-fn default_no_detection() -> f64 {
-    0.5
-}
-fn default_max_detection() -> f64 {
-    0.2
-}
-fn default_speed() -> f64 {
-    2.0
-}
-fn default_side() -> f64 {
-    4.0
-}
-fn default_turn_speed() -> f64 {
-    1.0
-}
-fn default_pause() -> f64 {
-    0.5
-}
-fn default_radius() -> f64 {
-    1.0
-}
-
-impl Drive {
-    pub fn name(&self) -> &'static str {
-        match self {
-            Drive::Braitenberg { .. } => "braitenberg",
-            Drive::Straight { .. } => "straight",
-            Drive::Square { .. } => "square",
-            Drive::Circle { .. } => "circle",
-            Drive::Figure8 { .. } => "figure8",
-        }
-    }
 }
 
 /// A scene that could not be used: which file, which key, what is accepted.

@@ -35,8 +35,7 @@ pub const LAYOUT: [(f64, f64, f64); 16] = [
     (-0.157, 0.136, 90.0),
 ];
 
-/// Distance seen by each sensor (None: nothing within [`RANGE`]).
-pub type SonarReadings = [Option<f64>; 16];
+pub use crate::sim::drive::SonarReadings;
 
 /// Reads all 16 sensors for a robot at `pose` (world frame).
 pub fn read(world: &World, pose: Pose2) -> SonarReadings {

@@ -19,6 +19,24 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// Points of the shape's boundary, closed (the last point repeats the first).
+    pub fn outline(&self) -> Vec<DVec2> {
+        match *self {
+            Shape::Box { min, max } => vec![
+                min,
+                DVec2::new(max.x, min.y),
+                max,
+                DVec2::new(min.x, max.y),
+                min,
+            ],
+            Shape::Cylinder { centre, radius } => (0..=48)
+                .map(|i| {
+                    centre + DVec2::from_angle(i as f64 / 48.0 * std::f64::consts::TAU) * radius
+                })
+                .collect(),
+        }
+    }
+
     /// The point of the shape closest to `p` (p itself when inside).
     fn closest_point(&self, p: DVec2) -> DVec2 {
         match *self {
@@ -123,6 +141,14 @@ pub struct World {
     pub shapes: Vec<Shape>,
     /// The free floor inside the walls (min, max corners), if walled.
     pub floor: Option<(DVec2, DVec2)>,
+}
+
+impl World {
+    /// The floor's corners, counter-clockwise from the min corner.
+    pub fn floor_corners(&self) -> Option<[DVec2; 4]> {
+        self.floor
+            .map(|(lo, hi)| [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)])
+    }
 }
 
 impl World {

@@ -1,14 +1,164 @@
 //! Drive programs: what wheel speeds the robot is told to turn at, once per simulation step.
 //!
-//! The scripted programs (straight, square, circle, figure8) are open-loop schedules planned with
-//! the *nominal* geometry — like a real controller, they do not know the robot's true wheel
-//! radii or track — so the same schedule drives the built-in simulator and a CoppeliaSim robot
-//! (`--drive`). Braitenberg is the stock P3DX child script, reacting to the 16 sonars.
+//! A scene file names its program and parameters ([`Drive`]); `--drive` names one of the
+//! scripted programs for a CoppeliaSim robot ([`DriveProgram`]). The scripted programs
+//! (straight, square, circle, figure8) are open-loop schedules planned with the *nominal*
+//! geometry — like a real controller, they do not know the robot's true wheel radii or track — so
+//! the same schedule drives the built-in simulator and a CoppeliaSim robot. Braitenberg is the
+//! stock P3DX child script, reacting to the 16 sonars.
 
-use super::scene::{Drive, Turn};
-use super::sonar::SonarReadings;
 use crate::odometry::WheelGeometry;
+use serde::Deserialize;
 use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Distance seen by each of the P3DX's 16 sonars (None: nothing in range).
+pub type SonarReadings = [Option<f64>; 16];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Turn {
+    /// Counter-clockwise (left turns).
+    Ccw,
+    /// Clockwise (right turns).
+    Cw,
+}
+
+impl Turn {
+    /// +1 for left (counter-clockwise), −1 for right.
+    pub fn sign(self) -> f64 {
+        match self {
+            Turn::Ccw => 1.0,
+            Turn::Cw => -1.0,
+        }
+    }
+}
+
+fn ccw() -> Turn {
+    Turn::Ccw
+}
+
+/// The drive program and its parameters. Wheel speeds are in rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(tag = "program", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Drive {
+    /// The stock P3DX Braitenberg obstacle avoidance (16 sonars).
+    Braitenberg {
+        #[serde(default = "default_v0")]
+        v0: f64,
+        #[serde(default = "default_no_detection")]
+        no_detection_dist: f64,
+        #[serde(default = "default_max_detection")]
+        max_detection_dist: f64,
+    },
+    /// Straight ahead at `speed`.
+    Straight {
+        #[serde(default = "default_speed")]
+        speed: f64,
+    },
+    /// The UMBmark square: `side` metres, 90° turns in place, `pause` seconds between moves.
+    Square {
+        #[serde(default = "default_side")]
+        side: f64,
+        #[serde(default = "ccw")]
+        direction: Turn,
+        #[serde(default = "default_speed")]
+        speed: f64,
+        #[serde(default = "default_turn_speed")]
+        turn_speed: f64,
+        #[serde(default = "default_pause")]
+        pause: f64,
+    },
+    /// A circle of `radius` metres at a mean wheel speed of `speed`.
+    Circle {
+        #[serde(default = "default_radius")]
+        radius: f64,
+        #[serde(default = "default_speed")]
+        speed: f64,
+        #[serde(default = "ccw")]
+        direction: Turn,
+    },
+    /// Two tangent circles of `radius`, the first to the left, then to the right.
+    Figure8 {
+        #[serde(default = "default_radius")]
+        radius: f64,
+        #[serde(default = "default_speed")]
+        speed: f64,
+    },
+}
+
+fn default_v0() -> f64 {
+    2.0
+}
+fn default_no_detection() -> f64 {
+    0.5
+}
+fn default_max_detection() -> f64 {
+    0.2
+}
+fn default_speed() -> f64 {
+    2.0
+}
+fn default_side() -> f64 {
+    4.0
+}
+fn default_turn_speed() -> f64 {
+    1.0
+}
+fn default_pause() -> f64 {
+    0.5
+}
+fn default_radius() -> f64 {
+    1.0
+}
+
+impl Drive {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Drive::Braitenberg { .. } => "braitenberg",
+            Drive::Straight { .. } => "straight",
+            Drive::Square { .. } => "square",
+            Drive::Circle { .. } => "circle",
+            Drive::Figure8 { .. } => "figure8",
+        }
+    }
+}
+
+/// A scripted program `--drive` can command a CoppeliaSim robot with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DriveProgram {
+    Straight,
+    Square,
+    Circle,
+    Figure8,
+}
+
+impl DriveProgram {
+    /// The program with the default parameters a scene file that only names it gets.
+    pub fn drive(self) -> Drive {
+        match self {
+            DriveProgram::Straight => Drive::Straight {
+                speed: default_speed(),
+            },
+            DriveProgram::Square => Drive::Square {
+                side: default_side(),
+                direction: ccw(),
+                speed: default_speed(),
+                turn_speed: default_turn_speed(),
+                pause: default_pause(),
+            },
+            DriveProgram::Circle => Drive::Circle {
+                radius: default_radius(),
+                speed: default_speed(),
+                direction: ccw(),
+            },
+            DriveProgram::Figure8 => Drive::Figure8 {
+                radius: default_radius(),
+                speed: default_speed(),
+            },
+        }
+    }
+}
 
 /// The stock P3DX Braitenberg weights for sensors 1..16 (the rear ring does not steer).
 const BRAITENBERG_L: [f64; 16] = [
@@ -128,11 +278,9 @@ impl Program {
     /// Builds the program a scene asks for, planned with the nominal `geometry`.
     pub fn from_drive(drive: &Drive, geometry: WheelGeometry) -> Program {
         let (r, l) = (geometry.wheel_radius, geometry.half_track);
-        // Wheel speeds for a body twist (v m/s, ω rad/s).
-        let wheels = |v: f64, w: f64| ((v - w * l) / r, (v + w * l) / r);
         let arc = |radius: f64, speed: f64, turn: f64, duration: f64| {
             let v = speed * r;
-            let (left, right) = wheels(v, turn * v / radius);
+            let (left, right) = geometry.wheel_speeds(v, turn * v / radius);
             Phase {
                 duration,
                 left,
@@ -252,6 +400,31 @@ mod tests {
             t = next;
         }
         odo.pose()
+    }
+
+    #[test]
+    fn drive_programs_have_the_scene_file_defaults() {
+        // What a scene file that only names the program gets.
+        for (p, name) in [
+            (DriveProgram::Straight, "straight"),
+            (DriveProgram::Square, "square"),
+            (DriveProgram::Circle, "circle"),
+            (DriveProgram::Figure8, "figure8"),
+        ] {
+            let from_file: Drive = toml::from_str(&format!("program = \"{name}\"")).unwrap();
+            assert_eq!(p.drive(), from_file);
+            assert_eq!(p.drive().name(), name);
+        }
+        assert_eq!(
+            DriveProgram::Square.drive(),
+            Drive::Square {
+                side: 4.0,
+                direction: Turn::Ccw,
+                speed: 2.0,
+                turn_speed: 1.0,
+                pause: 0.5
+            }
+        );
     }
 
     #[test]

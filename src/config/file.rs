@@ -1,0 +1,170 @@
+//! `--config FILE.toml`: the flags' keys (`rot-deg` or `rot_deg`) in a file, deserialized into the
+//! same [`RunArgs`] the flags fill, and merged under the flags that were given.
+//!
+//! The file deserializes into a `RunArgs` of its own (so its values pass the same checks,
+//! `config::values`, as the flags'); the merge is generic (no list of keys): both become JSON
+//! objects, the flags that were given (not `null`, not `false`) replace the file's values, and
+//! the union deserializes back.
+
+use crate::cli::RunArgs;
+use crate::error::bad_input;
+use serde_json::Value;
+use std::path::Path;
+
+/// The settings of `flags` over those of the file at `path`.
+pub fn merged(path: &Path, flags: &RunArgs) -> anyhow::Result<RunArgs> {
+    let shown = path.display();
+    let fail = |what: String| bad_input(format!("config {shown}: {what}"));
+    let text = std::fs::read_to_string(path).map_err(|e| fail(format!("cannot read it ({e})")))?;
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| fail(one_line(e.message())))?;
+    // Accept `rot_deg` as well as the flag spelling `rot-deg`, but not both.
+    let mut normalized = toml::Table::new();
+    for (k, v) in table {
+        let key = k.replace('_', "-");
+        if normalized.insert(key.clone(), v).is_some() {
+            return Err(fail(format!(
+                "key `{key}` is given twice (as `{k}` and as `{key}`)"
+            )));
+        }
+    }
+    // The file's values pass the same checks as the flags', reported against the file's keys.
+    let from_file: RunArgs = serde_path_to_error::deserialize(toml::Value::Table(normalized))
+        .map_err(|e| fail(reword(&e.path().to_string(), &e.into_inner().to_string())))?;
+    // Both are checked now; merge them as plain values.
+    let to_object = |args: &RunArgs| match serde_json::to_value(args) {
+        Ok(Value::Object(map)) => Ok(map),
+        Ok(_) => unreachable!("RunArgs serializes as an object"),
+        Err(e) => Err(fail(format!("cannot merge the settings ({e})"))),
+    };
+    let mut merged = to_object(&from_file)?;
+    for (key, value) in to_object(flags)? {
+        if !(value.is_null() || value == Value::Bool(false)) {
+            merged.insert(key, value);
+        }
+    }
+    // Not set is absent (the enums' parsers take names, not null).
+    merged.retain(|_, value| !value.is_null());
+    let mut args: RunArgs = serde_json::from_value(Value::Object(merged))
+        .map_err(|e| fail(format!("cannot merge the settings ({e})")))?;
+    args.config = flags.config.clone();
+    Ok(args)
+}
+
+/// serde's wording made into "key, what was wrong, what is accepted".
+fn reword(key: &str, message: &str) -> String {
+    let message = one_line(message)
+        .replace("expected u16", "expected a port number from 0 to 65535")
+        .replace(
+            "expected u64",
+            "expected a whole number from 0 to 18446744073709551615",
+        );
+    if key == "bind" {
+        return format!(
+            "key `bind`: {message}; accepted: an IP address such as 127.0.0.1, 192.168.1.20 or 0.0.0.0"
+        );
+    }
+    if let Some(rest) = message.strip_prefix("unknown field `") {
+        let (name, accepted) = rest.split_once('`').unwrap_or((rest, ""));
+        let keys = accepted
+            .trim_start_matches(", expected one of ")
+            .replace('`', "");
+        return format!("unknown key `{name}`; accepted keys: {keys}");
+    }
+    // "invalid type: string \"two\", expected a finite decimal number"
+    if let Some(rest) = message.strip_prefix("invalid type: ")
+        && let Some((got, accepted)) = rest.rsplit_once(", expected ")
+    {
+        return format!("key `{key}`: {got} is not accepted; accepted: {accepted}");
+    }
+    if let Some(rest) = message.strip_prefix("invalid value: ")
+        && let Some((got, accepted)) = rest.rsplit_once(", expected ")
+    {
+        return format!("key `{key}`: {got} is not accepted; accepted: {accepted}");
+    }
+    format!("key `{key}`: {message}")
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::cli::RunArgs;
+    use crate::config::RunSettings;
+    use std::io::Write;
+
+    fn resolve(text: &str) -> anyhow::Result<RunSettings> {
+        let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+        f.write_all(text.as_bytes()).unwrap();
+        RunSettings::resolve(&RunArgs {
+            config: Some(f.path().to_path_buf()),
+            ..Default::default()
+        })
+    }
+
+    #[test]
+    fn bad_files_name_the_key_and_what_is_accepted() {
+        for (text, key, accepted) in [
+            ("rot-deg = nan\n", "`rot-deg`", "a finite decimal number"),
+            ("duration = -3\n", "`duration`", "seconds > 0"),
+            (
+                "integrator = \"rk4\"\n",
+                "`integrator`",
+                "euler, rk2, exact",
+            ),
+            ("integrator = 1e-300\n", "`integrator`", "euler, rk2, exact"),
+            ("tx = \"two\"\n", "`tx`", "a finite decimal number"),
+            ("speed = 1e-300\n", "`speed`", "0.001 to 10000"),
+            ("speed = 5e-324\n", "`speed`", "0.001 to 10000"),
+            ("seed = -1\n", "`seed`", "a whole number"),
+            ("seed = 1.5\n", "`seed`", "a whole number"),
+            ("sim = 3\n", "`sim`", "builtin, coppelia"),
+            (
+                "sim-url = \"localhost:1\"\n",
+                "`sim-url`",
+                "tcp://HOST:PORT",
+            ),
+            ("sim-timeout = 1e9\n", "`sim-timeout`", "at most 86400"),
+            ("web-port = 70000\n", "`web-port`", "a port number"),
+            ("spawn = \"yes\"\n", "`spawn`", "a boolean"),
+            ("scene = 5\n", "`scene`", "a string"),
+            ("bind = \"everywhere\"\n", "`bind`", "IP address"),
+            (
+                "speling = 1\n",
+                "`speling`",
+                "accepted keys: scene, duration",
+            ),
+        ] {
+            let err = resolve(text).expect_err(text);
+            let msg = format!("{err:#}");
+            assert!(
+                msg.contains(key) && msg.contains(accepted) && !msg.contains('\n'),
+                "{text:?} → {msg}"
+            );
+            for jargon in ["invalid type", "invalid value", "variant", "unknown field"] {
+                assert!(!msg.contains(jargon), "{text:?} → {msg}");
+            }
+            assert_eq!(crate::error::exit_code_of(&err), 2);
+        }
+        let err = resolve("tx = = 1\n").unwrap_err();
+        assert!(format!("{err:#}").starts_with("config "), "{err:#}");
+    }
+
+    #[test]
+    fn file_keys_are_the_flags_keys_with_either_spelling() {
+        let err = resolve("rot_deg = 30\nrot-deg = 45\n").unwrap_err();
+        assert!(
+            format!("{err:#}").contains("`rot-deg` is given twice"),
+            "{err:#}"
+        );
+        let s = resolve("rot_deg = 30\n").unwrap();
+        assert_eq!(s.experiment.rot_deg, 30.0);
+        let s = resolve("grpc_port = 9999\nno_linger = true\nfile-chunk-steps = 7\n").unwrap();
+        assert_eq!(s.outputs.grpc_port, 9999);
+        assert!(!s.linger);
+        assert_eq!(s.outputs.file_chunk_steps, 7);
+    }
+}

@@ -1,0 +1,300 @@
+//! The settings of a run, resolved once: flags over an optional `--config FILE.toml` (the same
+//! keys, deserialized into the same [`RunArgs`]) over the documented defaults. Everything a run
+//! decides from its settings is decided here — the source and what only it needs, the default
+//! `--save`, the pacing — so `run` only wires.
+
+mod file;
+pub mod values;
+
+use crate::cli::RunArgs;
+use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S, ObjectPaths};
+use crate::error::bad_input;
+use crate::frames::Experiments;
+use crate::odometry::{InputMode, Integrator};
+use crate::pipeline::Pacing;
+use crate::sim::Source;
+use crate::viz::outputs::OutputOptions;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::time::Duration;
+
+pub const DEFAULT_ROT_DEG: f64 = 90.0;
+pub const DEFAULT_TX: f64 = 2.0;
+pub const DEFAULT_TY: f64 = 3.0;
+pub const DEFAULT_DURATION_S: f64 = 60.0;
+
+/// Where `run` saves when no output is chosen.
+pub const DEFAULT_SAVE: &str = "odolab.rrd";
+
+/// Which simulator a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SimKind {
+    /// The embedded P3DX simulator (no install needed).
+    #[default]
+    Builtin,
+    /// CoppeliaSim (or `odolab serve-sim`) over the ZMQ Remote API.
+    Coppelia,
+}
+
+/// The experiment's own parameters: R = Rz(ROT_DEG), t = (TX, TY).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExperimentParams {
+    pub rot_deg: f64,
+    pub tx: f64,
+    pub ty: f64,
+}
+
+impl ExperimentParams {
+    pub fn transforms(&self) -> Experiments {
+        Experiments::new(self.rot_deg, self.tx, self.ty)
+    }
+}
+
+/// A fully resolved `run`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSettings {
+    pub source: Source,
+    pub integrator: Integrator,
+    pub input: InputMode,
+    pub experiment: ExperimentParams,
+    /// Simulated seconds to run.
+    pub duration: f64,
+    pub pacing: Pacing,
+    /// Where the recording goes (a file by default when nothing else is chosen).
+    pub outputs: OutputOptions,
+    /// Also write the summary as JSON here.
+    pub summary: Option<PathBuf>,
+    /// With `--web`, keep serving after the run until Ctrl-C.
+    pub linger: bool,
+}
+
+impl RunSettings {
+    /// Flags over file over defaults; every combination that makes no sense is refused here.
+    pub fn resolve(flags: &RunArgs) -> anyhow::Result<RunSettings> {
+        let args = match &flags.config {
+            Some(path) => file::merged(path, flags)?,
+            None => flags.clone(),
+        };
+        let outputs = outputs(&args);
+        let pacing = if args.fast {
+            Pacing::Fast
+        } else if outputs.has_live_sink() || args.speed.is_some() {
+            Pacing::RealTime {
+                speed: args.speed.map_or(1.0, |s| s.0),
+            }
+        } else {
+            Pacing::Fast
+        };
+        Ok(RunSettings {
+            source: source(&args)?,
+            integrator: args.integrator.unwrap_or_default(),
+            input: args.input.unwrap_or_default(),
+            experiment: ExperimentParams {
+                rot_deg: args.rot_deg.map_or(DEFAULT_ROT_DEG, |v| v.0),
+                tx: args.tx.map_or(DEFAULT_TX, |v| v.0),
+                ty: args.ty.map_or(DEFAULT_TY, |v| v.0),
+            },
+            duration: args.duration.map_or(DEFAULT_DURATION_S, |v| v.0),
+            pacing,
+            outputs,
+            summary: args.summary,
+            linger: !args.no_linger,
+        })
+    }
+}
+
+fn outputs(args: &RunArgs) -> OutputOptions {
+    let defaults = OutputOptions::default();
+    let mut outputs = OutputOptions {
+        save: args.save.clone(),
+        spawn: args.spawn,
+        connect: args.connect.clone(),
+        web: args.web,
+        bind: args.bind.unwrap_or(defaults.bind),
+        web_port: args.web_port.unwrap_or(defaults.web_port),
+        grpc_port: args.grpc_port.unwrap_or(defaults.grpc_port),
+        viewer_port: defaults.viewer_port,
+        file_chunk_steps: args
+            .file_chunk_steps
+            .map_or(defaults.file_chunk_steps, |n| n as usize),
+    };
+    if !outputs.has_live_sink() && outputs.save.is_none() {
+        outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
+    }
+    outputs
+}
+
+/// The source, with only the settings that concern it; a setting of the other one is an error
+/// rather than silently ignored.
+fn source(args: &RunArgs) -> anyhow::Result<Source> {
+    let coppelia_only = [
+        ("--sim-url", args.sim_url.is_some()),
+        ("--sim-timeout", args.sim_timeout.is_some()),
+        ("--no-stepping", args.no_stepping),
+        ("--base-path", args.base_path.is_some()),
+        ("--left-motor-path", args.left_motor_path.is_some()),
+        ("--right-motor-path", args.right_motor_path.is_some()),
+        ("--right-wheel-path", args.right_wheel_path.is_some()),
+    ];
+    let builtin_only = [
+        ("--scene", args.scene.is_some()),
+        ("--seed", args.seed.is_some()),
+    ];
+    let first_given =
+        |list: &[(&'static str, bool)]| list.iter().find(|(_, given)| *given).map(|(n, _)| *n);
+    match args.sim.unwrap_or_default() {
+        SimKind::Builtin => {
+            if args.drive.is_some() {
+                return Err(bad_input(
+                    "--drive commands a CoppeliaSim robot (--sim coppelia); the built-in \
+                     simulator drives with its scene's program: choose one with --scene",
+                ));
+            }
+            if let Some(flag) = first_given(&coppelia_only) {
+                return Err(bad_input(format!(
+                    "{flag} concerns CoppeliaSim (--sim coppelia); the built-in simulator \
+                     (the default source) has no such setting"
+                )));
+            }
+            Ok(Source::Builtin {
+                scene: args
+                    .scene
+                    .clone()
+                    .unwrap_or_else(|| crate::sim::DEFAULT_SCENE.to_owned()),
+                seed: args.seed.map(|s| s.0),
+            })
+        }
+        SimKind::Coppelia => {
+            if let Some(flag) = first_given(&builtin_only) {
+                return Err(bad_input(format!(
+                    "{flag} concerns the built-in simulator; with --sim coppelia the scene is \
+                     the one CoppeliaSim has loaded (for `odolab serve-sim`, give it there)"
+                )));
+            }
+            Ok(Source::Coppelia(BackendOptions {
+                url: args
+                    .sim_url
+                    .clone()
+                    .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0),
+                timeout: Duration::from_secs_f64(
+                    args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
+                ),
+                stepping: !args.no_stepping,
+                drive: args.drive,
+                paths: ObjectPaths {
+                    base: args.base_path.clone(),
+                    left_motor: args.left_motor_path.clone(),
+                    right_motor: args.right_motor_path.clone(),
+                    right_wheel: args.right_wheel_path.clone(),
+                },
+            }))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::values::{Finite, Speed};
+    use std::io::Write;
+
+    fn file(text: &str) -> tempfile::NamedTempFile {
+        let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+        f.write_all(text.as_bytes()).unwrap();
+        f
+    }
+
+    fn with_file(text: &str) -> (tempfile::NamedTempFile, RunArgs) {
+        let f = file(text);
+        let args = RunArgs {
+            config: Some(f.path().to_path_buf()),
+            ..Default::default()
+        };
+        (f, args)
+    }
+
+    #[test]
+    fn defaults_are_the_reference_experiment() {
+        let s = RunSettings::resolve(&RunArgs::default()).unwrap();
+        assert_eq!(
+            s.experiment,
+            ExperimentParams {
+                rot_deg: 90.0,
+                tx: 2.0,
+                ty: 3.0
+            }
+        );
+        assert_eq!(s.integrator, Integrator::Euler);
+        assert_eq!(
+            s.source,
+            Source::Builtin {
+                scene: "arena".into(),
+                seed: None
+            }
+        );
+        assert_eq!(s.duration, 60.0);
+        // Nothing chosen: a file, written as fast as possible.
+        assert_eq!(s.outputs.save, Some(PathBuf::from(DEFAULT_SAVE)));
+        assert_eq!(s.pacing, Pacing::Fast);
+    }
+
+    #[test]
+    fn flags_override_the_file_which_overrides_defaults() {
+        let (_f, mut args) =
+            with_file("rot_deg = 45\ntx = -1.5\nintegrator = \"rk2\"\nduration = 10\nweb = true\n");
+        args.tx = Some(Finite(0.5));
+        let s = RunSettings::resolve(&args).unwrap();
+        assert_eq!(s.experiment.rot_deg, 45.0);
+        assert_eq!(s.experiment.tx, 0.5);
+        assert_eq!(s.experiment.ty, 3.0);
+        assert_eq!(s.integrator, Integrator::Rk2);
+        assert_eq!(s.duration, 10.0);
+        // A live output from the file: paced, and no default file.
+        assert!(s.outputs.web);
+        assert_eq!(s.outputs.save, None);
+        assert_eq!(s.pacing, Pacing::RealTime { speed: 1.0 });
+    }
+
+    #[test]
+    fn the_pacing_is_decided_with_the_settings() {
+        let args = RunArgs {
+            speed: Some(Speed(4.0)),
+            ..Default::default()
+        };
+        assert_eq!(
+            RunSettings::resolve(&args).unwrap().pacing,
+            Pacing::RealTime { speed: 4.0 }
+        );
+        let args = RunArgs {
+            web: true,
+            fast: true,
+            ..Default::default()
+        };
+        assert_eq!(RunSettings::resolve(&args).unwrap().pacing, Pacing::Fast);
+    }
+
+    #[test]
+    fn settings_of_the_other_source_are_refused() {
+        for (text, needle) in [
+            ("drive = \"circle\"\n", "--drive"),
+            ("sim-url = \"tcp://127.0.0.1:1\"\n", "--sim-url"),
+            ("no-stepping = true\n", "--no-stepping"),
+            ("sim = \"coppelia\"\nscene = \"circle\"\n", "--scene"),
+            ("sim = \"coppelia\"\nseed = 3\n", "--seed"),
+        ] {
+            let (_f, args) = with_file(text);
+            let err = RunSettings::resolve(&args).unwrap_err();
+            let msg = format!("{err:#}");
+            assert!(msg.contains(needle), "{text:?} → {msg}");
+            assert_eq!(crate::error::exit_code_of(&err), 2);
+        }
+        let (_f, args) = with_file("sim = \"coppelia\"\ndrive = \"square\"\nsim-timeout = 2\n");
+        let s = RunSettings::resolve(&args).unwrap();
+        let Source::Coppelia(opts) = s.source else {
+            panic!("coppelia")
+        };
+        assert_eq!(opts.drive, Some(crate::sim::drive::DriveProgram::Square));
+        assert_eq!(opts.timeout, Duration::from_secs(2));
+    }
+}

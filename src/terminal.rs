@@ -1,0 +1,32 @@
+//! What odolab prints for the user on stderr while a run goes: plain lines, and at most one live
+//! status line that those lines are printed above (instead of through).
+//!
+//! A leaf module: it knows nothing of the program, so anything that prints can use it.
+
+use indicatif::ProgressBar;
+use std::sync::Mutex;
+
+/// The status line currently drawn, if any (at most one per process).
+static ACTIVE: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// Prints a line for the user on stderr, above the status line when one is drawn.
+pub fn say(line: &str) {
+    match ACTIVE.lock().ok().as_ref().and_then(|a| a.as_ref()) {
+        Some(bar) => bar.println(line),
+        None => eprintln!("{line}"),
+    }
+}
+
+/// Makes `bar` the status line that [`say`] prints above, until [`clear_status_line`].
+pub fn set_status_line(bar: &ProgressBar) {
+    if let Ok(mut active) = ACTIVE.lock() {
+        *active = Some(bar.clone());
+    }
+}
+
+/// The status line is gone: lines print plainly again.
+pub fn clear_status_line() {
+    if let Ok(mut active) = ACTIVE.lock() {
+        *active = None;
+    }
+}
