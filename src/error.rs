@@ -18,6 +18,13 @@ pub enum Failure {
 }
 
 impl Failure {
+    /// What the failure was made from (downcast it to reach the original error's type).
+    pub fn cause(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        match self {
+            Failure::BadInput(c) | Failure::Simulator(c) => c.as_ref(),
+        }
+    }
+
     pub fn exit_code(&self) -> u8 {
         match self {
             Failure::BadInput(_) => 2,
@@ -59,7 +66,8 @@ mod tests {
         let err = simulator_failure(Original);
         assert_eq!(exit_code_of(&err), 3);
         assert_eq!(format!("{err:#}"), "the cause");
-        assert!(err.chain().any(|e| e.downcast_ref::<Original>().is_some()));
+        let failure = err.downcast_ref::<Failure>().expect("a Failure");
+        assert!(failure.cause().downcast_ref::<Original>().is_some());
         let err = bad_input(format!("--tx {}: not finite", f64::NAN));
         assert_eq!(exit_code_of(&err), 2);
         assert_eq!(err.to_string(), "--tx NaN: not finite");

@@ -138,9 +138,10 @@ impl RunSummary {
     /// The summary as rows of (label, value) — shared by the terminal table and the markdown
     /// table logged into the recording.
     pub fn rows(&self) -> Vec<(&'static str, String)> {
-        let v2 = |v: [f64; 2]| format!("({:+.6}, {:+.6}) m", v[0], v[1]);
+        // Rounding leaves ±1e-16 where the value is 0 (cos 90°, sin 360°): shown as 0, not −0.
+        let v2 = |v: [f64; 2]| format!("({:+.6}, {:+.6}) m", clean(v[0]), clean(v[1]));
         vec![
-            ("steps", self.steps.to_string()),
+            ("steps (after the initial state)", self.steps.to_string()),
             ("sim time", format!("{:.2} s", self.sim_time_s)),
             (
                 "distance travelled (GT)",
@@ -180,7 +181,7 @@ impl RunSummary {
             ("measured E3 - E2 (mean)", v2(self.measured_offset_mean)),
             (
                 "measured E3 - E2, max deviation",
-                format!("{:.3e} m", self.measured_offset_max_deviation_m),
+                deviation(self.measured_offset_max_deviation_m),
             ),
         ]
     }
@@ -192,6 +193,24 @@ impl RunSummary {
             s.push_str(&format!("| {k} | {v} |\n"));
         }
         s
+    }
+}
+
+/// Below this a value is floating-point rounding, not a figure.
+const ROUNDING: f64 = 1e-12;
+
+/// A value that is zero but for rounding, as 0.
+fn clean(v: f64) -> f64 {
+    if v.abs() < ROUNDING { 0.0 } else { v }
+}
+
+/// The deviation of the measured E3 − E2 from (R − I)·t, one way whatever the run: rounding
+/// (which differs from run to run in the last bits) is said to be rounding.
+fn deviation(metres: f64) -> String {
+    if metres < ROUNDING {
+        "0 m (< 1e-12 m: rounding only)".to_owned()
+    } else {
+        format!("{metres:.3e} m")
     }
 }
 
@@ -293,5 +312,26 @@ mod tests {
                 .to_markdown()
                 .starts_with("| quantity | value |")
         );
+    }
+
+    #[test]
+    fn a_full_turn_prints_zero_not_minus_zero_and_rounding_prints_one_way() {
+        // Rz(360°) has sin = −2.4e-16: (R − I)·t is (−7e-16, 5e-16), which is 0.
+        let ex = Experiments::new(360.0, 2.0, 3.0);
+        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
+        acc.add(&record(
+            1,
+            0.5,
+            Pose2::new(1.0, 2.0, 0.0),
+            Pose2::ORIGIN,
+            &ex,
+        ));
+        let table = acc.summary().to_string();
+        assert!(!table.contains("-0.000000"), "{table}");
+        assert!(table.contains("(+0.000000, +0.000000) m"), "{table}");
+        // 0 and 8.9e-16 are both rounding, and print the same.
+        assert_eq!(deviation(0.0), deviation(8.881784197001252e-16));
+        assert_eq!(deviation(0.5), "5.000e-1 m");
     }
 }

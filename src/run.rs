@@ -85,13 +85,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         println!("summary written to {}", path.display());
     }
     if let Some(file) = outcome.sink.inner().saved_file() {
+        // The file holds the initial state and every step after it: the summary's step count + 1.
         println!(
-            "saved {} steps to {} ({:.1} KB, {:.0} B/step); open it with `rerun {}` \
-             (Rerun viewer {RERUN_VERSION}: `{VIEWER_INSTALL}`)",
-            file.steps,
+            "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \
+             `rerun {}` (Rerun viewer {RERUN_VERSION}: `{VIEWER_INSTALL}`)",
+            file.records.saturating_sub(1),
             file.path.display(),
             file.bytes as f64 / 1024.0,
-            file.bytes as f64 / file.steps.max(1) as f64,
+            file.bytes as f64 / file.records.max(1) as f64,
             file.path.display()
         );
     }

@@ -315,5 +315,5 @@ fn a_step_held_by_another_stepping_client_is_reported_and_continues_when_it_step
         "{err}"
     );
     assert_eq!(err.matches("has waited").count(), 1, "told once: {err}");
-    assert!(String::from_utf8_lossy(&o.stdout).contains("steps                            20"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("steps (after the initial state)  20"));
 }

@@ -44,14 +44,7 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     // The summary names the steps acquired; the file holds exactly those, for every entity.
-    let steps: usize = stdout
-        .lines()
-        .find_map(|l| {
-            l.trim()
-                .strip_prefix("steps")
-                .map(|v| v.trim().parse().unwrap())
-        })
-        .expect("a summary");
+    let steps = common::summary_steps(&stdout).expect("a summary") as usize;
     assert!(
         (20..=80).contains(&steps),
         "{steps} steps in ~2.5 s at real time"

@@ -38,7 +38,10 @@ fn a_terminal_shows_the_status_line_while_the_run_goes() {
     assert!(screen.contains("|ODO − GT|"), "{screen}");
     // Cleared before the summary, which is printed as without a terminal.
     assert!(screen.contains("summary:"), "{screen}");
-    assert!(screen.contains("saved 81 steps to"), "{screen}");
+    assert!(
+        screen.contains("saved the initial state and 80 steps to"),
+        "{screen}"
+    );
 }
 
 #[test]

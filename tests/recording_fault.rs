@@ -49,11 +49,7 @@ fn a_recording_that_fails_mid_run_stops_the_run_with_the_cause() {
     );
     assert!(!err.contains("panicked"), "{err}");
     // It stopped long before the hour's 72 000 steps, and said what it had acquired.
-    let steps: u64 = out
-        .lines()
-        .find_map(|l| l.trim().strip_prefix("steps"))
-        .map(|v| v.trim().parse().unwrap())
-        .expect("the summary is printed");
+    let steps = common::summary_steps(&out).expect("the summary is printed");
     assert!(
         steps < 72_000 / 2,
         "{steps} steps acquired after the file failed"

@@ -37,7 +37,10 @@ fn record(args: &[&str]) -> (tempfile::TempDir, rrd::Contents) {
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stdout.contains(&format!("saved {STEPS} steps to")),
+        stdout.contains(&format!(
+            "saved the initial state and {} steps to",
+            STEPS - 1
+        )),
         "{stdout}"
     );
     let contents = rrd::read(&path);

@@ -7,6 +7,7 @@
 //! the file.
 
 use super::paths::APP_ID;
+use crate::error::bad_input;
 use rerun::sink::LogSink;
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpStream};
@@ -93,7 +94,7 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
         Some(path) => {
             let rec = builder()
                 .save(path)
-                .map_err(|e| crate::error::bad_input(format!("--save {}: {e}", path.display())))?;
+                .map_err(|e| bad_input(format!("--save {}: {e}", path.display())))?;
             quiet_timelines(&rec);
             Some((rec, path.clone()))
         }
@@ -149,10 +150,10 @@ fn quiet_timelines(rec: &RecordingStream) {
 /// Starts the native viewer (`rerun` on PATH, bound to 127.0.0.1) and connects to it.
 fn spawn_viewer(port: u16) -> anyhow::Result<rerun::sink::GrpcSink> {
     if which("rerun").is_none() {
-        anyhow::bail!(
+        return Err(bad_input(format!(
             "--spawn needs the Rerun viewer `rerun` on PATH, and it is not there; install the \
              matching version with `{VIEWER_INSTALL}` (or use --web for the browser viewer)"
-        );
+        )));
     }
     let opts = rerun::SpawnOptions {
         port,
@@ -163,15 +164,15 @@ fn spawn_viewer(port: u16) -> anyhow::Result<rerun::sink::GrpcSink> {
         ..Default::default()
     };
     let info = rerun::spawn(&opts)
-        .map_err(|e| anyhow::anyhow!("could not start the Rerun viewer: {e}"))?;
+        .map_err(|e| bad_input(format!("--spawn: could not start the Rerun viewer: {e}")))?;
     let url = format!("rerun+http://127.0.0.1:{}/proxy", info.port);
     if !listening("127.0.0.1", info.port, SPAWN_TIMEOUT) {
-        anyhow::bail!(
-            "the Rerun viewer did not come up on port {} within {} s; it needs a display (on a \
-             headless machine use --web for the browser viewer, or --save)",
+        return Err(bad_input(format!(
+            "--spawn: the Rerun viewer did not come up on port {} within {} s; it needs a \
+             display (on a headless machine use --web for the browser viewer, or --save)",
             info.port,
             SPAWN_TIMEOUT.as_secs()
-        );
+        )));
     }
     connect_viewer(&url)
 }
@@ -204,7 +205,7 @@ fn listening(host: &str, port: u16, patience: Duration) -> bool {
 /// leave the run waiting for a viewer that never comes.
 fn connect_viewer(url: &str) -> anyhow::Result<rerun::sink::GrpcSink> {
     let uri: rerun::external::re_uri::ProxyUri = url.parse().map_err(|e| {
-        crate::error::bad_input(format!(
+        bad_input(format!(
             "--connect {url}: not a Rerun proxy URL ({e}); accepted: rerun+http://HOST:PORT/proxy"
         ))
     })?;
@@ -217,10 +218,10 @@ fn connect_viewer(url: &str) -> anyhow::Result<rerun::sink::GrpcSink> {
             .flatten()
             .any(|addr| TcpStream::connect_timeout(&addr, Duration::from_secs(2)).is_ok());
     if !reachable {
-        anyhow::bail!(
-            "no Rerun viewer is listening at {url}; start one with `rerun` (install: \
+        return Err(bad_input(format!(
+            "--connect: no Rerun viewer is listening at {url}; start one with `rerun` (install: \
              `{VIEWER_INSTALL}`), or use --spawn to start it, or --web for the browser viewer"
-        );
+        )));
     }
     Ok(rerun::sink::GrpcSink::new(uri))
 }
@@ -258,7 +259,7 @@ fn serve_web(
             cors_allowed_origins: vec![page_origin],
         },
     )
-    .map_err(|e| crate::error::bad_input(format!("--bind {bind}: {e}")))?;
+    .map_err(|e| bad_input(format!("--bind {bind}: {e}")))?;
     // The URL we print must work the moment it is printed.
     if !listening(host, options.grpc_port, STREAM_SERVER_TIMEOUT) {
         anyhow::bail!(
@@ -297,10 +298,10 @@ const STREAM_SERVER_TIMEOUT: Duration = Duration::from_secs(10);
 fn ensure_port_free(bind: IpAddr, port: u16, flag: &str) -> anyhow::Result<()> {
     match std::net::TcpListener::bind((bind, port)) {
         Ok(_probe) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => Err(crate::error::bad_input(
-            format!("{flag} {port}: {bind}:{port} is already in use; choose another {flag}"),
-        )),
-        Err(e) => Err(crate::error::bad_input(format!(
+        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => Err(bad_input(format!(
+            "{flag} {port}: {bind}:{port} is already in use; choose another {flag}"
+        ))),
+        Err(e) => Err(bad_input(format!(
             "--bind {bind}: cannot listen on {bind}:{port} ({e}); accepted: an address of this \
              machine, e.g. 127.0.0.1 or 0.0.0.0"
         ))),

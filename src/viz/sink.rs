@@ -115,7 +115,8 @@ const WRITE_PATIENCE: Duration = Duration::from_secs(30);
 #[derive(Debug, Clone, PartialEq)]
 pub struct SavedFile {
     pub path: PathBuf,
-    pub steps: u64,
+    /// Records written: the initial state and every step after it.
+    pub records: u64,
     pub bytes: u64,
 }
 
@@ -282,7 +283,7 @@ impl Sink for RerunSink {
             let bytes = std::fs::metadata(&file.path).map(|m| m.len()).unwrap_or(0);
             self.saved = Some(SavedFile {
                 path: file.path,
-                steps: file.steps,
+                records: file.steps,
                 bytes,
             });
         }

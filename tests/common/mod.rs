@@ -157,3 +157,12 @@ impl Drop for ServeSim {
         self.kill();
     }
 }
+
+/// The step count in a printed run summary ("steps (after the initial state)  N").
+pub fn summary_steps(stdout: &str) -> Option<u64> {
+    stdout.lines().find_map(|l| {
+        l.trim()
+            .strip_prefix("steps (after the initial state)")
+            .map(|v| v.trim().parse().expect("a step count"))
+    })
+}

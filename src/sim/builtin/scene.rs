@@ -21,6 +21,9 @@ pub const EMBEDDED: &[(&str, &str)] = &[
 
 pub use crate::sim::DEFAULT_SCENE;
 
+/// The most physics sub-steps a simulation step may take (1000: 50 µs at the stock 50 ms).
+pub const MAX_SUBSTEPS: u32 = 1000;
+
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
@@ -235,12 +238,15 @@ impl Scene {
         positive("robot.half_track", r.half_track, 2.0)?;
         positive("robot.dt", r.dt, 1.0)?;
         positive("robot.substep", r.substep, r.dt)?;
+        // A tiny substep divides dt "exactly" (the ratio is huge, inf or NaN) and would make every
+        // step endless: the count of sub-steps is bounded as well as whole.
         let ratio = r.dt / r.substep;
-        if (ratio - ratio.round()).abs() > 1e-6 {
+        if !(ratio.round() <= MAX_SUBSTEPS as f64 && (ratio - ratio.round()).abs() <= 1e-6) {
             return Err((
                 "robot.substep".into(),
                 format!(
-                    "{} does not divide robot.dt = {} into whole sub-steps; accepted: dt / substep an integer",
+                    "{:?} does not divide robot.dt = {:?} into a whole number of sub-steps up to \
+                     {MAX_SUBSTEPS}; accepted: dt / substep a whole number from 1 to {MAX_SUBSTEPS}",
                     r.substep, r.dt
                 ),
             ));
@@ -358,7 +364,7 @@ fn positive(key: &str, value: f64, max: f64) -> Result<(), (String, String)> {
     } else {
         Err((
             key.to_string(),
-            format!("{value} is out of range; accepted: a finite number > 0 and <= {max}"),
+            format!("{value:?} is out of range; accepted: a finite number > 0 and <= {max}"),
         ))
     }
 }
@@ -370,7 +376,7 @@ fn in_range(key: &str, value: f64, min: f64, max: f64) -> Result<(), (String, St
     } else {
         Err((
             key.to_string(),
-            format!("{value} is out of range; accepted: a finite number from {min} to {max}"),
+            format!("{value:?} is out of range; accepted: a finite number from {min} to {max}"),
         ))
     }
 }
@@ -449,6 +455,11 @@ mod tests {
             ("[robot]\ndt = inf\n", "robot.dt"),
             ("[robot]\ndt = -0.05\n", "robot.dt"),
             ("[robot]\nsubstep = 0.003\n", "robot.substep"),
+            // These divide dt "exactly" (inf or NaN ratios) but would never finish a step.
+            ("[robot]\nsubstep = 1e-300\n", "robot.substep"),
+            ("[robot]\nsubstep = 1e-9\n", "robot.substep"),
+            ("[robot]\nsubstep = 5e-324\n", "robot.substep"),
+            ("[robot]\nsubstep = 0.00001\n", "robot.substep"),
             ("[truth]\nmax_slip = 1.5\n", "truth.max_slip"),
             ("[start]\nyaw_deg = -inf\n", "start.yaw_deg"),
             (
