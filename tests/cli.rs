@@ -105,3 +105,26 @@ fn run_prints_the_summary_and_writes_json_and_config_is_honoured() {
     assert!(v["measured_offset_mean"][0].as_f64().unwrap().abs() < 1e-12);
     assert!(v["predicted_offset"][1].as_f64().unwrap().abs() < 1e-12);
 }
+
+#[test]
+fn an_output_that_cannot_be_opened_is_bad_input_with_one_line() {
+    // No `rerun` binary on PATH (an empty directory), and no viewer on a free port.
+    let empty = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--spawn", "--duration", "1"])
+        .env("PATH", empty.path())
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--spawn") && err.contains("pip install rerun-sdk"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let url = format!("rerun+http://127.0.0.1:{}/proxy", common::free_port());
+    let o = odolab(&["run", "--connect", &url, "--duration", "1"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no Rerun viewer is listening"), "{err}");
+}
