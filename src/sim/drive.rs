@@ -358,10 +358,6 @@ impl Program {
             }
         }
     }
-
-    pub fn needs_sonar(&self) -> bool {
-        matches!(self, Program::Braitenberg(_))
-    }
 }
 
 #[cfg(test)]
