@@ -17,5 +17,6 @@ pub mod pipeline;
 pub mod progress;
 pub mod run;
 pub mod sim;
+pub mod terminal;
 pub mod untrusted;
 pub mod viz;

@@ -51,14 +51,7 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("interrupted"), "{stderr}");
     // The summary names the steps acquired; the file holds exactly those, for every entity.
-    let steps: usize = stdout
-        .lines()
-        .find_map(|l| {
-            l.trim()
-                .strip_prefix("steps")
-                .map(|v| v.trim().parse().unwrap())
-        })
-        .expect("a summary");
+    let steps = common::summary_steps(&stdout).expect("a summary") as usize;
     // Real-time pacing at 20 steps/s: never more than the wall time from the start to the exit
     // allows (the signal itself may take a while to arrive on a busy machine), and at least half
     // of the 2.5 s after the run was under way (a busy machine may lag).
