@@ -281,71 +281,58 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         (lo + 5.6).abs() < 1e-12 && (hi + 0.4).abs() < 1e-12,
         "{lo} … {hi}"
     );
-    // Every 2D view shows the whole history up to the cursor on both timelines, and its pose
-    // markers only the latest pose.
+    // In every 2D view the paths show their whole history up to the cursor, on both timelines;
+    // nothing else has a range of its own, so the pose markers and the E2 → E3 arrow keep the
+    // view's default, "latest at the cursor": exactly one of each, at any cursor position and
+    // whatever the step (a window of one step missed them in a live viewer).
     let two_d: Vec<_> = views.iter().filter(|v| v.1 == "2D").collect();
     assert_eq!(two_d.len(), 5);
     for v in two_d {
-        let ranges: Vec<VisibleTimeRange> = rrd::values(
-            &entities[&format!("{}/VisibleTimeRanges", v.0)],
-            VisibleTimeRanges::descriptor_ranges().component,
+        assert!(
+            !entities.contains_key(&format!("{}/VisibleTimeRanges", v.0)),
+            "{}: no view-wide range",
+            v.2
         );
-        let timelines: Vec<String> = ranges.iter().map(|r| r.0.timeline.to_string()).collect();
-        assert_eq!(timelines, ["sim_time", "step"], "{}", v.2);
-        for r in &ranges {
-            assert_eq!(
-                r.0.range.start,
-                rerun::datatypes::TimeRangeBoundary::Infinite,
-                "{}",
-                v.2
-            );
-            assert_eq!(
-                r.0.range.end,
-                rerun::datatypes::TimeRangeBoundary::AT_CURSOR,
-                "{}",
-                v.2
-            );
-        }
         let mut overridden: Vec<String> = entities
             .keys()
             .filter_map(|p| p.strip_prefix(&format!("{}/ViewContents/overrides/", v.0)))
             .filter_map(|p| p.strip_suffix("/visualizers"))
             .map(str::to_owned)
             .collect();
-        // Every content but the arena marks the current step: a track's pose, or the E2 → E3
-        // arrow; each of those shows only the latest step.
-        let mut markers: Vec<String> = v.3[1..]
+        // The view's contents are the arena and track roots (plus the E2 → E3 arrow): each
+        // track's path is overridden, nothing else.
+        let mut tracks: Vec<String> = v.3[1..]
             .iter()
-            .map(|q| {
-                let root = q.trim_start_matches("+ /").trim_end_matches("/**");
-                if root == paths::OFFSET_ARROW {
-                    root.to_owned()
-                } else {
-                    format!("{root}/pose")
-                }
-            })
+            .map(|q| q.trim_start_matches("+ /").trim_end_matches("/**"))
+            .filter(|root| *root != paths::OFFSET_ARROW)
+            .map(|root| format!("{root}/path"))
             .collect();
-        markers.sort();
+        tracks.sort();
         overridden.sort();
         assert_eq!(
-            overridden, markers,
-            "{}: a latest-only override per marker",
+            overridden, tracks,
+            "{}: a whole-history override per path",
             v.2
         );
-        for marker in &markers {
+        for path in &tracks {
             let ranges: Vec<VisibleTimeRange> = rrd::values(
-                &entities[&format!("{}/ViewContents/overrides/{marker}/visualizers", v.0)],
+                &entities[&format!("{}/ViewContents/overrides/{path}/visualizers", v.0)],
                 VisibleTimeRanges::descriptor_ranges().component,
             );
-            let step = ranges
-                .iter()
-                .find(|r| r.0.timeline.as_str() == "step")
-                .expect("a range on the step timeline");
-            assert_eq!(
-                step.0.range,
-                rerun::datatypes::TimeRange::AT_CURSOR,
-                "{marker}"
-            );
+            let timelines: Vec<String> = ranges.iter().map(|r| r.0.timeline.to_string()).collect();
+            assert_eq!(timelines, ["sim_time", "step"], "{path}");
+            for r in &ranges {
+                assert_eq!(
+                    r.0.range.start,
+                    rerun::datatypes::TimeRangeBoundary::Infinite,
+                    "{path}"
+                );
+                assert_eq!(
+                    r.0.range.end,
+                    rerun::datatypes::TimeRangeBoundary::AT_CURSOR,
+                    "{path}"
+                );
+            }
         }
     }
 }

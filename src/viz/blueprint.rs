@@ -22,7 +22,7 @@ use rerun::external::re_sdk_types::blueprint::archetypes::{
 };
 use rerun::external::re_sdk_types::components::{Name, Visible};
 use rerun::external::re_sdk_types::datatypes::{
-    self as dt, Bool, Float32, TimeInt, TimeRange, TimeRangeBoundary,
+    self as dt, Bool, Float32, TimeRange, TimeRangeBoundary,
 };
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use uuid::Uuid;
@@ -33,10 +33,6 @@ pub const TAB_NAMES: [&str; 4] = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 
 /// The blueprint store's id: fixed, so every sink and the `.rbl` carry the same layout.
 const BLUEPRINT_ID: &str = "odolab-four-windows";
 
-/// The simulation step a layout assumes when it is not told the run's own (the committed `.rbl`,
-/// which serves every run): the stock P3DX scene's 50 ms.
-pub const DEFAULT_STEP_S: f64 = 0.05;
-
 /// A fixed, valid (version 4 layout) uuid per container and view.
 const fn id(n: u128) -> Uuid {
     Uuid::from_u128(0x0d01_ab00_0000_4000_8000_0000_0000_0000 | n)
@@ -44,32 +40,13 @@ const fn id(n: u128) -> Uuid {
 
 /// What the layout can know of a run in advance, to frame its views; the default frames nothing
 /// (the committed `.rbl`, which serves every run).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Framing<'a> {
     /// Where each track can go (see [`super::scenery`]): the 2D views' bounds.
     pub tracks: Option<&'a PerTrack<Rect>>,
     /// The predicted E3 − E2 = (R − I)·t: the range of its plot, so its two flat lines sit
     /// inside the plot instead of on its top and bottom edges.
     pub offset: Option<glam::DVec2>,
-    /// The run's simulation step, seconds: a pose marker shows the samples of the last step
-    /// before the cursor.
-    pub step_s: f64,
-}
-
-impl Default for Framing<'_> {
-    fn default() -> Self {
-        Self {
-            tracks: None,
-            offset: None,
-            step_s: DEFAULT_STEP_S,
-        }
-    }
-}
-
-/// The marker window for a step of `step_s` seconds: (cursor − step, cursor] holds exactly the
-/// latest sample, whether the cursor sits on a sample or between two.
-fn pose_window_ns(step_s: f64) -> i64 {
-    ((step_s * 1e9).round() as i64 - 1).max(0)
 }
 
 /// The plotted range for the E3 − E2 series (x and y of `offset`), with a margin.
@@ -315,32 +292,6 @@ fn whole_history() -> VisibleTimeRanges {
     }))
 }
 
-/// The entities that mark the current step (the pose arrows and the E2 → E3 arrow), each with
-/// the root a view's contents include it by.
-fn latest_only_markers() -> impl Iterator<Item = (&'static str, &'static str)> {
-    Track::ALL
-        .iter()
-        .map(|t| (t.root(), t.pose()))
-        .chain(std::iter::once((paths::OFFSET_ARROW, paths::OFFSET_ARROW)))
-}
-
-/// Only the latest pose: the samples in (cursor − one step, cursor].
-fn latest_pose(step_s: f64) -> VisibleTimeRanges {
-    VisibleTimeRanges::new([
-        dt::VisibleTimeRange {
-            timeline: TIMELINE_SIM_TIME.into(),
-            range: TimeRange {
-                start: TimeRangeBoundary::CursorRelative(TimeInt(-pose_window_ns(step_s))),
-                end: TimeRangeBoundary::AT_CURSOR,
-            },
-        },
-        dt::VisibleTimeRange {
-            timeline: TIMELINE_STEP.into(),
-            range: TimeRange::AT_CURSOR,
-        },
-    ])
-}
-
 /// The rectangle a 2D view frames, in view coordinates (the world is mirrored in y for display,
 /// see `style::log_styling`).
 fn visual_bounds(tracks: &[Track], bounds: &PerTrack<Rect>) -> Option<VisualBounds2D> {
@@ -433,22 +384,21 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                     }
                 }
                 ViewKind::Spatial2D { tracks } => {
-                    rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
                     if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
                         rec.log(format!("{base}/VisualBounds2D"), &vb)?;
                     }
-                    // The markers of the current step override the view's range with "latest
-                    // only".
-                    for (root, marker) in latest_only_markers() {
-                        let entity = EntityPath::from(marker);
-                        if v.contents.iter().any(|q| *q == include(&[root])[0]) {
-                            rec.log(
-                                ViewContents::blueprint_base_visualizer_path_for_entity(
-                                    v.id, &entity,
-                                ),
-                                &latest_pose(framing.step_s),
-                            )?;
-                        }
+                    // The paths show their whole history; everything else keeps the view's
+                    // default, "latest at the cursor": exactly one pose marker per track (and
+                    // one E2 → E3 arrow) at any cursor position, whatever the step, and also in
+                    // a live viewer whose cursor runs ahead of an entity's latest batch.
+                    for track in tracks {
+                        rec.log(
+                            ViewContents::blueprint_base_visualizer_path_for_entity(
+                                v.id,
+                                &EntityPath::from(track.path()),
+                            ),
+                            &whole_history(),
+                        )?;
                     }
                 }
                 ViewKind::Text => {}

@@ -128,8 +128,6 @@ pub struct RerunSink {
     /// Where each track went, to frame the 2D views at the end of a run whose arena was not
     /// known up front (CoppeliaSim).
     extents: Option<PerTrack<Option<Rect>>>,
-    /// The run's simulation step (the pose markers' window).
-    step_s: f64,
     /// The predicted E3 − E2, which frames its plot.
     offset: glam::DVec2,
     live: Option<RecordingStream>,
@@ -148,7 +146,6 @@ impl RerunSink {
         run: &RunDescription,
         scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
-        let step_s = run.geometry.dt;
         let description = describe(run);
         let offset = run.estimator.experiments.predicted_offset();
         let doc = TextDocument::from_markdown(description.clone());
@@ -162,7 +159,6 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
                     offset: Some(offset),
-                    step_s,
                 },
             )?;
             style::log_styling(rec)?;
@@ -185,7 +181,6 @@ impl RerunSink {
             description,
             offset,
             extents: scenery.is_none().then(PerTrack::default),
-            step_s,
             framer: Framer::new(run.rot_deg),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -257,7 +252,6 @@ impl Sink for RerunSink {
                     blueprint::Framing {
                         tracks: Some(&bounds),
                         offset: Some(self.offset),
-                        step_s: self.step_s,
                     },
                 )?;
             }
