@@ -121,6 +121,7 @@ fn main() {
             duration: Some(300.0),
             pacing: Pacing::Fast,
             stop: Arc::new(AtomicBool::new(false)),
+            controls: None,
         },
         NullSink,
     )

@@ -10,8 +10,8 @@ if ! dpkg -s mesa-vulkan-drivers libvulkan1 > /dev/null 2>&1; then
 fi
 venv=target/venv-rerun
 [ -x "$venv/bin/rerun" ] || { python3 -m venv "$venv"; "$venv/bin/pip" install --quiet rerun-sdk==0.36.3; }
-cargo build --release --quiet
-odolab="${CARGO_TARGET_DIR:-target}/release/odolab"
+cargo build --quiet
+odolab="${CARGO_TARGET_DIR:-target}/debug/odolab"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$odolab" run --duration 120 --save "$work/run.rrd" > /dev/null

@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod controls;
 pub mod coppelia;
 pub mod error;
 pub mod estimator;
@@ -17,5 +18,6 @@ pub mod pipeline;
 pub mod progress;
 pub mod run;
 pub mod sim;
+pub mod steering;
 pub mod terminal;
 pub mod viz;

@@ -5,13 +5,14 @@
 //! slow viewer never stalls the simulator for longer than the channel's depth. When the channel
 //! is full the acquisition waits (nothing is dropped) and says so once.
 
+use crate::controls::Control;
 use crate::estimator::{Estimator, EstimatorConfig, StepRecord};
 use crate::metrics::{RunSummary, SummaryAccumulator};
 use crate::sim::{SimEvent, Simulator};
-use crossbeam_channel::{Sender, TrySendError, bounded};
+use crate::steering::{Next, Position, Steering};
+use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
 
 /// Records buffered between acquisition and logging: 512 steps, 25.6 s at 20 Hz.
 pub const CHANNEL_DEPTH: usize = 512;
@@ -69,6 +70,8 @@ pub struct LoopOptions {
     pub duration: Option<f64>,
     pub pacing: Pacing,
     pub stop: Arc<AtomicBool>,
+    /// The live controls (keys), read between steps.
+    pub controls: Option<Receiver<Control>>,
 }
 
 enum Msg {
@@ -184,17 +187,32 @@ fn acquire(
     acc: &mut SummaryAccumulator,
     feed: &mut Feed,
 ) -> (Ending, Option<anyhow::Error>) {
-    let wall0 = Instant::now();
+    let speed = match options.pacing {
+        Pacing::Fast => None,
+        Pacing::RealTime { speed } => Some(speed),
+    };
+    let mut steering = Steering::new(speed, options.controls.clone());
+    let mut at = Position {
+        elapsed: 0.0,
+        step: 0,
+    };
     loop {
-        if options.stop.load(Ordering::SeqCst) {
-            return (Ending::Interrupted, None);
-        }
         if sink_failed.load(Ordering::SeqCst) {
             // The sink's error becomes the outcome's fault.
             return (Ending::SinkFailed, None);
         }
-        let event = match sim.step() {
+        let next = steering.next(at, &options.stop);
+        let event = match next {
+            Next::Quit => return (Ending::Interrupted, None),
+            Next::Restart => sim.restart().map(SimEvent::Restarted),
+            Next::Step => sim.step(),
+        };
+        let event = match event {
             Ok(ev) => ev,
+            Err(e) if next == Next::Restart => {
+                crate::terminal::say(&format!("odolab: cannot restart: {e:#}"));
+                continue;
+            }
             Err(e) => {
                 // Ctrl-C may interrupt a blocking call: report it as an interruption.
                 if options.stop.load(Ordering::SeqCst) {
@@ -208,46 +226,29 @@ fn acquire(
             SimEvent::Restarted(s) => {
                 feed.send(Msg::SegmentBreak);
                 acc.break_path();
-                est.restart(&s)
+                let rec = est.restart(&s);
+                if next == Next::Restart {
+                    crate::terminal::say(&format!(
+                        "odolab: restarted: a new segment from step {} ({:.2} s into the run)",
+                        rec.step, rec.elapsed
+                    ));
+                }
+                rec
             }
             SimEvent::Stopped => return (Ending::SimulatorStopped, None),
         };
         acc.add(&rec);
         feed.send(Msg::Record(rec));
+        at = Position {
+            elapsed: rec.elapsed,
+            step: rec.step,
+        };
+        steering.stepped_while_paused(at);
         if let Some(d) = options.duration
             && rec.elapsed >= d - 1e-9
         {
             return (Ending::Duration, None);
         }
-        if let Pacing::RealTime { speed } = options.pacing
-            && !wait_until_due(wall0, rec.elapsed / speed, &options.stop)
-        {
-            return (Ending::Interrupted, None);
-        }
-    }
-}
-
-/// The longest a paced run sleeps before it looks at the stop flag again: a stop is acted on
-/// within this, however slow the pace.
-pub const STOP_CHECK: Duration = Duration::from_millis(50);
-
-/// Sleeps until `wall_seconds` after `start` (the moment the paced sim time falls due), in slices
-/// of at most [`STOP_CHECK`]; false if `stop` was raised meanwhile.
-fn wait_until_due(start: Instant, wall_seconds: f64, stop: &AtomicBool) -> bool {
-    // A due time beyond what a Duration holds is simply never reached.
-    let due = Duration::try_from_secs_f64(wall_seconds.max(0.0))
-        .ok()
-        .and_then(|d| start.checked_add(d));
-    loop {
-        if stop.load(Ordering::SeqCst) {
-            return false;
-        }
-        let now = Instant::now();
-        let left = due.map_or(STOP_CHECK, |due| due.saturating_duration_since(now));
-        if left.is_zero() {
-            return true;
-        }
-        std::thread::sleep(left.min(STOP_CHECK));
     }
 }
 

@@ -32,6 +32,7 @@ pub fn status(
 /// A sink that draws the status line and passes every call on to the sink it wraps.
 pub struct Progress<S> {
     inner: S,
+
     bar: ProgressBar,
     duration: f64,
     started: Instant,
@@ -40,7 +41,8 @@ pub struct Progress<S> {
 
 impl<S: Sink> Progress<S> {
     /// `inner` with a status line in front, drawn when stderr is a terminal.
-    pub fn new(inner: S, duration: f64) -> Self {
+    /// `steered`: the run is steered by keys, and the line shows its state (`terminal::set_run_state`).
+    pub fn new(inner: S, duration: f64, steered: bool) -> Self {
         let target = if std::io::stderr().is_terminal() {
             ProgressDrawTarget::stderr()
         } else {
@@ -48,8 +50,13 @@ impl<S: Sink> Progress<S> {
         };
         let bar = ProgressBar::with_draw_target(Some(millis(duration)), target);
         if !bar.is_hidden() {
+            // Steered from the keys: the state ("running 1×", "paused") and the legend too.
+            let template = match steered {
+                true => "{spinner:.green} {msg} · {prefix:.bold} [{wide_bar:.cyan/blue}]",
+                false => "{spinner:.green} {msg} [{wide_bar:.cyan/blue}]",
+            };
             bar.set_style(
-                ProgressStyle::with_template("{spinner:.green} {msg} [{wide_bar:.cyan/blue}]")
+                ProgressStyle::with_template(template)
                     .expect("a valid template")
                     .progress_chars("=> "),
             );
@@ -77,13 +84,14 @@ impl<S: Sink> Progress<S> {
         self.last_draw = Some(Instant::now());
         let wall = self.started.elapsed().as_secs_f64().max(1e-3);
         self.bar.set_position(millis(rec.elapsed));
-        self.bar.set_message(status(
+        let line = status(
             rec.elapsed,
             self.duration,
             rec.step,
             rec.error.position_norm(),
             rec.elapsed / wall,
-        ));
+        );
+        self.bar.set_message(line);
     }
 }
 

@@ -3,6 +3,7 @@
 
 use crate::cli::RunArgs;
 use crate::config::RunSettings;
+use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
@@ -69,13 +70,25 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         .arena()
         .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
     let sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
+    // A paced run on a terminal is steered by single keys; the terminal is restored when the
+    // keyboard goes (before the summary is printed, and on every error path).
+    let keyboard = match settings.pacing {
+        Pacing::RealTime { .. } => Keyboard::open(),
+        Pacing::Fast => None,
+    };
+    if keyboard.is_some() {
+        println!("keys: {LEGEND}");
+    }
     let options = LoopOptions {
         duration: Some(settings.duration),
         pacing: settings.pacing,
         stop: stop.clone(),
+        controls: keyboard.as_ref().map(|k| k.controls.clone()),
     };
-    let sink = Progress::new(sink, settings.duration);
-    let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink)?;
+    let sink = Progress::new(sink, settings.duration, keyboard.is_some());
+    let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);
+    drop(keyboard);
+    let outcome = outcome?;
 
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &settings.summary {
@@ -114,7 +127,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
 }
 
 /// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every
-/// [`pipeline::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
+/// [`crate::steering::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
 /// still being written, and the file must get its footer (every wait that follows is bounded).
 fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));

@@ -24,6 +24,13 @@ pub fn set_status_line(bar: &ProgressBar) {
     }
 }
 
+/// Shows the run's state (running at a speed, paused) on the status line, when one is drawn.
+pub fn set_run_state(state: &str) {
+    if let Some(bar) = ACTIVE.lock().ok().as_ref().and_then(|a| a.as_ref()) {
+        bar.set_prefix(state.to_owned());
+    }
+}
+
 /// The status line is gone: lines print plainly again.
 pub fn clear_status_line() {
     if let Ok(mut active) = ACTIVE.lock() {

@@ -55,6 +55,7 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
         duration: Some(60.0),
         pacing: Pacing::RealTime { speed: 10_000.0 },
         stop: Arc::new(AtomicBool::new(false)),
+        controls: None,
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::Duration);
@@ -83,6 +84,7 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
         duration: None,
         pacing: Pacing::RealTime { speed: 100.0 },
         stop: stop.clone(),
+        controls: None,
     };
     let stopper = {
         let stop = stop.clone();
@@ -132,6 +134,7 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         duration: Some(3600.0), // 72 000 steps if nothing stopped it
         pacing: Pacing::Fast,
         stop: Arc::new(AtomicBool::new(false)),
+        controls: None,
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::SinkFailed);

@@ -96,6 +96,11 @@ pub trait Simulator: Send {
     fn initial(&mut self) -> anyhow::Result<Sample>;
     /// Advances one step and reads it.
     fn step(&mut self) -> anyhow::Result<SimEvent>;
+    /// Starts the simulation again from its initial state (the `r` key); returns the first
+    /// sample of the new segment.
+    fn restart(&mut self) -> anyhow::Result<Sample> {
+        anyhow::bail!("this simulator restarts from its own controls")
+    }
     /// Ends the run on the simulator side (stop the simulation); called once at the end.
     fn finish(&mut self) -> anyhow::Result<()> {
         Ok(())

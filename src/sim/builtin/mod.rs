@@ -202,4 +202,10 @@ impl Simulator for BuiltinSim {
     fn step(&mut self) -> anyhow::Result<SimEvent> {
         Ok(SimEvent::Sample(self.advance()))
     }
+
+    /// The scene from its start again, with the same noise seed: the same run, replayed.
+    fn restart(&mut self) -> anyhow::Result<Sample> {
+        *self = BuiltinSim::new(self.scene.clone(), Some(self.seed));
+        Ok(self.last)
+    }
 }

@@ -1,0 +1,139 @@
+//! Single keys steer a live run from the terminal: pause, step, restart, faster, slower, quit.
+//!
+//! Only when stdin is a terminal: it is put into single-key mode (no line buffering, no echo;
+//! Ctrl-C still raises SIGINT, output still translates newlines) and restored on every way out —
+//! the end of the run, an error, a panic. A thread reads the keys and sends [`Control`]s to the
+//! stepping loop, which acts on them between steps.
+
+use crossbeam_channel::{Receiver, unbounded};
+use rustix::termios::{self, LocalModes, OptionalActions, SpecialCodeIndex, Termios};
+use std::io::{IsTerminal, Read};
+use std::sync::{Mutex, Once};
+
+/// What a key asks the loop to do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Space: pause, or resume.
+    TogglePause,
+    /// `s` (while paused): one step.
+    Step,
+    /// `r`: a new segment — the simulation, odometry and the initial frame start again.
+    Restart,
+    /// `+` / `-`: twice / half the pace.
+    Faster,
+    Slower,
+    /// `q`: stop as Ctrl-C does (everything kept, exit 130).
+    Quit,
+    /// `?`: print the keys.
+    Help,
+}
+
+impl Control {
+    fn of_key(key: u8) -> Option<Control> {
+        Some(match key {
+            b' ' | b'p' => Control::TogglePause,
+            b's' | b'.' => Control::Step,
+            b'r' => Control::Restart,
+            b'+' | b'=' => Control::Faster,
+            b'-' | b'_' => Control::Slower,
+            b'q' => Control::Quit,
+            b'?' | b'h' => Control::Help,
+            _ => return None,
+        })
+    }
+}
+
+/// The short legend on the status line.
+pub const LEGEND: &str = "space pause · s step · r restart · +/− speed · q quit · ? keys";
+
+/// Every key, for `?`.
+pub const KEYS: &str = "keys: space (or p) pause / resume · s (or .) one step while paused · \
+    r restart (a new segment) · + (or =) twice as fast · - half as fast · q quit (like Ctrl-C: \
+    everything kept) · ? this list";
+
+/// The terminal as it was before single-key mode, for the restore (and the panic hook).
+static SAVED: Mutex<Option<Termios>> = Mutex::new(None);
+
+/// The keyboard of a live run: restores the terminal when dropped.
+pub struct Keyboard {
+    pub controls: Receiver<Control>,
+}
+
+impl Keyboard {
+    /// Single-key mode on stdin and a reader thread; None when stdin is not a terminal (pipes,
+    /// CI) or cannot be switched.
+    pub fn open() -> Option<Keyboard> {
+        let stdin = std::io::stdin();
+        if !stdin.is_terminal() {
+            return None;
+        }
+        let saved = termios::tcgetattr(&stdin).ok()?;
+        let mut single = saved.clone();
+        single
+            .local_modes
+            .remove(LocalModes::ICANON | LocalModes::ECHO);
+        single.special_codes[SpecialCodeIndex::VMIN] = 1;
+        single.special_codes[SpecialCodeIndex::VTIME] = 0;
+        *SAVED.lock().ok()? = Some(saved);
+        install_panic_restore();
+        termios::tcsetattr(&stdin, OptionalActions::Now, &single).ok()?;
+        let (tx, rx) = unbounded();
+        std::thread::Builder::new()
+            .name("odolab-keys".into())
+            .spawn(move || {
+                let mut key = [0u8; 1];
+                let mut stdin = std::io::stdin();
+                while let Ok(1) = stdin.read(&mut key) {
+                    if let Some(control) = Control::of_key(key[0])
+                        && tx.send(control).is_err()
+                    {
+                        return;
+                    }
+                }
+            })
+            .ok()?;
+        Some(Keyboard { controls: rx })
+    }
+}
+
+impl Drop for Keyboard {
+    fn drop(&mut self) {
+        restore();
+    }
+}
+
+/// Puts the terminal back as it was (once; later calls do nothing).
+fn restore() {
+    if let Some(saved) = SAVED.lock().ok().and_then(|mut s| s.take()) {
+        let _ = termios::tcsetattr(std::io::stdin(), OptionalActions::Now, &saved);
+    }
+}
+
+/// A panic restores the terminal before the message is printed.
+fn install_panic_restore() {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            restore();
+            previous(info);
+        }));
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_map_to_controls() {
+        assert_eq!(Control::of_key(b' '), Some(Control::TogglePause));
+        assert_eq!(Control::of_key(b's'), Some(Control::Step));
+        assert_eq!(Control::of_key(b'r'), Some(Control::Restart));
+        assert_eq!(Control::of_key(b'+'), Some(Control::Faster));
+        assert_eq!(Control::of_key(b'-'), Some(Control::Slower));
+        assert_eq!(Control::of_key(b'q'), Some(Control::Quit));
+        assert_eq!(Control::of_key(b'?'), Some(Control::Help));
+        assert_eq!(Control::of_key(b'x'), None);
+    }
+}

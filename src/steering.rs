@@ -1,0 +1,265 @@
+//! When the stepping loop takes its next step: the pacing (sim time at `speed` × wall time) and
+//! the live controls (pause, single step, restart, faster, slower, quit), between two steps.
+//!
+//! Every wait is sliced by [`STOP_CHECK`], so Ctrl-C (the `stop` flag) and keys are acted on
+//! within that, however slow the pace.
+
+use crate::config::values::SPEED_RANGE;
+use crate::controls::{Control, KEYS};
+use crate::terminal::{say, set_run_state};
+use crossbeam_channel::{Receiver, RecvTimeoutError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// The longest the loop waits before it looks at the stop flag (and the keys) again.
+pub const STOP_CHECK: Duration = Duration::from_millis(50);
+
+/// What the loop does next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Next {
+    /// Take one step.
+    Step,
+    /// Start the simulation again (a new segment), then go on.
+    Restart,
+    /// Stop as Ctrl-C does.
+    Quit,
+}
+
+/// Where the run stands, as the steering sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Position {
+    /// Simulated seconds since the run started (all segments).
+    pub elapsed: f64,
+    pub step: u64,
+}
+
+/// The pace and the keys of one run.
+pub struct Steering {
+    /// Sim seconds per wall second; None: as fast as possible.
+    speed: Option<f64>,
+    controls: Option<Receiver<Control>>,
+    paused: bool,
+    /// The pace counts from here: this wall instant was this much sim time.
+    anchor: (Instant, f64),
+}
+
+impl Steering {
+    pub fn new(speed: Option<f64>, controls: Option<Receiver<Control>>) -> Self {
+        let steering = Self {
+            speed,
+            controls,
+            paused: false,
+            anchor: (Instant::now(), 0.0),
+        };
+        steering.show_state();
+        steering
+    }
+
+    /// The state on the status line, when keys steer the run.
+    fn show_state(&self) {
+        if self.controls.is_none() {
+            return;
+        }
+        let state = match (self.paused, self.speed) {
+            (true, _) => "paused · space resumes · s steps".to_owned(),
+            (false, Some(speed)) => format!("running {speed}× · ? keys"),
+            (false, None) => "running · ? keys".to_owned(),
+        };
+        set_run_state(&state);
+    }
+
+    /// Waits until the step after `at` falls due (or a key says otherwise), acting on keys.
+    pub fn next(&mut self, at: Position, stop: &AtomicBool) -> Next {
+        loop {
+            if stop.load(Ordering::SeqCst) {
+                return Next::Quit;
+            }
+            let wait = if self.paused {
+                STOP_CHECK
+            } else {
+                match self.left(at.elapsed) {
+                    Some(left) if !left.is_zero() => left.min(STOP_CHECK),
+                    _ => {
+                        // Due now; a key already pressed still counts before the step.
+                        match self.take(None) {
+                            Some(control) => match self.act(control, at) {
+                                Some(next) => return next,
+                                None => continue,
+                            },
+                            None => return Next::Step,
+                        }
+                    }
+                }
+            };
+            if let Some(control) = self.take(Some(wait))
+                && let Some(next) = self.act(control, at)
+            {
+                return next;
+            }
+        }
+    }
+
+    /// Wall time left until sim time `elapsed` falls due; None when it never will (a pace too
+    /// slow for a Duration) — the caller then just keeps waiting in slices.
+    fn left(&self, elapsed: f64) -> Option<Duration> {
+        let Some(speed) = self.speed else {
+            return Some(Duration::ZERO);
+        };
+        let (wall, sim) = self.anchor;
+        let due = Duration::try_from_secs_f64(((elapsed - sim) / speed).max(0.0)).ok()?;
+        Some(
+            wall.checked_add(due)?
+                .saturating_duration_since(Instant::now()),
+        )
+    }
+
+    /// The next key, waiting at most `wait` (None: not at all); sleeps `wait` without keys.
+    fn take(&self, wait: Option<Duration>) -> Option<Control> {
+        match (&self.controls, wait) {
+            (Some(rx), None) => rx.try_recv().ok(),
+            (Some(rx), Some(wait)) => match rx.recv_timeout(wait) {
+                Ok(control) => Some(control),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => {
+                    std::thread::sleep(wait);
+                    None
+                }
+            },
+            (None, Some(wait)) => {
+                std::thread::sleep(wait);
+                None
+            }
+            (None, None) => None,
+        }
+    }
+
+    /// Acts on a key; Some when the loop should do something now.
+    fn act(&mut self, control: Control, at: Position) -> Option<Next> {
+        match control {
+            Control::TogglePause if self.paused => {
+                self.paused = false;
+                self.anchor = (Instant::now(), at.elapsed);
+                say(&format!(
+                    "odolab: resumed at step {} ({:.2} s)",
+                    at.step, at.elapsed
+                ));
+                self.show_state();
+                None
+            }
+            Control::TogglePause => {
+                self.paused = true;
+                say(&format!(
+                    "odolab: paused at step {} ({:.2} s) — space resumes, s steps one",
+                    at.step, at.elapsed
+                ));
+                self.show_state();
+                None
+            }
+            Control::Step if self.paused => Some(Next::Step),
+            Control::Step => None,
+            Control::Restart => {
+                self.anchor = (Instant::now(), at.elapsed);
+                Some(Next::Restart)
+            }
+            Control::Faster | Control::Slower => {
+                if let Some(speed) = self.speed {
+                    let factor = if control == Control::Faster { 2.0 } else { 0.5 };
+                    let new = (speed * factor).clamp(SPEED_RANGE.0, SPEED_RANGE.1);
+                    self.speed = Some(new);
+                    self.anchor = (Instant::now(), at.elapsed);
+                    say(&format!("odolab: speed {new}× real time"));
+                    self.show_state();
+                }
+                None
+            }
+            Control::Quit => Some(Next::Quit),
+            Control::Help => {
+                say(&format!("odolab: {KEYS}"));
+                None
+            }
+        }
+    }
+
+    /// After a step taken while paused: the run stays paused.
+    pub fn stepped_while_paused(&self, at: Position) {
+        if self.paused {
+            say(&format!(
+                "odolab: stepped to step {} ({:.2} s)",
+                at.step, at.elapsed
+            ));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crossbeam_channel::unbounded;
+
+    const AT: Position = Position {
+        elapsed: 1.0,
+        step: 20,
+    };
+
+    #[test]
+    fn unpaced_steps_at_once_and_keys_come_first() {
+        let stop = AtomicBool::new(false);
+        let (tx, rx) = unbounded();
+        let mut s = Steering::new(None, Some(rx));
+        assert_eq!(s.next(AT, &stop), Next::Step);
+        tx.send(Control::Restart).unwrap();
+        assert_eq!(s.next(AT, &stop), Next::Restart);
+        tx.send(Control::Quit).unwrap();
+        assert_eq!(s.next(AT, &stop), Next::Quit);
+    }
+
+    #[test]
+    fn paused_it_takes_exactly_the_steps_asked_for() {
+        let stop = AtomicBool::new(false);
+        let (tx, rx) = unbounded();
+        let mut s = Steering::new(Some(1.0), Some(rx));
+        for c in [Control::TogglePause, Control::Step] {
+            tx.send(c).unwrap();
+        }
+        // Paused, then one step.
+        assert_eq!(s.next(AT, &stop), Next::Step);
+        assert!(s.paused);
+        // Still paused: only a key (here quit) ends the wait.
+        tx.send(Control::Quit).unwrap();
+        assert_eq!(s.next(AT, &stop), Next::Quit);
+        // A stop ends a pause too.
+        stop.store(true, Ordering::SeqCst);
+        assert_eq!(s.next(AT, &stop), Next::Quit);
+    }
+
+    #[test]
+    fn speed_keys_double_and_halve_within_the_range() {
+        let mut s = Steering::new(Some(1.0), None);
+        s.act(Control::Faster, AT);
+        assert_eq!(s.speed, Some(2.0));
+        s.act(Control::Slower, AT);
+        s.act(Control::Slower, AT);
+        assert_eq!(s.speed, Some(0.5));
+        for _ in 0..40 {
+            s.act(Control::Faster, AT);
+        }
+        assert_eq!(s.speed, Some(SPEED_RANGE.1));
+    }
+
+    #[test]
+    fn a_pace_too_slow_for_a_duration_waits_in_slices_and_still_stops() {
+        let stop = AtomicBool::new(true);
+        let mut s = Steering::new(Some(SPEED_RANGE.0), None);
+        assert_eq!(s.left(1e300), None);
+        assert_eq!(
+            s.next(
+                Position {
+                    elapsed: 1e300,
+                    step: 1
+                },
+                &stop
+            ),
+            Next::Quit
+        );
+    }
+}

@@ -1,0 +1,170 @@
+//! The live controls, through a real pseudo-terminal (util-linux `script`): keys typed into the
+//! terminal pause, single-step, restart and quit a paced run; the terminal mode is restored.
+
+mod common;
+
+use common::rrd;
+use odolab::viz::paths;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// `odolab run ARGS --save RRD` in a pseudo-terminal, followed by `stty -a` in the same one.
+struct Terminal {
+    child: Child,
+    keys: ChildStdin,
+    typescript: PathBuf,
+    _dir: tempfile::TempDir,
+    rrd: PathBuf,
+}
+
+impl Terminal {
+    fn run(args: &str) -> Terminal {
+        let dir = tempfile::tempdir().unwrap();
+        let typescript = dir.path().join("typescript");
+        let rrd = dir.path().join("steered.rrd");
+        let command = format!(
+            "stty cols 200; '{}' run {args} --save '{}'; echo EXIT=$?; stty -a",
+            env!("CARGO_BIN_EXE_odolab"),
+            rrd.display()
+        );
+        let mut child = Command::new("script")
+            .args(["-qfec", &command])
+            .arg(&typescript)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("util-linux `script` makes the pseudo-terminal");
+        let keys = child.stdin.take().unwrap();
+        Terminal {
+            child,
+            keys,
+            typescript,
+            _dir: dir,
+            rrd,
+        }
+    }
+
+    fn screen(&self) -> String {
+        String::from_utf8_lossy(&std::fs::read(&self.typescript).unwrap_or_default()).into_owned()
+    }
+
+    /// Waits (generously: the machine may be busy) until the screen shows `needle`; returns the
+    /// rest of the screen after it.
+    fn wait_for(&self, needle: &str) -> String {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let screen = self.screen();
+            if let Some(i) = screen.find(needle) {
+                return screen[i + needle.len()..].to_owned();
+            }
+            assert!(Instant::now() < deadline, "no {needle:?} in:\n{screen}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    fn press(&mut self, key: &str) {
+        self.keys.write_all(key.as_bytes()).unwrap();
+        self.keys.flush().unwrap();
+    }
+
+    fn finish(mut self) -> (String, PathBuf, tempfile::TempDir) {
+        self.wait_for("EXIT=");
+        let _ = self.child.wait();
+        (self.screen(), self.rrd, self._dir)
+    }
+}
+
+/// The number before the first non-digit.
+fn leading_number(s: &str) -> u64 {
+    s.trim_start()
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+fn records(rrd_path: &Path) -> usize {
+    let contents = rrd::read(rrd_path);
+    rrd::rows_per_entity(&contents.recording)[&format!("/{}", paths::X_ODO)]
+}
+
+#[test]
+fn pause_holds_a_single_step_advances_one_and_quit_keeps_everything() {
+    let mut term = Terminal::run("--duration 600 --speed 1");
+    term.wait_for("keys: space pause");
+    term.wait_for(" s · step ");
+    term.press(" ");
+    let paused_at = leading_number(&term.wait_for("paused at step "));
+    // Paused: nothing moves however long the test takes to look; one key, one step.
+    term.press("s");
+    let stepped_to = leading_number(&term.wait_for("stepped to step "));
+    assert_eq!(stepped_to, paused_at + 1);
+    term.press("?");
+    term.wait_for("keys: space (or p) pause");
+    term.press("q");
+    let (screen, rrd_path, _dir) = term.finish();
+    assert!(screen.contains("EXIT=130"), "{screen}");
+    // Every acquired step is in the file: steps 0 ..= stepped_to, and no more.
+    assert_eq!(records(&rrd_path), stepped_to as usize + 1, "{screen}");
+    // The terminal is back in line mode with echo.
+    let stty = &screen[screen.find("EXIT=").unwrap()..];
+    assert!(
+        stty.contains(" icanon") && !stty.contains("-icanon"),
+        "{stty}"
+    );
+    assert!(
+        stty.contains(" echo ") && !stty.contains("-echo "),
+        "{stty}"
+    );
+}
+
+#[test]
+fn restart_starts_a_new_segment_from_the_origin() {
+    let mut term = Terminal::run("--duration 600 --speed 4");
+    term.wait_for(" s · step ");
+    term.press("r");
+    let from = leading_number(&term.wait_for("a new segment from step "));
+    term.wait_for(&format!("step {}", from + 40));
+    term.press("q");
+    let (screen, rrd_path, _dir) = term.finish();
+    assert!(screen.contains("EXIT=130"), "{screen}");
+    let contents = rrd::read(&rrd_path);
+    let x: Vec<(i64, Vec<rerun::components::Scalar>)> = rrd::by_step(
+        &contents.recording,
+        paths::X_ODO,
+        rerun::Scalars::descriptor_scalars().component,
+    );
+    let at = |step: u64| x.iter().find(|(s, _)| *s == step as i64).unwrap().1[0].0.0;
+    // Odometry starts again at the origin and moves on from there.
+    assert_eq!(at(from), 0.0, "{screen}");
+    assert!(at(from - 1) > 0.0 && at(from + 40) > 0.0, "{screen}");
+    assert_eq!(
+        x.len(),
+        x.last().unwrap().0 as usize + 1,
+        "one row per step"
+    );
+}
+
+#[test]
+fn without_a_terminal_keys_are_not_read() {
+    // Piped stdin: the run is not steered, whatever arrives on stdin.
+    let dir = tempfile::tempdir().unwrap();
+    let rrd_path = dir.path().join("piped.rrd");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--duration", "1", "--speed", "10", "--save"])
+        .arg(&rrd_path)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(b" q").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", common::stderr(&out));
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("keys:"));
+    assert_eq!(records(&rrd_path), 21);
+}
