@@ -567,6 +567,7 @@ fn serve_sim_memory_stays_bounded_under_huge_requests() {
         assert!(e.contains("accepts at most 128"), "{e}");
     }
     let peak = peak_rss_mib(server.child.id());
+    println!("serve-sim peak RSS after the huge requests: {peak:.0} MiB");
     // The messages themselves (ZeroMQ's buffers) and the twin: well under 200 MiB.
     assert!(peak < 200.0, "serve-sim peaked at {peak:.0} MiB");
 }
