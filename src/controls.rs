@@ -26,6 +26,23 @@ pub enum Control {
     Quit,
     /// `?`: print the keys.
     Help,
+    /// Arrow keys, `x`, `g`: drive the robot by hand.
+    Drive(Teleop),
+}
+
+/// A teleoperation key: a speed step per press, or stop, or hand back.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Teleop {
+    /// ↑ / ↓: both wheels one step faster forward / backward.
+    Forward,
+    Back,
+    /// ← / →: turn left / right (the wheels one step apart).
+    Left,
+    Right,
+    /// `x`: both wheels to 0.
+    Stop,
+    /// `g`: give the wheels back to the scene's drive program.
+    HandBack,
 }
 
 impl Control {
@@ -38,18 +55,33 @@ impl Control {
             b'-' | b'_' => Control::Slower,
             b'q' => Control::Quit,
             b'?' | b'h' => Control::Help,
+            b'x' => Control::Drive(Teleop::Stop),
+            b'g' => Control::Drive(Teleop::HandBack),
             _ => return None,
         })
+    }
+
+    /// The arrow keys, which a terminal sends as ESC [ A … D.
+    fn of_arrow(key: u8) -> Option<Control> {
+        Some(Control::Drive(match key {
+            b'A' => Teleop::Forward,
+            b'B' => Teleop::Back,
+            b'C' => Teleop::Right,
+            b'D' => Teleop::Left,
+            _ => return None,
+        }))
     }
 }
 
 /// The short legend on the status line.
-pub const LEGEND: &str = "space pause · s step · r restart · +/− speed · q quit · ? keys";
+pub const LEGEND: &str =
+    "space pause · s step · r restart · +/− speed · arrows drive · q quit · ? keys";
 
 /// Every key, for `?`.
 pub const KEYS: &str = "keys: space (or p) pause / resume · s (or .) one step while paused · \
-    r restart (a new segment) · + (or =) twice as fast · - half as fast · q quit (like Ctrl-C: \
-    everything kept) · ? this list";
+    r restart (a new segment) · + (or =) twice as fast · - half as fast · ↑/↓ both wheels \
+    faster forward/backward · ←/→ turn left/right · x wheels to 0 · g give the wheels back to the \
+    scene's program · q quit (like Ctrl-C: everything kept) · ? this list";
 
 /// The terminal as it was before single-key mode, for the restore (and the panic hook).
 static SAVED: Mutex<Option<Termios>> = Mutex::new(None);
@@ -83,8 +115,28 @@ impl Keyboard {
             .spawn(move || {
                 let mut key = [0u8; 1];
                 let mut stdin = std::io::stdin();
+                // ESC [ X: an arrow key; `escape` counts how much of the sequence was seen.
+                let mut escape = 0;
                 while let Ok(1) = stdin.read(&mut key) {
-                    if let Some(control) = Control::of_key(key[0])
+                    let control = match (escape, key[0]) {
+                        (_, 0x1b) => {
+                            escape = 1;
+                            None
+                        }
+                        (1, b'[') => {
+                            escape = 2;
+                            None
+                        }
+                        (2, k) => {
+                            escape = 0;
+                            Control::of_arrow(k)
+                        }
+                        (_, k) => {
+                            escape = 0;
+                            Control::of_key(k)
+                        }
+                    };
+                    if let Some(control) = control
                         && tx.send(control).is_err()
                     {
                         return;
@@ -134,6 +186,12 @@ mod tests {
         assert_eq!(Control::of_key(b'-'), Some(Control::Slower));
         assert_eq!(Control::of_key(b'q'), Some(Control::Quit));
         assert_eq!(Control::of_key(b'?'), Some(Control::Help));
-        assert_eq!(Control::of_key(b'x'), None);
+        assert_eq!(Control::of_key(b'x'), Some(Control::Drive(Teleop::Stop)));
+        assert_eq!(Control::of_key(b'z'), None);
+        assert_eq!(
+            Control::of_arrow(b'A'),
+            Some(Control::Drive(Teleop::Forward))
+        );
+        assert_eq!(Control::of_arrow(b'D'), Some(Control::Drive(Teleop::Left)));
     }
 }

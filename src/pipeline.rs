@@ -204,6 +204,12 @@ fn acquire(
         let next = steering.next(at, &options.stop);
         let event = match next {
             Next::Quit => return (Ending::Interrupted, None),
+            Next::Drive(targets) => {
+                if let Err(e) = sim.command_wheels(targets) {
+                    crate::terminal::say(&format!("odolab: cannot drive by hand: {e:#}"));
+                }
+                continue;
+            }
             Next::Restart => sim.restart().map(SimEvent::Restarted),
             Next::Step => sim.step(),
         };

@@ -5,7 +5,7 @@
 //! within that, however slow the pace.
 
 use crate::config::values::SPEED_RANGE;
-use crate::controls::{Control, KEYS};
+use crate::controls::{Control, KEYS, Teleop};
 use crate::terminal::{say, set_run_state};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 pub const STOP_CHECK: Duration = Duration::from_millis(50);
 
 /// What the loop does next.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Next {
     /// Take one step.
     Step,
@@ -23,7 +23,16 @@ pub enum Next {
     Restart,
     /// Stop as Ctrl-C does.
     Quit,
+    /// Hold the wheels at these targets (rad/s), or give them back to the scene (None).
+    Drive(Option<(f64, f64)>),
 }
+
+/// One press of an arrow key changes the wheel targets by this much, rad/s.
+pub const TELEOP_STEP: f64 = 0.5;
+
+/// The wheel targets teleoperation stays within, rad/s: the P3DX's top speed of about 1.2 m/s
+/// on its 0.0975 m wheels.
+pub const MAX_WHEEL_SPEED: f64 = 12.0;
 
 /// Where the run stands, as the steering sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +48,8 @@ pub struct Steering {
     speed: Option<f64>,
     controls: Option<Receiver<Control>>,
     paused: bool,
+    /// The wheel targets while driven by hand.
+    teleop: Option<(f64, f64)>,
     /// The pace counts from here: this wall instant was this much sim time.
     anchor: (Instant, f64),
 }
@@ -49,6 +60,7 @@ impl Steering {
             speed,
             controls,
             paused: false,
+            teleop: None,
             anchor: (Instant::now(), 0.0),
         };
         steering.show_state();
@@ -173,6 +185,29 @@ impl Steering {
                 None
             }
             Control::Quit => Some(Next::Quit),
+            Control::Drive(key) => {
+                let (l, r) = self.teleop.unwrap_or((0.0, 0.0));
+                let step = TELEOP_STEP;
+                self.teleop = match key {
+                    Teleop::Forward => Some((l + step, r + step)),
+                    Teleop::Back => Some((l - step, r - step)),
+                    Teleop::Left => Some((l - step / 2.0, r + step / 2.0)),
+                    Teleop::Right => Some((l + step / 2.0, r - step / 2.0)),
+                    Teleop::Stop => Some((0.0, 0.0)),
+                    Teleop::HandBack => None,
+                }
+                .map(|(l, r)| {
+                    let bound = |w: f64| w.clamp(-MAX_WHEEL_SPEED, MAX_WHEEL_SPEED);
+                    (bound(l), bound(r))
+                });
+                match self.teleop {
+                    Some((l, r)) => say(&format!(
+                        "odolab: driving by hand: left {l:+.2} rad/s, right {r:+.2} rad/s (g gives the wheels back)"
+                    )),
+                    None => say("odolab: the scene's program drives again"),
+                }
+                Some(Next::Drive(self.teleop))
+            }
             Control::Help => {
                 say(&format!("odolab: {KEYS}"));
                 None
@@ -230,6 +265,29 @@ mod tests {
         // A stop ends a pause too.
         stop.store(true, Ordering::SeqCst);
         assert_eq!(s.next(AT, &stop), Next::Quit);
+    }
+
+    #[test]
+    fn arrows_step_the_wheels_within_the_p3dx_limits_and_g_hands_back() {
+        let mut s = Steering::new(Some(1.0), None);
+        let drive = |s: &mut Steering, t| s.act(Control::Drive(t), AT);
+        assert_eq!(
+            drive(&mut s, Teleop::Forward),
+            Some(Next::Drive(Some((0.5, 0.5))))
+        );
+        assert_eq!(
+            drive(&mut s, Teleop::Left),
+            Some(Next::Drive(Some((0.25, 0.75))))
+        );
+        assert_eq!(
+            drive(&mut s, Teleop::Stop),
+            Some(Next::Drive(Some((0.0, 0.0))))
+        );
+        for _ in 0..100 {
+            drive(&mut s, Teleop::Back);
+        }
+        assert_eq!(s.teleop, Some((-MAX_WHEEL_SPEED, -MAX_WHEEL_SPEED)));
+        assert_eq!(drive(&mut s, Teleop::HandBack), Some(Next::Drive(None)));
     }
 
     #[test]

@@ -65,6 +65,19 @@ impl Terminal {
         }
     }
 
+    /// Like [`Terminal::wait_for`], for `needle` printed after `anchor`.
+    fn wait_for_after(&self, anchor: &str, needle: &str) -> String {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let after = self.wait_for(anchor);
+            if let Some(i) = after.find(needle) {
+                return after[i + needle.len()..].to_owned();
+            }
+            assert!(Instant::now() < deadline, "no {needle:?} after {anchor:?}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     fn press(&mut self, key: &str) {
         self.keys.write_all(key.as_bytes()).unwrap();
         self.keys.flush().unwrap();
@@ -128,7 +141,7 @@ fn restart_starts_a_new_segment_from_the_origin() {
     term.wait_for(" s · step ");
     term.press("r");
     let from = leading_number(&term.wait_for("a new segment from step "));
-    term.wait_for(&format!("step {}", from + 40));
+    term.wait_for(&format!(" · step {}", from + 40));
     term.press("q");
     let (screen, rrd_path, _dir) = term.finish();
     assert!(screen.contains("EXIT=130"), "{screen}");
@@ -167,4 +180,39 @@ fn without_a_terminal_keys_are_not_read() {
     assert_eq!(out.status.code(), Some(0), "{}", common::stderr(&out));
     assert!(!String::from_utf8_lossy(&out.stdout).contains("keys:"));
     assert_eq!(records(&rrd_path), 21);
+}
+
+#[test]
+fn the_arrow_keys_drive_the_built_in_robot() {
+    let mut term = Terminal::run("--duration 600 --speed 4");
+    term.wait_for(" s · step ");
+    // Stop, then four presses forward and two to the left: 2 ± 0.5 rad/s.
+    term.press("x\x1b[A\x1b[A\x1b[A\x1b[A\x1b[D\x1b[D");
+    let driving = "left +1.50 rad/s, right +2.50 rad/s";
+    let now = leading_number(&term.wait_for_after(driving, " · step "));
+    // Long enough for the motors (time constant well under a second) to settle.
+    term.wait_for_after(driving, &format!(" · step {}", now + 60));
+    term.press("q");
+    let (screen, rrd_path, _dir) = term.finish();
+    assert!(screen.contains("EXIT=130"), "{screen}");
+    let contents = rrd::read(&rrd_path);
+    let wheel = |entity| -> Vec<f64> {
+        rrd::by_step::<rerun::components::Scalar>(
+            &contents.recording,
+            entity,
+            rerun::Scalars::descriptor_scalars().component,
+        )
+        .into_iter()
+        .map(|(_, v)| v[0].0.0)
+        .collect()
+    };
+    let (left, right) = (wheel(paths::WHEEL_LEFT), wheel(paths::WHEEL_RIGHT));
+    // The last 20 steps: the measured wheels follow the commanded 1.5 and 2.5 rad/s (within the
+    // measurement noise and what slip leaves).
+    for (l, r) in left.iter().zip(&right).rev().take(20) {
+        assert!(
+            (l - 1.5).abs() < 0.2 && (r - 2.5).abs() < 0.2,
+            "{l} {r}\n{screen}"
+        );
+    }
 }

@@ -96,6 +96,11 @@ pub trait Simulator: Send {
     fn initial(&mut self) -> anyhow::Result<Sample>;
     /// Advances one step and reads it.
     fn step(&mut self) -> anyhow::Result<SimEvent>;
+    /// Holds the wheels at these target speeds (rad/s, left and right), taking them from the
+    /// scene's drive program; None gives them back to it (teleoperation).
+    fn command_wheels(&mut self, _targets: Option<(f64, f64)>) -> anyhow::Result<()> {
+        anyhow::bail!("this simulator cannot be driven by hand yet")
+    }
     /// Starts the simulation again from its initial state (the `r` key); returns the first
     /// sample of the new segment.
     fn restart(&mut self) -> anyhow::Result<Sample> {

@@ -203,6 +203,14 @@ impl Simulator for BuiltinSim {
         Ok(SimEvent::Sample(self.advance()))
     }
 
+    fn command_wheels(&mut self, targets: Option<(f64, f64)>) -> anyhow::Result<()> {
+        self.target_override = match targets {
+            Some((l, r)) => [Some(l), Some(r)],
+            None => [None, None],
+        };
+        Ok(())
+    }
+
     /// The scene from its start again, with the same noise seed: the same run, replayed.
     fn restart(&mut self) -> anyhow::Result<Sample> {
         *self = BuiltinSim::new(self.scene.clone(), Some(self.seed));
