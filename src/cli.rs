@@ -185,6 +185,13 @@ pub struct RunArgs {
     #[arg(long, help_heading = "Simulator")]
     pub no_stepping: bool,
 
+    /// Set CoppeliaSim's request window before each step (sim.setThreadSwitchTiming, the
+    /// add-on's 2 ms by default) to SECONDS for the run, restored to 0.002 at its end; the
+    /// setting is global: other connected clients see it too (--sim coppelia, stepping)
+    /// [default: leave it]
+    #[arg(long, value_name = "SECONDS", value_parser = queue_window_seconds, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_queue_window: Option<f64>,
+
     /// Command the wheels each step with a built-in drive program (--sim coppelia)
     /// [default: the scene's own script drives]
     #[arg(long, value_enum, value_name = "PROGRAM", help_heading = "Simulator")]
@@ -246,6 +253,12 @@ pub struct ServeSimArgs {
     #[arg(long)]
     pub realtime: bool,
 
+    /// Step as soon as a step's wait is acknowledged, without the request window CoppeliaSim's
+    /// add-on serves before each step (2 ms x clients): faster, for tests — NOT how CoppeliaSim
+    /// behaves [default: off: the add-on's window]
+    #[arg(long)]
+    pub no_queue_window: bool,
+
     /// Alias of the robot base in the served scene [default: PioneerP3DX]
     #[arg(long, value_name = "NAME")]
     pub robot_alias: Option<String>,
@@ -253,6 +266,22 @@ pub struct ServeSimArgs {
     /// Print no event lines (clients, start, stop, addLog) on stderr
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The longest accepted `--sim-queue-window`, seconds.
+pub const MAX_QUEUE_WINDOW_S: f64 = 1.0;
+
+/// A request window: seconds > 0 (0 would mean "never step" to the add-on), at most 1.
+pub fn queue_window_seconds(s: &str) -> Result<f64, String> {
+    let v = finite(s)?;
+    if v > 0.0 && v <= MAX_QUEUE_WINDOW_S {
+        Ok(v)
+    } else {
+        Err(format!(
+            "`{s}` is not a request window; accepted: seconds > 0 and at most \
+             {MAX_QUEUE_WINDOW_S} (CoppeliaSim's default is 0.002; 0 would stop it stepping)"
+        ))
+    }
 }
 
 /// The longest accepted `--sim-timeout`, seconds (a day).

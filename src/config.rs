@@ -141,6 +141,7 @@ impl RunConfig {
                         .unwrap_or(crate::coppelia::backend::DEFAULT_TIMEOUT_S),
                 ),
                 stepping: !(args.no_stepping || file.no_stepping.unwrap_or(false)),
+                queue_window: args.sim_queue_window,
                 drive: args.drive.or(file.drive),
                 paths: ObjectPaths {
                     base: args.base_path.clone().or(file.base_path),

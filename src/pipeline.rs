@@ -141,11 +141,11 @@ pub fn run(
         .map_err(|_| anyhow::anyhow!("the logging thread panicked"))?;
     let finish_error = sink.finish(&summary).err();
     let fault = fault.or(sink_error).or(finish_error);
-    if !matches!(ending, Ending::Fault | Ending::SimulatorStopped) {
-        // Stopping is best effort: the run's data is already safe.
-        if let Err(e) = sim.finish() {
-            eprintln!("odolab: warning: could not stop the simulator cleanly: {e:#}");
-        }
+    // Every ending, faults and the simulator's own stop included: the simulator decides what
+    // is left to undo (CoppeliaSim: a held step, the request window, the stop). Best effort:
+    // the run's data is already safe.
+    if let Err(e) = sim.finish() {
+        eprintln!("odolab: warning: could not stop the simulator cleanly: {e:#}");
     }
     Ok(Outcome {
         summary,

@@ -114,17 +114,28 @@ fn a_stepped_run_gives_the_builtin_simulators_samples() {
         );
         let ours = backend_samples(&mut sim, 300);
         assert_same_samples(&ours, &builtin_samples(&scene, seed, 300));
-        // One step = the step, its wait acknowledgement, one pipelined batch of six reads.
+        // With the add-on's request window, the step's wait rounds fill the window: at least the
+        // step, one acknowledgement and one pipelined batch of six reads.
         let before = sim.traffic();
         sim.step().unwrap();
         let after = sim.traffic();
-        assert_eq!(
-            after.latencies - before.latencies,
-            3,
-            "round-trip latencies per step"
-        );
-        assert_eq!(after.exchanges - before.exchanges, 8, "exchanges per step");
+        assert!(after.latencies - before.latencies >= 3);
+        assert!(after.exchanges - before.exchanges >= 8);
     }
+    // Without the window (`--no-queue-window`), exactly that: the step, its acknowledgement,
+    // the batch.
+    let twin = twin_with("circle", |o| o.queue_window = false);
+    let mut sim = connect(twin.endpoint());
+    backend_samples(&mut sim, 3);
+    let before = sim.traffic();
+    sim.step().unwrap();
+    let after = sim.traffic();
+    assert_eq!(
+        after.latencies - before.latencies,
+        3,
+        "round-trip latencies per step"
+    );
+    assert_eq!(after.exchanges - before.exchanges, 8, "exchanges per step");
 }
 
 #[test]
@@ -176,7 +187,9 @@ fn without_stepping_it_polls_and_integrates_whatever_time_passed() {
 
 #[test]
 fn a_pause_waits_without_integrating_or_spinning_then_continues() {
-    let twin = twin("circle");
+    // Without the request window, so the exchanges counted are the pause's, not the wait
+    // rounds of the step after it.
+    let twin = twin_with("circle", |o| o.queue_window = false);
     let mut sim = connect(twin.endpoint());
     let mut last = sim.initial().unwrap();
     for _ in 0..5 {

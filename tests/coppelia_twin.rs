@@ -213,7 +213,9 @@ fn errors_are_worded_like_coppeliasim_and_name_the_call() {
 
 #[test]
 fn a_step_waits_then_advances_exactly_one_step_after_the_acknowledgement() {
-    let twin = twin("arena");
+    // `--no-queue-window`: the step comes on the first acknowledgement (with the add-on's
+    // window it comes when the window closes: tests/coppelia_fidelity.rs).
+    let twin = twin_with("arena", |o| o.queue_window = false);
     let raw = RawReq::connect(twin.endpoint());
     let mut other = SimApi::new(client(twin.endpoint()));
     let ret = |b: Vec<u8>| match codec::decode_reply(&b).unwrap() {
@@ -408,7 +410,7 @@ fn idle_clients_are_forgotten_after_their_timeout() {
 }
 
 #[test]
-fn stop_after_presses_stop_like_a_user_and_stop_resets_stepping_and_scene() {
+fn stop_after_presses_stop_like_a_user_keeping_stepping_and_a_client_stop_resets_it() {
     let twin = twin_with("circle", |o| o.stop_after = Some(1.0));
     let mut sim = SimApi::new(client(twin.endpoint()));
     let p0 = sim.get_object_pose(15, -1).unwrap();
@@ -434,15 +436,25 @@ fn stop_after_presses_stop_like_a_user_and_stop_resets_stepping_and_scene() {
         p0,
         "the scene is back at its start"
     );
+    // The GUI's Stop keeps every client's stepping level (the add-on's sysCall_afterSimulation
+    // only resets currentStep).
     assert_eq!(
         sim.set_stepping(true).unwrap(),
-        0,
-        "stopping reset stepping"
+        1,
+        "the GUI's Stop keeps stepping"
     );
-    // A client's stopSimulation does the same; a new start is a fresh run.
+    assert_eq!(sim.set_stepping(false).unwrap(), 2);
+    // A new start is a fresh run, lock-stepped again from the client's first step on (before
+    // it, the kept desiredStep lets the add-on run ahead, as CoppeliaSim does).
     sim.start_simulation().unwrap();
     sim.step().unwrap();
-    assert!((time_of(&mut sim) - 0.05).abs() < 1e-12);
+    let t1 = time_of(&mut sim);
+    assert!(t1 > 0.0 && t1 <= 1.05 + 1e-9, "{t1}");
+    for k in 1..=5 {
+        sim.step().unwrap();
+        assert!((time_of(&mut sim) - t1 - 0.05 * k as f64).abs() < 1e-9);
+    }
+    // A client's stopSimulation resets every client's stepping.
     sim.stop_simulation().unwrap();
     assert_eq!(sim.set_stepping(true).unwrap(), 0);
 }

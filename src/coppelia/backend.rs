@@ -70,6 +70,9 @@ pub struct BackendOptions {
     /// Command the wheels from odolab instead of leaving the scene's script in charge.
     pub drive: Option<DriveProgram>,
     pub paths: ObjectPaths,
+    /// `--sim-queue-window`: the add-on's request window before each step, seconds, for the
+    /// run (`sim.setThreadSwitchTiming`); `None` leaves CoppeliaSim's setting alone.
+    pub queue_window: Option<f64>,
 }
 
 impl Default for BackendOptions {
@@ -80,6 +83,7 @@ impl Default for BackendOptions {
             stepping: true,
             drive: None,
             paths: ObjectPaths::default(),
+            queue_window: None,
         }
     }
 }
@@ -104,7 +108,17 @@ pub struct CoppeliaSim {
     schedule: Option<Schedule>,
     /// Simulation time of the last sample.
     last_t: f64,
+    /// The simulation was found stopped (by the user or CoppeliaSim): nothing left to stop.
+    found_stopped: bool,
+    /// `--sim-queue-window` was applied and is still to be restored.
+    window_set: bool,
+    /// [`Simulator::finish`] ran.
+    finished: bool,
 }
+
+/// What the add-on sets `msgQueueTimeout_running` to when it starts, seconds. It offers no way
+/// to read the setting, so this is what `--sim-queue-window` restores.
+pub const ADDON_QUEUE_WINDOW_S: f64 = 0.002;
 
 /// Turns a call failure into odolab's simulator failure (exit 3), one line.
 fn sim_failure(e: CallError) -> anyhow::Error {
@@ -146,6 +160,9 @@ impl CoppeliaSim {
             stop,
             schedule,
             last_t: 0.0,
+            found_stopped: false,
+            window_set: false,
+            finished: false,
         };
         let note = format!("odolab: {}", sim.describe());
         sim.api
@@ -287,6 +304,19 @@ impl Simulator for CoppeliaSim {
             self.api.set_stepping(true).map_err(sim_failure)?;
         }
         self.api.start_simulation().map_err(sim_failure)?;
+        if let Some(window) = self.options.queue_window {
+            // After the start: while stopped, the add-on would set its idle window instead.
+            crate::progress::say(&format!(
+                "odolab: --sim-queue-window {window}: CoppeliaSim's request window is global, so \
+                 any other client connected now steps with it too, until odolab sets it back to \
+                 the add-on's {ADDON_QUEUE_WINDOW_S} s at the end of the run"
+            ));
+            if let Err(e) = self.set_queue_window(window) {
+                let _ = self.api.stop_simulation();
+                return Err(sim_failure(e));
+            }
+            self.window_set = true;
+        }
         let first = self.read_sample()?;
         self.last_t = first.t;
         Ok(first)
@@ -323,10 +353,12 @@ impl Simulator for CoppeliaSim {
             // No progress (or time went back): only now is the state worth a round trip.
             let state = self.state()?;
             if state == SIMULATION_STOPPED {
+                self.found_stopped = true;
                 return Ok(SimEvent::Stopped);
             }
             if state & SIMULATION_PAUSED != 0 {
                 if self.wait_while_paused()? {
+                    self.found_stopped = true;
                     return Ok(SimEvent::Stopped);
                 }
                 still_since = Instant::now();
@@ -341,8 +373,116 @@ impl Simulator for CoppeliaSim {
         }
     }
 
+    /// Every end of a run comes here (Ctrl-C, --duration, a fault, CoppeliaSim's own stop),
+    /// and CoppeliaSim is left stopped, with its request window as it found it, within
+    /// --sim-timeout. A step interrupted mid-wait is held by the add-on, which would take the
+    /// next request of this client as the step's acknowledgement and never run it: the step is
+    /// finished first, or, if it cannot finish (paused mid-step), the simulation is stopped from
+    /// a fresh client.
     fn finish(&mut self) -> anyhow::Result<()> {
-        self.api.stop_simulation().map_err(sim_failure)
+        if std::mem::replace(&mut self.finished, true) {
+            return Ok(());
+        }
+        let deadline = Instant::now() + self.options.timeout;
+        if self.found_stopped {
+            if self.window_set {
+                anyhow::bail!(
+                    "the simulation was stopped in CoppeliaSim before odolab could set its \
+                     request window back to {ADDON_QUEUE_WINDOW_S} s (the add-on only takes it \
+                     while the simulation runs); it stays at {} s until a client sets it during \
+                     a run or the add-on restarts",
+                    self.options.queue_window.unwrap_or_default()
+                );
+            }
+            return Ok(());
+        }
+        let client = self.api.client_mut();
+        if client.unreachable() {
+            // The run's error already says CoppeliaSim did not answer.
+            if self.window_set {
+                anyhow::bail!(
+                    "CoppeliaSim did not answer, so odolab could not set its request window back \
+                     to {ADDON_QUEUE_WINDOW_S} s (sim.setThreadSwitchTiming)"
+                );
+            }
+            return Ok(());
+        }
+        if client.held().is_some() {
+            // A running simulation ends the held step within one step; a paused one never.
+            let budget = (remaining(deadline) / 2).min(Duration::from_millis(500));
+            let _ = client.settle(budget);
+        }
+        if client.may_be_held() {
+            let mut fresh = client.sibling().map_err(sim_failure)?;
+            fresh.set_timeout(remaining(deadline));
+            let mut fresh = SimApi::new(fresh);
+            let result = wind_down(&mut fresh, self.window_set, deadline);
+            fresh.client_mut().end();
+            result
+        } else {
+            wind_down(&mut self.api, self.window_set, deadline)
+        }
+    }
+}
+
+impl CoppeliaSim {
+    fn set_queue_window(&mut self, seconds: f64) -> Result<(), CallError> {
+        self.api
+            .call(
+                "sim.setThreadSwitchTiming",
+                vec![super::codec::Value::Float(seconds)],
+            )
+            .map(drop)
+    }
+}
+
+fn remaining(deadline: Instant) -> Duration {
+    deadline
+        .saturating_duration_since(Instant::now())
+        .max(Duration::from_millis(1))
+}
+
+/// Restores the request window (while the simulation still runs: stopped, the add-on would take
+/// it as its idle window), stops the simulation and waits until CoppeliaSim says it stopped.
+fn wind_down(api: &mut SimApi, restore_window: bool, deadline: Instant) -> anyhow::Result<()> {
+    let call_timeout = |api: &mut SimApi| api.client_mut().set_timeout(remaining(deadline));
+    call_timeout(api);
+    let mut state = api.get_simulation_state().map_err(sim_failure)?;
+    if restore_window {
+        if state == SIMULATION_STOPPED {
+            crate::progress::say(&format!(
+                "odolab: warning: the simulation stopped before odolab could set CoppeliaSim's \
+                 request window back to {ADDON_QUEUE_WINDOW_S} s"
+            ));
+        } else {
+            call_timeout(api);
+            api.call(
+                "sim.setThreadSwitchTiming",
+                vec![super::codec::Value::Float(ADDON_QUEUE_WINDOW_S)],
+            )
+            .map_err(sim_failure)?;
+        }
+    }
+    if state == SIMULATION_STOPPED {
+        return Ok(());
+    }
+    call_timeout(api);
+    api.stop_simulation().map_err(sim_failure)?;
+    // CoppeliaSim stops after a last pass or two; stepping was reset by the stop, so nothing
+    // holds it.
+    loop {
+        call_timeout(api);
+        state = api.get_simulation_state().map_err(sim_failure)?;
+        if state == SIMULATION_STOPPED {
+            return Ok(());
+        }
+        if Instant::now() >= deadline {
+            anyhow::bail!(
+                "CoppeliaSim still reports simulation state {state} after odolab's \
+                 sim.stopSimulation; stop it in CoppeliaSim"
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

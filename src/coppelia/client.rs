@@ -6,6 +6,13 @@
 //! never come, so it is closed and a fresh one takes its place. Reads can be pipelined over
 //! several REQ sockets that share the client's uuid (as the official asyncio client does), so a
 //! batch of independent reads costs one round-trip latency instead of one per read.
+//!
+//! A call interrupted between a `_*wait*_` and its acknowledgement is *held*: CoppeliaSim's
+//! add-on (`addOns/ZMQ remote API server.lua` at 7dceb41, `sim.step`: "if we arrived here, we
+//! have received the '_*executed*_' reply from the same client") resumes the waiting call on the
+//! client's next request whatever it is, so the next request must be that acknowledgement. The
+//! client settles a held call before any other ([`Client::settle`]), or a caller leaves it be and
+//! talks to the server from a [`Client::sibling`] with a fresh uuid.
 
 use super::codec::{self, EXECUTED, Hello, Reply, Value};
 use std::sync::Arc;
@@ -115,12 +122,25 @@ pub struct Client {
     /// Checked between wait rounds: a step that waits (the simulation paused mid-step, other
     /// stepping clients slow) can be given up.
     interrupt: Option<Arc<AtomicBool>>,
+    /// A call given up (interrupted) between a `_*wait*_` and its acknowledgement: socket 0 must
+    /// send the acknowledgement next. CoppeliaSim's add-on takes the client's next request as
+    /// that acknowledgement whatever it says, so no other call may go first: [`Self::settle`].
+    held: Option<String>,
+    /// A blocking call timed out: the server may still hold it for this uuid, and would then
+    /// swallow this client's next request as its acknowledgement.
+    unsure: bool,
+    /// The last exchange failed for want of an answer (timeout or transport error).
+    unreachable: bool,
+    /// The current exchange got a `_*wait*_`.
+    saw_wait: bool,
 }
 
-/// Wait rounds answered at once before each further acknowledgement is delayed by
-/// [`WAIT_BACKOFF`] (a normal step needs one round).
-const WAITS_BEFORE_BACKOFF: u64 = 4;
-const WAIT_BACKOFF: Duration = Duration::from_millis(2);
+/// A call answered with wait rounds for this long is not a normal step any more (a step waits
+/// for the add-on's request window, 2 ms × clients): paused mid-step, or another stepping
+/// client is slow. Only then is each acknowledgement delayed by [`WAIT_BACKOFF`], so a normal
+/// step is noticed the moment it is done.
+const SPIN_LIMIT: Duration = Duration::from_millis(50);
+const WAIT_BACKOFF: Duration = Duration::from_millis(1);
 
 /// A call kept waiting this long (wait rounds, not silence) is worth telling the user about.
 const LONG_WAIT: Duration = Duration::from_secs(2);
@@ -146,6 +166,10 @@ impl Client {
             traffic: Traffic::default(),
             ended: false,
             interrupt: None,
+            held: None,
+            unsure: false,
+            unreachable: false,
+            saw_wait: false,
         };
         client.socket(0, "connect")?;
         Ok(client)
@@ -165,6 +189,108 @@ impl Client {
 
     pub fn traffic(&self) -> Traffic {
         self.traffic
+    }
+
+    /// Changes the longest wait for any one reply.
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.options.timeout = timeout;
+    }
+
+    /// A new client of the same server with the same options but its own fresh uuid: the
+    /// server knows nothing of this client's pending calls or stepping.
+    pub fn sibling(&self) -> Result<Client, CallError> {
+        Client::connect(
+            &self.endpoint,
+            ClientOptions {
+                uuid: None,
+                ..self.options.clone()
+            },
+        )
+    }
+
+    /// The call given up between a wait and its acknowledgement, if any.
+    pub fn held(&self) -> Option<&str> {
+        self.held.as_deref()
+    }
+
+    /// Whether the server may be holding a call of this uuid that this client cannot answer
+    /// any more (held, or a blocking call that timed out): a request from this uuid could then
+    /// be taken as its acknowledgement.
+    pub fn may_be_held(&self) -> bool {
+        self.held.is_some() || self.unsure
+    }
+
+    /// Whether the last exchange got no answer (timeout or transport error).
+    pub fn unreachable(&self) -> bool {
+        self.unreachable
+    }
+
+    /// Finishes a held call: acknowledges its waits until it returns (a step returns within
+    /// one simulation step while the simulation runs), for at most `budget`. Interrupts are
+    /// not looked at here: this is how an interrupted call is ended cleanly.
+    pub fn settle(&mut self, budget: Duration) -> Result<(), CallError> {
+        let Some(func) = self.held.take() else {
+            return Ok(());
+        };
+        let deadline = Instant::now() + budget;
+        let result = self.settle_on_socket_0(&func, deadline);
+        if let Err(ref e) = result {
+            // Socket 0 is mid-exchange after a timeout: replace it. The server may hold on.
+            if !matches!(e, CallError::Remote { .. }) {
+                self.sockets[0] = None;
+                self.unsure = true;
+            }
+        }
+        result
+    }
+
+    fn settle_on_socket_0(&mut self, func: &str, deadline: Instant) -> Result<(), CallError> {
+        let budget = deadline.saturating_duration_since(Instant::now());
+        let mut next = self.encode(EXECUTED, &[]);
+        loop {
+            self.send(0, func, &next)?;
+            loop {
+                let now = Instant::now();
+                if now >= deadline {
+                    self.unreachable = true;
+                    return Err(CallError::Timeout {
+                        func: func.to_owned(),
+                        endpoint: self.endpoint.clone(),
+                        after_s: budget.as_secs_f64(),
+                    });
+                }
+                let ms = (deadline - now).as_millis().clamp(1, i64::MAX as u128) as i64;
+                // Empty after a signal: look at the deadline again.
+                if self.readable(&[0], ms, func)?.contains(&0) {
+                    break;
+                }
+            }
+            let bytes = self.sockets[0]
+                .as_ref()
+                .expect("readable socket")
+                .recv_bytes(0)
+                .map_err(|e| self.transport(func, e))?;
+            self.unreachable = false;
+            next = match codec::decode_reply(&bytes) {
+                Ok(Reply::Ret(_)) => return Ok(()),
+                Ok(Reply::Err(message)) => {
+                    return Err(CallError::Remote {
+                        func: func.to_owned(),
+                        message,
+                    });
+                }
+                Ok(Reply::Wait) | Ok(Reply::Callback { .. }) => self.encode(EXECUTED, &[]),
+                // `_*repeat*_` of an acknowledgement: send it again.
+                Ok(Reply::Repeat) => next,
+                Err(e) => {
+                    return Err(CallError::Protocol {
+                        func: func.to_owned(),
+                        endpoint: self.endpoint.clone(),
+                        detail: e.0,
+                    });
+                }
+            };
+        }
     }
 
     /// A flag (Ctrl-C) that ends a call stuck in wait rounds.
@@ -244,10 +370,38 @@ impl Client {
         &mut self,
         calls: &[Call],
     ) -> Result<Vec<Result<Vec<Value>, CallError>>, CallError> {
+        // A held call first: anything sent before its acknowledgement would be swallowed as it.
+        if self.held.is_some() {
+            let timeout = self.options.timeout;
+            self.settle(timeout)?;
+        }
+        self.saw_wait = false;
         let result = self.exchange_on_sockets(calls);
-        if matches!(result, Err(ref e) if !matches!(e, CallError::Interrupted { .. })) {
-            for socket in self.sockets.iter_mut().take(calls.len()) {
-                *socket = None;
+        match &result {
+            Ok(_) => self.unreachable = false,
+            Err(CallError::Interrupted { func }) => {
+                if calls.len() == 1 {
+                    // Socket 0 has its wait and owes the acknowledgement.
+                    self.held = Some(func.clone());
+                } else {
+                    for socket in self.sockets.iter_mut().take(calls.len()) {
+                        *socket = None;
+                    }
+                    self.unsure = true;
+                }
+            }
+            Err(e) => {
+                if matches!(e, CallError::Timeout { .. } | CallError::Transport { .. }) {
+                    self.unreachable = true;
+                }
+                if matches!(e, CallError::Timeout { .. })
+                    && (self.saw_wait || calls.iter().any(|c| c.func == "sim.step"))
+                {
+                    self.unsure = true;
+                }
+                for socket in self.sockets.iter_mut().take(calls.len()) {
+                    *socket = None;
+                }
             }
         }
         result
@@ -323,6 +477,7 @@ impl Client {
                         None
                     }
                     Ok(Reply::Wait) => {
+                        self.saw_wait = true;
                         if !told_long_wait && started.elapsed() >= LONG_WAIT {
                             told_long_wait = true;
                             crate::progress::say(&format!(
@@ -360,7 +515,7 @@ impl Client {
                             func: func.to_owned(),
                         });
                     }
-                    if pending[i].exchanges >= WAITS_BEFORE_BACKOFF {
+                    if started.elapsed() >= SPIN_LIMIT {
                         // A long wait (paused mid-step, other clients slow): do not spin.
                         std::thread::sleep(WAIT_BACKOFF);
                     }
@@ -419,7 +574,10 @@ impl Client {
         }
         self.ended = true;
         let bytes = self.encode(codec::END, &[]);
-        // Socket 0 is ready to send after any exchange (failed ones replace it).
+        // Socket 0 is ready to send after any exchange (failed ones replace it; a held call
+        // leaves it owing a request, and `_*end*_` may be it: the add-on handles `_*end*_`
+        // before it would resume the held call).
+        self.held = None;
         if self.send(0, codec::END, &bytes).is_err() {
             return;
         }

@@ -96,10 +96,12 @@ impl Clients {
             .all(|c| c.desired_step > current_step)
     }
 
-    /// `sim.stopSimulation` resets stepping for every client (as CoppeliaSim's add-on does).
-    pub fn reset_stepping(&mut self) {
+    /// A client's `sim.stopSimulation` resets stepping for every client; the add-on:
+    /// `v.steppingLevel = 0; v.holdCalls = 0; v.desiredStep = currentStep + 10`.
+    pub fn reset_stepping(&mut self, current_step: u64) {
         for c in self.map.values_mut() {
             c.stepping_level = 0;
+            c.desired_step = current_step + 10;
         }
     }
 
@@ -138,7 +140,7 @@ mod tests {
         assert!(c.steppers_ready(5));
         c.touch("b", t0, None, 5).0.stepping_level = 1;
         assert!(!c.steppers_ready(5), "b has not stepped");
-        c.reset_stepping();
+        c.reset_stepping(5);
         assert!(!c.any_stepping());
     }
 }

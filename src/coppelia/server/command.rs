@@ -38,6 +38,7 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
         realtime: args.realtime,
         robot_alias: robot_alias.clone(),
         log: !args.quiet,
+        queue_window: !args.no_queue_window,
     })
     .map_err(|e| {
         bad_input(format!(
@@ -64,6 +65,17 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
             "stepped runs paced to real time; "
         } else {
             ""
+        },
+    );
+    let _ = writeln!(
+        out,
+        "  {}",
+        if args.no_queue_window {
+            "--no-queue-window: each step happens as soon as its wait is acknowledged (faster \
+             than CoppeliaSim, whose add-on serves requests for 2 ms x clients before each step)"
+        } else {
+            "steps after the add-on's request window (2 ms x clients, sim.setThreadSwitchTiming \
+             changes it), as CoppeliaSim does"
         }
     );
     let _ = writeln!(

@@ -31,6 +31,7 @@ pub const SIM_FUNCTIONS: &[&str] = &[
     "startSimulation",
     "pauseSimulation",
     "stopSimulation",
+    "setThreadSwitchTiming",
     "addLog",
 ];
 
@@ -54,6 +55,16 @@ pub fn sim_info() -> Value {
             .map(|(name, v)| (text(name), Value::Map(vec![(text("const"), int(*v))]))),
     );
     Value::Map(map)
+}
+
+/// `sim`, or a versioned `sim-N`.
+fn is_sim_module(module: &str) -> bool {
+    match module.split_once('-') {
+        None => module == "sim",
+        Some((name, version)) => {
+            name == "sim" && !version.is_empty() && version.chars().all(|c| c.is_ascii_digit())
+        }
+    }
 }
 
 /// A call's arguments, with CoppeliaSim-worded checks.
@@ -185,21 +196,31 @@ pub fn call(
 ) -> Outcome {
     let args = Args { func, values };
     let result = match func {
+        // The add-on: `local pos = vname:find("-") if pos then vname = vname:sub(1, pos - 1)
+        // end; _G[vname] = require(name)`: `sim-2` (a versioned module) is served as `sim`.
         "zmqRemoteApi.require" => args.count(1, 1).and_then(|()| {
             let module = args.string(0)?;
-            if module == "sim" {
+            if is_sim_module(&module) {
                 Ok(vec![])
             } else {
                 Err(format!(
-                    "module '{module}' not found: the odolab twin emulates only the `sim` module"
+                    "module '{module}' not found: the odolab twin emulates only the `sim` module \
+                     (also as sim-N)"
                 ))
             }
         }),
+        // The add-on: `if type(obj) == 'string' then obj = zmqRemoteApi.getField(obj) end;
+        // if type(obj) ~= 'table' then return obj end`: an unknown name is nil (`[null]` on the
+        // wire), a constant its value.
         "zmqRemoteApi.info" => args.count(1, 1).and_then(|()| {
-            Ok(match args.string(0)?.as_str() {
-                "sim" => vec![state.info.clone()],
-                _ => vec![],
-            })
+            let name = args.string(0)?;
+            Ok(vec![match name.as_str() {
+                "sim" => state.info.clone(),
+                _ => name
+                    .strip_prefix("sim.")
+                    .and_then(|c| consts::ALL.iter().find(|(n, _)| *n == c))
+                    .map_or(Value::Null, |(_, v)| int(*v)),
+            }])
         }),
         "sim.step" => {
             // `client.step(wait)` of older clients sends the wait flag.
@@ -352,6 +373,16 @@ fn sim_function(
             // An optional wait flag (CoppeliaSim 4.6+); stopping is immediate here.
             args.count(0, 1)?;
             state.stop_simulation("by a client");
+            Ok(vec![])
+        }
+        "setThreadSwitchTiming" => {
+            // The add-on's own version: seconds of request window (0 = never leave the loop).
+            args.count(1, 1)?;
+            let x = args.number(0)?;
+            let which = state.set_thread_switch_timing(x);
+            state.note(&format!(
+                "sim.setThreadSwitchTiming({x}): request window {x} s {which}"
+            ));
             Ok(vec![])
         }
         "addLog" => {

@@ -2,7 +2,10 @@
 //!
 //! One REP socket, one request at a time — like the CoppeliaSim add-on, which serves every client
 //! from one socket; several clients are told apart by their uuid, each with its own stepping
-//! state. Between requests the loop runs the clock (free-running steps, idle clients).
+//! state. Between requests the loop runs the clock (free-running steps, idle clients). While
+//! clients step a running simulation, the loop is the add-on's `sysCall_actuation`: it serves
+//! requests in windows of `msgQueueTimeout_running` × clients (see `state.rs`) and steps when no
+//! stepping client holds the step any more.
 
 pub mod clients;
 pub mod command;
@@ -14,11 +17,15 @@ pub mod state;
 use crate::sim::builtin::scene::Scene;
 use anyhow::Context;
 use state::TwinState;
+use std::collections::HashSet;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// The longest the loop sleeps before it looks at the shutdown flag and the clock again.
+const POLL_SLICE: Duration = Duration::from_millis(100);
 
 /// The alias of the robot base in the stock CoppeliaSim scene.
 pub const DEFAULT_ROBOT_ALIAS: &str = "PioneerP3DX";
@@ -40,6 +47,9 @@ pub struct TwinOptions {
     pub robot_alias: String,
     /// One line on stderr per event (clients, start/stop, addLog).
     pub log: bool,
+    /// Serve requests for the add-on's window (2 ms × clients) before each step, as CoppeliaSim
+    /// does; false (`--no-queue-window`) steps at once on the acknowledgement.
+    pub queue_window: bool,
 }
 
 impl TwinOptions {
@@ -53,6 +63,7 @@ impl TwinOptions {
             realtime: false,
             robot_alias: DEFAULT_ROBOT_ALIAS.to_owned(),
             log: false,
+            queue_window: true,
         }
     }
 }
@@ -97,40 +108,114 @@ impl Twin {
         while !shutdown.load(Ordering::SeqCst) {
             let now = Instant::now();
             self.state.tick(now);
+            if self.state.in_stepped_pass() {
+                self.actuation_pass(now)?;
+                continue;
+            }
             let wait = self.state.next_tick(now);
-            let ms = wait.as_millis().clamp(0, 100) as i64;
-            match self.socket.poll(zmq::POLLIN, ms) {
-                Ok(0) => continue,
-                Ok(_) => {}
-                // A signal (Ctrl-C sets `shutdown`): look at the flag again.
-                Err(zmq::Error::EINTR) => continue,
-                Err(e) => return Err(e.into()),
+            if self.poll(wait.min(POLL_SLICE))? {
+                self.serve_request()?;
             }
-            let request = self.receive()?;
-            let state = &mut self.state;
-            let response =
-                catch_unwind(AssertUnwindSafe(|| state.handle(&request, Instant::now())))
-                    .unwrap_or_else(|panic| {
-                        // Defence in depth: handle() does not panic on any input (fuzzed), but a bug
-                        // must cost one request, not the server.
-                        let what = panic
-                            .downcast_ref::<&str>()
-                            .map(|s| s.to_string())
-                            .or_else(|| panic.downcast_ref::<String>().cloned())
-                            .unwrap_or_default();
-                        state::Response {
-                            bytes: crate::coppelia::codec::encode_err(&format!(
-                                "internal error in the odolab twin: {what}"
-                            )),
-                            hold: None,
-                        }
-                    });
-            if let Some(hold) = response.hold {
-                std::thread::sleep(hold);
-            }
-            self.socket.send(response.bytes, 0)?;
         }
         Ok(())
+    }
+
+    /// One round of the add-on's `sysCall_actuation` loop: end the pass if no stepping client
+    /// holds the step, else one `handleQueue` call.
+    fn actuation_pass(&mut self, now: Instant) -> anyhow::Result<()> {
+        let held = self.state.step_held();
+        if !held && self.state.step_due(now) {
+            self.state.end_pass(now);
+            return Ok(());
+        }
+        let first_wait = if held {
+            POLL_SLICE
+        } else {
+            self.state.until_step_due(now).min(POLL_SLICE)
+        };
+        // `handleQueue` returns at once when its first poll finds nothing, and is called again
+        // straight away: the same as waiting for the first request here.
+        if !self.poll(first_wait)? {
+            return Ok(());
+        }
+        self.handle_queue()
+    }
+
+    /// The add-on's `handleQueue` from its first request on: serve until
+    /// `sim.getSystemTime() - startTime > maxWaitTime`, with `maxWaitTime` the window for the
+    /// clients heard from so far.
+    fn handle_queue(&mut self) -> anyhow::Result<()> {
+        let start = Instant::now();
+        let mut clients: HashSet<String> = HashSet::new();
+        loop {
+            if let Some(uuid) = self.serve_request()? {
+                clients.insert(uuid);
+            }
+            let window = self.state.queue_window(clients.len());
+            let elapsed = start.elapsed();
+            if elapsed > window {
+                return Ok(());
+            }
+            if !self.poll_precise(window - elapsed)? {
+                return Ok(());
+            }
+        }
+    }
+
+    /// Whether a request is waiting, after up to `wait` (millisecond resolution).
+    fn poll(&self, wait: Duration) -> anyhow::Result<bool> {
+        let ms = wait.as_millis().min(i64::MAX as u128) as i64;
+        match self.socket.poll(zmq::POLLIN, ms) {
+            Ok(n) => Ok(n > 0),
+            // A signal (Ctrl-C sets `shutdown`): the caller looks at the flag again.
+            Err(zmq::Error::EINTR) => Ok(false),
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Like [`Self::poll`], but the window's sub-millisecond rest is polled without sleeping
+    /// (the add-on polls with timeout 0 in a loop all along), so windows end on time.
+    fn poll_precise(&self, wait: Duration) -> anyhow::Result<bool> {
+        let end = Instant::now() + wait;
+        let whole = wait.saturating_sub(Duration::from_millis(1));
+        if !whole.is_zero() && self.poll(whole)? {
+            return Ok(true);
+        }
+        while Instant::now() < end {
+            if self.poll(Duration::ZERO)? {
+                return Ok(true);
+            }
+            std::thread::yield_now();
+        }
+        Ok(false)
+    }
+
+    /// Receives one request, answers it; returns the client it counts for.
+    fn serve_request(&mut self) -> anyhow::Result<Option<String>> {
+        let request = self.receive()?;
+        let state = &mut self.state;
+        let response = catch_unwind(AssertUnwindSafe(|| state.handle(&request, Instant::now())))
+            .unwrap_or_else(|panic| {
+                // Defence in depth: handle() does not panic on any input (fuzzed), but a bug
+                // must cost one request, not the server.
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                state::Response {
+                    bytes: crate::coppelia::codec::encode_err(&format!(
+                        "internal error in the odolab twin: {what}"
+                    )),
+                    hold: None,
+                    client: None,
+                }
+            });
+        if let Some(hold) = response.hold {
+            std::thread::sleep(hold);
+        }
+        self.socket.send(response.bytes, 0)?;
+        Ok(response.client)
     }
 
     /// One request; extra frames of a multipart message are read and make it malformed.

@@ -1,7 +1,28 @@
 //! Everything the twin knows, and how one request changes it: request checks, `_*end*_`,
 //! `_*executed*_`, and stepping as CoppeliaSim's add-on does it — with stepping on, `sim.step`
-//! answers `_*wait*_` and, once the client acknowledges, returns after exactly one step; the
-//! simulation only advances when every stepping client has asked for the next step.
+//! answers `_*wait*_` and returns once the simulation has moved one step on; the simulation only
+//! advances when every stepping client has asked for the next step.
+//!
+//! Followed from the add-on (`addOns/ZMQ remote API server.lua`, CoppeliaRobotics/zmqRemoteApi
+//! at 7dceb41, unchanged up to 66684dd):
+//! - `sim.step` loops `while cs == currentStep do … zmqRemoteApi.send({func = '_*wait*_', …});
+//!   nakedYield() -- if we arrived here, we have received the '_*executed*_' reply from the same
+//!   client`: the coroutine is resumed by *any* request with the client's uuid, whose content is
+//!   never looked at. So here too: while a client's step is pending, its next request (whatever
+//!   it says, `_*end*_` excepted, which `handleQueue` handles before resuming) is the
+//!   acknowledgement.
+//! - `sysCall_actuation` calls `handleQueue()` until no stepping client has
+//!   `desiredStep <= currentStep`, then `currentStep = currentStep + 1`; `handleQueue` keeps
+//!   serving until `msgQueueTimeout_running * clientCnt` seconds have passed since its first
+//!   request (`clientCnt`: the clients heard from in that call). The serving loop in `mod.rs`
+//!   does the same unless the twin runs with `--no-queue-window` ([`TwinState::instant`]).
+//! - `sim.setThreadSwitchTiming(x)`: `if switchTiming == 0 then switchTiming = 999999999 end`,
+//!   then `msgQueueTimeout_idle` while stopped, else `msgQueueTimeout_running` (0.05 and 0.002 s
+//!   at `sysCall_init`).
+//! - `sim.stopSimulation` (a client's) sets every client's `steppingLevel = 0`;
+//!   `sysCall_afterSimulation` (any stop, the GUI's included) only resets `currentStep = 0`:
+//!   "keep a similar behaviour as Lua scripts, that keep their stepping behaviour past a
+//!   simulation run".
 //!
 //! No socket here: [`TwinState::handle`] maps request bytes to reply bytes, so it can be tested
 //! and fuzzed directly. It never panics on any input.
@@ -33,11 +54,18 @@ pub enum Outcome {
 pub struct Response {
     pub bytes: Vec<u8>,
     pub hold: Option<Duration>,
+    /// The client the request came from, when the add-on would count it in `clientCnt` (not
+    /// for `_*end*_`, malformed or protocol-v1 requests).
+    pub client: Option<String>,
 }
 
 impl Response {
     fn now(bytes: Vec<u8>) -> Self {
-        Self { bytes, hold: None }
+        Self {
+            bytes,
+            hold: None,
+            client: None,
+        }
     }
 }
 
@@ -47,6 +75,13 @@ const MAX_HOLD: Duration = Duration::from_millis(5);
 /// The most arguments a request may carry (`argsL` may not claim more).
 const MAX_ARGS: usize = 64;
 
+/// The add-on's `msgQueueTimeout_running` at start-up, seconds.
+pub const QUEUE_TIMEOUT_RUNNING_S: f64 = 0.002;
+/// The add-on's `msgQueueTimeout_idle` at start-up, seconds.
+pub const QUEUE_TIMEOUT_IDLE_S: f64 = 0.05;
+/// What `sim.setThreadSwitchTiming(0)` stores: "never leave the loop".
+const SWITCH_TIMING_NEVER_S: f64 = 999_999_999.0;
+
 pub struct TwinState {
     pub(super) simulation: Simulation,
     pub(super) clients: Clients,
@@ -54,6 +89,12 @@ pub struct TwinState {
     pub(super) info: Value,
     realtime: bool,
     log: bool,
+    /// `--no-queue-window`: a step happens on the acknowledgement that finds every stepping
+    /// client ready, with no request window before it (not how CoppeliaSim behaves).
+    instant: bool,
+    /// The add-on's `msgQueueTimeout_running` / `_idle`, seconds (`sim.setThreadSwitchTiming`).
+    queue_timeout_running: f64,
+    queue_timeout_idle: f64,
 }
 
 impl TwinState {
@@ -65,7 +106,75 @@ impl TwinState {
             info: functions::sim_info(),
             realtime: options.realtime,
             log: options.log,
+            instant: !options.queue_window,
+            queue_timeout_running: QUEUE_TIMEOUT_RUNNING_S,
+            queue_timeout_idle: QUEUE_TIMEOUT_IDLE_S,
         }
+    }
+
+    /// Whether steps happen at once on the acknowledgement (`--no-queue-window`).
+    pub fn instant(&self) -> bool {
+        self.instant
+    }
+
+    /// How long `handleQueue` keeps serving after its first request, with `clients` heard from:
+    /// `msgQueueTimeout_running * clientCnt` while the simulation advances, else
+    /// `msgQueueTimeout_idle`.
+    pub fn queue_window(&self, clients: usize) -> Duration {
+        let s = if self.simulation.is_running() {
+            self.queue_timeout_running * clients as f64
+        } else {
+            self.queue_timeout_idle
+        };
+        // 999999999 s ("never") and more: a day is never enough here.
+        Duration::from_secs_f64(s.clamp(0.0, 86_400.0))
+    }
+
+    /// The add-on's `msgQueueTimeout_running`, seconds.
+    pub fn queue_timeout_running(&self) -> f64 {
+        self.queue_timeout_running
+    }
+
+    /// `sim.setThreadSwitchTiming(x)`, as the add-on shadows it.
+    /// Returns which window it set ("while running" or "while stopped").
+    pub(super) fn set_thread_switch_timing(&mut self, x: f64) -> &'static str {
+        let x = if x == 0.0 { SWITCH_TIMING_NEVER_S } else { x };
+        if self.simulation.state() == RunState::Stopped {
+            self.queue_timeout_idle = x;
+            "while stopped"
+        } else {
+            self.queue_timeout_running = x;
+            "while running"
+        }
+    }
+
+    /// A simulation pass is waiting on its stepping clients: the add-on is in
+    /// `sysCall_actuation`'s loop (the serving loop emulates it unless [`Self::instant`]).
+    pub fn in_stepped_pass(&self) -> bool {
+        !self.instant && self.simulation.is_running() && self.clients.any_stepping()
+    }
+
+    /// Some stepping client has not asked for the next step yet (`desiredStep <= currentStep`).
+    pub fn step_held(&self) -> bool {
+        !self.clients.steppers_ready(self.simulation.steps())
+    }
+
+    /// Whether the pass may end now (`--realtime`: not before the step is due).
+    pub fn step_due(&self, now: Instant) -> bool {
+        !self.realtime || self.simulation.due(now)
+    }
+
+    pub fn until_step_due(&self, now: Instant) -> Duration {
+        if self.realtime {
+            self.simulation.until_due(now)
+        } else {
+            Duration::ZERO
+        }
+    }
+
+    /// The end of `sysCall_actuation`: `currentStep = currentStep + 1`, the step runs.
+    pub fn end_pass(&mut self, now: Instant) {
+        self.advance(now);
     }
 
     /// One line on stderr about what happened (clients, start/stop, addLog), if logging.
@@ -114,6 +223,26 @@ impl TwinState {
                 codec::kind(uuid_value)
             ));
         };
+        let func_text = get(&map, "func").and_then(as_text);
+        if func_text.as_deref() == Some(END) {
+            if self.clients.end(&uuid) {
+                self.note(&format!("client {} left", short(&uuid)));
+            }
+            return Response::now(codec::encode_empty());
+        }
+        let timeout = get(&map, "timeout").and_then(as_f64);
+        if self
+            .clients
+            .get_mut(&uuid)
+            .is_some_and(|c| c.step_wait.is_some())
+        {
+            // The add-on resumes the client's `sim.step` on any request of the same uuid: this
+            // one is its acknowledgement, and what it asks for is never run.
+            let steps = self.simulation.steps();
+            self.clients.touch(&uuid, now, timeout, steps);
+            let outcome = self.continue_step(&uuid, now);
+            return self.respond(&uuid, outcome);
+        }
         let func = match get(&map, "func").map(|f| (as_text(f), f)) {
             Some((Some(f), _)) if !f.is_empty() => f,
             Some((_, f)) => {
@@ -124,17 +253,10 @@ impl TwinState {
             }
             None => return err("the request has no `func`".to_owned()),
         };
-        if func == END {
-            if self.clients.end(&uuid) {
-                self.note(&format!("client {} left", short(&uuid)));
-            }
-            return Response::now(codec::encode_empty());
-        }
         let args = match arguments(&map) {
             Ok(a) => a,
             Err(message) => return err(format!("in {func}: {message}")),
         };
-        let timeout = get(&map, "timeout").and_then(as_f64);
         let steps = self.simulation.steps();
         let (_, new) = self.clients.touch(&uuid, now, timeout, steps);
         if new {
@@ -150,17 +272,24 @@ impl TwinState {
             ));
         }
         let outcome = if func == EXECUTED {
-            self.continue_step(&uuid, now)
+            // Nothing pending (that was handled above): `_*executed*_` is just a name then.
+            Outcome::Err(format!("No such function: {EXECUTED}"))
         } else {
             functions::call(self, &uuid, &func, &args, now)
         };
-        match outcome {
-            Outcome::Ret(values) => Response::now(codec::encode_ret(&values)),
-            Outcome::Err(message) => err(message),
-            Outcome::Wait { hold } => Response {
-                bytes: codec::encode_wait(),
-                hold,
-            },
+        self.respond(&uuid, outcome)
+    }
+
+    fn respond(&self, uuid: &str, outcome: Outcome) -> Response {
+        let (bytes, hold) = match outcome {
+            Outcome::Ret(values) => (codec::encode_ret(&values), None),
+            Outcome::Err(message) => (codec::encode_err(&message), None),
+            Outcome::Wait { hold } => (codec::encode_wait(), hold),
+        };
+        Response {
+            bytes,
+            hold,
+            client: Some(uuid.to_owned()),
         }
     }
 
@@ -191,8 +320,8 @@ impl TwinState {
 
     fn advance(&mut self, now: Instant) {
         if self.simulation.advance(now) == Advance::StoppedByTwin {
-            self.clients.reset_stepping();
-            self.note("--stop-after reached: the twin pressed Stop");
+            // A Stop pressed in the GUI: every client keeps its stepping level.
+            self.note("--stop-after reached: the twin pressed Stop (as the GUI's Stop button)");
         }
     }
 
@@ -231,11 +360,13 @@ impl TwinState {
         }
     }
 
+    /// A client's `sim.stopSimulation`: unlike the GUI's Stop, it resets every client's
+    /// stepping (the add-on wraps it to do so).
     pub(super) fn stop_simulation(&mut self, why: &str) {
         if self.simulation.stop() {
             self.note(&format!("simulation stopped {why}"));
         }
-        self.clients.reset_stepping();
+        self.clients.reset_stepping(self.simulation.steps());
     }
 
     /// `sim.step`: ask for the next step and tell the client to wait.
@@ -255,11 +386,11 @@ impl TwinState {
         Outcome::Wait { hold: None }
     }
 
-    /// `_*executed*_` after a wait: return once the simulation has moved on — advancing it now
-    /// if every stepping client is ready — or wait another round.
+    /// The acknowledgement of a wait: return once the simulation has moved on, or wait another
+    /// round. With [`Self::instant`], the step itself happens here if every stepping client is
+    /// ready; otherwise only the serving loop's end of a pass advances the simulation.
     fn continue_step(&mut self, uuid: &str, now: Instant) -> Outcome {
         let Some(wait) = self.clients.get_mut(uuid).and_then(|c| c.step_wait) else {
-            // As CoppeliaSim: `_*executed*_` only means something while a call waits.
             return Outcome::Err(format!("No such function: {EXECUTED}"));
         };
         let sim = &self.simulation;
@@ -267,6 +398,11 @@ impl TwinState {
             || !matches!(sim.state(), RunState::Running | RunState::Paused)
             || sim.run_id() != wait.run_id
             || sim.steps() != wait.from_step;
+        if !moved_on && sim.is_running() && self.clients.any_stepping() && !self.instant {
+            // The add-on answers at once, as often as the client acknowledges, until the pass
+            // ends: many wait rounds per step.
+            return Outcome::Wait { hold: None };
+        }
         if !moved_on && sim.is_running() && self.clients.any_stepping() {
             let ready = self.clients.steppers_ready(sim.steps());
             if ready && (!self.realtime || sim.due(now)) {

@@ -1,0 +1,477 @@
+//! The twin and the backend against what CoppeliaSim's add-on (`addOns/ZMQ remote API
+//! server.lua`, CoppeliaRobotics/zmqRemoteApi at 7dceb41) does: a request during a pending step
+//! is its acknowledgement, the request window before each step, `sim.setThreadSwitchTiming`,
+//! versioned modules; and odolab leaving the simulation stopped however its run ends.
+
+mod common;
+
+use common::{RawReq, ServeSim, assert_bad_input, client, hex, odolab, stderr, twin_with};
+use odolab::coppelia::api::SimApi;
+use odolab::coppelia::codec::{self, Reply, Value, int, text};
+use odolab::coppelia::consts;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const UUID: &str = "5a0c1d5e-8b7f-4a39-9c2e-0d4f6b1a2c3e";
+
+fn time_of(sim: &mut SimApi) -> f64 {
+    sim.get_simulation_time().unwrap()
+}
+
+fn is_wait(reply: &[u8]) -> bool {
+    codec::decode_reply(reply).unwrap() == Reply::Wait
+}
+
+/// Waits for `condition` (checked every 20 ms), failing after `deadline`.
+fn wait_for(what: &str, deadline: Duration, mut condition: impl FnMut() -> bool) {
+    let t0 = Instant::now();
+    while !condition() {
+        assert!(t0.elapsed() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Waits until the simulation time has stood still for 200 ms (a held step).
+fn wait_until_held(sim: &mut SimApi) {
+    let mut last = (time_of(sim), Instant::now());
+    wait_for(
+        "the simulation to stand still",
+        Duration::from_secs(10),
+        || {
+            let t = time_of(sim);
+            if t != last.0 {
+                last = (t, Instant::now());
+            }
+            last.1.elapsed() >= Duration::from_millis(200)
+        },
+    );
+}
+
+#[test]
+fn a_request_during_a_pending_step_is_its_acknowledgement_and_is_never_run() {
+    for queue_window in [true, false] {
+        let twin = twin_with("arena", |o| o.queue_window = queue_window);
+        let raw = RawReq::connect(twin.endpoint());
+        let mut other = SimApi::new(client(twin.endpoint()));
+        raw.call(UUID, "sim.setStepping", &[Value::Bool(true)]);
+        raw.call(UUID, "sim.startSimulation", &[]);
+        assert!(is_wait(&raw.call(UUID, "sim.step", &[])));
+        // The add-on resumes the step on any request of the same client: this stop is the
+        // step's acknowledgement and is not run; nor are the reads sent after it.
+        let mut reply = raw.call(UUID, "sim.stopSimulation", &[]);
+        let mut rounds = 1;
+        while is_wait(&reply) {
+            reply = raw.call(UUID, "sim.getSimulationState", &[]);
+            rounds += 1;
+            assert!(rounds < 100_000, "the step never returned");
+        }
+        assert_eq!(
+            hex(&reply),
+            "a163726574a0",
+            "the step's own return ({{ret: {{}}}}), window {queue_window}"
+        );
+        assert_eq!(
+            other.get_simulation_state().unwrap(),
+            consts::SIMULATION_ADVANCING_RUNNING,
+            "the stop sent during the step was not run (window {queue_window})"
+        );
+        assert!((time_of(&mut other) - 0.05).abs() < 1e-12);
+        // Once the step has returned, requests are run again.
+        let state = raw.call(UUID, "sim.getSimulationState", &[]);
+        assert_eq!(
+            codec::decode_reply(&state).unwrap(),
+            Reply::Ret(vec![int(consts::SIMULATION_ADVANCING_RUNNING)])
+        );
+        // `_*end*_` is the exception: the add-on handles it before resuming anything.
+        assert!(is_wait(&raw.call(UUID, "sim.step", &[])));
+        assert_eq!(hex(&raw.call(UUID, "_*end*_", &[])), "a0");
+    }
+}
+
+#[test]
+fn a_stepped_run_takes_at_least_the_request_window_per_step() {
+    let twin = twin_with("arena", |_| {});
+    let mut sim = SimApi::new(client(twin.endpoint()));
+    sim.set_stepping(true).unwrap();
+    sim.start_simulation().unwrap();
+    // The add-on's default window, 2 ms for one client, before each step.
+    let n = 100;
+    let before = sim.client().traffic();
+    let t0 = Instant::now();
+    for _ in 0..n {
+        sim.step().unwrap();
+    }
+    let took = t0.elapsed();
+    assert!(
+        took >= Duration::from_millis(2) * n,
+        "{n} steps in {took:?}: faster than the add-on's 2 ms window allows"
+    );
+    assert!((time_of(&mut sim) - 0.05 * n as f64).abs() < 1e-9);
+    assert!(sim.client().traffic().exchanges - before.exchanges >= 2 * n as u64);
+    // sim.setThreadSwitchTiming while running sets that window.
+    sim.call("sim.setThreadSwitchTiming", vec![Value::Float(0.02)])
+        .unwrap();
+    let t0 = Instant::now();
+    for _ in 0..10 {
+        sim.step().unwrap();
+    }
+    let took = t0.elapsed();
+    // The first step's window may have started before the call.
+    assert!(took >= Duration::from_millis(180), "10 steps in {took:?}");
+    // While stopped it sets the idle window instead: the running one stays at 20 ms, not 2 s.
+    sim.stop_simulation().unwrap();
+    sim.call("sim.setThreadSwitchTiming", vec![Value::Float(2.0)])
+        .unwrap();
+    sim.set_stepping(true).unwrap();
+    sim.start_simulation().unwrap();
+    let t0 = Instant::now();
+    sim.step().unwrap();
+    sim.step().unwrap();
+    let took = t0.elapsed();
+    assert!(took < Duration::from_millis(1900), "2 steps in {took:?}");
+}
+
+#[test]
+fn two_clients_heard_from_in_a_window_double_it() {
+    // msgQueueTimeout_running * clientCnt: a second client asking for the time during the
+    // stepping client's windows makes each 4 ms.
+    let twin = twin_with("arena", |_| {});
+    let endpoint = twin.endpoint().to_owned();
+    let mut sim = SimApi::new(client(&endpoint));
+    sim.set_stepping(true).unwrap();
+    sim.start_simulation().unwrap();
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flag = stop.clone();
+    let reader = std::thread::spawn(move || {
+        let mut other = SimApi::new(client(&endpoint));
+        while !flag.load(std::sync::atomic::Ordering::SeqCst) {
+            other.get_simulation_time().unwrap();
+        }
+    });
+    let n = 50;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        sim.step().unwrap();
+    }
+    let took = t0.elapsed();
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    reader.join().unwrap();
+    // Every window lasts at least 2 ms; those the reader shows up in, 4 ms.
+    assert!(took >= Duration::from_millis(2) * n, "{took:?}");
+}
+
+#[test]
+fn versioned_modules_and_unknown_names_are_answered_as_the_addon_does() {
+    let twin = twin_with("arena", |_| {});
+    let mut sim = SimApi::new(client(twin.endpoint()));
+    // `require('sim-2')` serves `sim` (the add-on strips a `-N` suffix).
+    sim.require("sim-2").unwrap();
+    sim.require("sim").unwrap();
+    for bad in ["sim-", "sim-x", "simIK", "sim2"] {
+        assert!(sim.require(bad).is_err(), "{bad}");
+    }
+    // info: a table for `sim`, the value for a constant, null for an unknown name.
+    let info =
+        |sim: &mut SimApi, name: &str| sim.call("zmqRemoteApi.info", vec![text(name)]).unwrap();
+    assert!(matches!(info(&mut sim, "sim").as_slice(), [Value::Map(m)] if !m.is_empty()));
+    assert_eq!(info(&mut sim, "sim.handle_world"), vec![int(-1)]);
+    assert_eq!(info(&mut sim, "nope"), vec![Value::Null]);
+    assert_eq!(info(&mut sim, "sim.nope"), vec![Value::Null]);
+    // On the wire: {ret: [null]}.
+    let raw = RawReq::connect(twin.endpoint());
+    assert_eq!(
+        hex(&raw.call(UUID, "zmqRemoteApi.info", &[text("nope")])),
+        "a16372657481f6"
+    );
+}
+
+/// `odolab serve-sim` with its event lines (stderr) collected; killed when dropped.
+struct LoggedServeSim {
+    child: Child,
+    endpoint: String,
+    lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl LoggedServeSim {
+    fn start(args: &[&str]) -> LoggedServeSim {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
+            .args(["serve-sim", "--bind", "tcp://127.0.0.1:*"])
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let mut first = String::new();
+        out.read_line(&mut first).unwrap();
+        std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
+        let endpoint = first
+            .trim()
+            .strip_prefix("odolab serve-sim: serving on ")
+            .unwrap_or_else(|| panic!("unexpected first line: {first:?}"))
+            .to_owned();
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = lines.clone();
+        let err = BufReader::new(child.stderr.take().unwrap());
+        std::thread::spawn(move || {
+            for line in err.lines().map_while(Result::ok) {
+                sink.lock().unwrap().push(line);
+            }
+        });
+        LoggedServeSim {
+            child,
+            endpoint,
+            lines,
+        }
+    }
+
+    /// The windows set with sim.setThreadSwitchTiming so far, in order.
+    fn windows_set(&self) -> Vec<String> {
+        self.lines
+            .lock()
+            .unwrap()
+            .iter()
+            .filter_map(|l| {
+                l.split_once("sim.setThreadSwitchTiming(")
+                    .map(|(_, r)| r.to_owned())
+            })
+            .collect()
+    }
+}
+
+impl Drop for LoggedServeSim {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn spawn_run(endpoint: &str, rrd: &std::path::Path, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--sim", "coppelia", "--sim-url", endpoint, "--save"])
+        .arg(rrd)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn interrupt(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+fn summary_steps(path: &std::path::Path) -> u64 {
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).unwrap();
+    json["steps"].as_u64().unwrap()
+}
+
+/// The recording holds the first sample and every step of the summary, for every entity.
+fn assert_every_step_kept(rrd: &std::path::Path, steps: u64) {
+    let rows = common::rrd::rows_per_entity(&common::rrd::read(rrd).recording);
+    for entity in odolab::viz::paths::per_step_entities() {
+        assert_eq!(
+            rows.get(&format!("/{entity}")),
+            Some(&(steps as usize + 1)),
+            "{entity}: {rows:?}"
+        );
+    }
+}
+
+#[test]
+fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_step() {
+    // A second stepping client that does not step holds odolab's step: the add-on would take
+    // odolab's stopSimulation on its own uuid as that step's acknowledgement and never run it.
+    let server = ServeSim::start(&["--scene", "circle"]);
+    let mut other = SimApi::new(client(&server.endpoint));
+    let dir = tempfile::tempdir().unwrap();
+    let (rrd, json) = (dir.path().join("held.rrd"), dir.path().join("held.json"));
+    let run = spawn_run(
+        &server.endpoint,
+        &rrd,
+        &["--duration", "600", "--summary", json.to_str().unwrap()],
+    );
+    wait_for("odolab to step", Duration::from_secs(20), || {
+        time_of(&mut other) > 0.5
+    });
+    other.set_stepping(true).unwrap();
+    wait_until_held(&mut other);
+    interrupt(&run);
+    let t0 = Instant::now();
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert!(t0.elapsed() < Duration::from_secs(8), "{:?}", t0.elapsed());
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(!err.contains("could not stop"), "{err}");
+    assert_eq!(
+        other.get_simulation_state().unwrap(),
+        consts::SIMULATION_STOPPED,
+        "{err}"
+    );
+    // The stop was a client's: it reset the other client's stepping too.
+    assert_eq!(other.set_stepping(false).unwrap(), 0);
+    let steps = summary_steps(&json);
+    assert!(steps >= 10, "{steps}");
+    assert_every_step_kept(&rrd, steps);
+}
+
+#[test]
+fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
+    // Most of a stepped run is spent in a step's wait rounds (the add-on's window): Ctrl-C
+    // mostly lands there.
+    let server = ServeSim::start(&["--scene", "circle"]);
+    let mut control = SimApi::new(client(&server.endpoint));
+    let dir = tempfile::tempdir().unwrap();
+    for attempt in 0..4 {
+        let rrd = dir.path().join(format!("c{attempt}.rrd"));
+        let json = dir.path().join(format!("c{attempt}.json"));
+        let run = spawn_run(
+            &server.endpoint,
+            &rrd,
+            &["--duration", "600", "--summary", json.to_str().unwrap()],
+        );
+        let min_t = 0.3 + 0.2 * attempt as f64;
+        wait_for("odolab to step", Duration::from_secs(20), || {
+            time_of(&mut control) > min_t
+        });
+        interrupt(&run);
+        let o = run.wait_with_output().unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(130), "attempt {attempt}: {err}");
+        assert!(!err.contains("could not stop"), "attempt {attempt}: {err}");
+        assert_eq!(
+            control.get_simulation_state().unwrap(),
+            consts::SIMULATION_STOPPED,
+            "attempt {attempt}: {err}"
+        );
+        assert_every_step_kept(&rrd, summary_steps(&json));
+    }
+}
+
+#[test]
+fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
+    let server = LoggedServeSim::start(&["--scene", "circle"]);
+    let mut control = SimApi::new(client(&server.endpoint));
+    let dir = tempfile::tempdir().unwrap();
+    let restored = "0.002): request window 0.002 s while running";
+    // A normal end: 20 steps, each after a 20 ms window.
+    let t0 = Instant::now();
+    let o = spawn_run(
+        &server.endpoint,
+        &dir.path().join("a.rrd"),
+        &["--duration", "1", "--sim-queue-window", "0.02"],
+    )
+    .wait_with_output()
+    .unwrap();
+    let took = t0.elapsed();
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("global"), "the user is warned: {err}");
+    assert!(took >= Duration::from_millis(19 * 20), "{took:?}");
+    wait_for("the restore", Duration::from_secs(5), || {
+        server.windows_set().len() >= 2
+    });
+    assert_eq!(
+        server.windows_set(),
+        vec![
+            "0.02): request window 0.02 s while running".to_owned(),
+            restored.to_owned()
+        ]
+    );
+    assert_eq!(control.get_simulation_state().unwrap(), 0);
+    // Ctrl-C.
+    let run = spawn_run(
+        &server.endpoint,
+        &dir.path().join("b.rrd"),
+        &["--duration", "600", "--sim-queue-window", "0.001"],
+    );
+    wait_for("odolab to step", Duration::from_secs(20), || {
+        time_of(&mut control) > 0.5
+    });
+    interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    wait_for("the restore", Duration::from_secs(5), || {
+        server.windows_set().len() >= 4
+    });
+    assert_eq!(server.windows_set()[3], restored);
+    assert_eq!(control.get_simulation_state().unwrap(), 0);
+    // Ctrl-C while another client holds the step: restored from a fresh client.
+    let run = spawn_run(
+        &server.endpoint,
+        &dir.path().join("c.rrd"),
+        &["--duration", "600", "--sim-queue-window", "0.001"],
+    );
+    wait_for("odolab to step", Duration::from_secs(20), || {
+        time_of(&mut control) > 0.5
+    });
+    control.set_stepping(true).unwrap();
+    wait_until_held(&mut control);
+    interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    wait_for("the restore", Duration::from_secs(5), || {
+        server.windows_set().len() >= 6
+    });
+    assert_eq!(server.windows_set()[5], restored);
+    assert_eq!(control.get_simulation_state().unwrap(), 0);
+}
+
+#[test]
+fn a_stop_pressed_in_coppeliasim_leaves_the_window_unrestorable_and_says_so() {
+    let server = LoggedServeSim::start(&["--scene", "circle", "--stop-after", "1"]);
+    let dir = tempfile::tempdir().unwrap();
+    let o = spawn_run(
+        &server.endpoint,
+        &dir.path().join("s.rrd"),
+        &["--duration", "60", "--sim-queue-window", "0.001"],
+    )
+    .wait_with_output()
+    .unwrap();
+    let err = stderr(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("could not stop the simulator cleanly") && err.contains("stays at 0.001 s"),
+        "{err}"
+    );
+    assert_eq!(server.windows_set().len(), 1, "{:?}", server.windows_set());
+}
+
+#[test]
+fn queue_window_flags_are_checked_and_explained() {
+    assert_bad_input(&[
+        &["run", "--sim", "coppelia", "--sim-queue-window", "0"],
+        &["run", "--sim", "coppelia", "--sim-queue-window", "-0.001"],
+        &["run", "--sim", "coppelia", "--sim-queue-window", "2"],
+        &["run", "--sim", "coppelia", "--sim-queue-window", "nan"],
+        &["run", "--sim", "coppelia", "--sim-queue-window", "x"],
+    ]);
+    let help = String::from_utf8_lossy(&odolab(&["run", "--help"]).stdout).into_owned();
+    assert!(help.contains("--sim-queue-window <SECONDS>"), "{help}");
+    assert!(help.contains("sim.setThreadSwitchTiming"), "{help}");
+    let help = String::from_utf8_lossy(&odolab(&["serve-sim", "--help"]).stdout).into_owned();
+    assert!(help.contains("--no-queue-window"), "{help}");
+    assert!(help.contains("NOT how CoppeliaSim behaves"), "{help}");
+}
+
+#[test]
+fn without_the_window_the_twin_steps_at_once_for_fast_tests() {
+    let server = ServeSim::start(&["--scene", "circle", "--no-queue-window"]);
+    let mut sim = SimApi::new(client(&server.endpoint));
+    sim.set_stepping(true).unwrap();
+    sim.start_simulation().unwrap();
+    let before = sim.client().traffic();
+    for _ in 0..20 {
+        sim.step().unwrap();
+    }
+    // One wait round per step: the step, its acknowledgement.
+    assert_eq!(sim.client().traffic().exchanges - before.exchanges, 40);
+    assert!((time_of(&mut sim) - 1.0).abs() < 1e-9);
+}
