@@ -1,6 +1,6 @@
 """The official Python client (coppeliasim-zmqremoteapi-client) against a ZMQ Remote API server:
-requests per second, stepped sim.step latency, and the reference program's stepped loop (its
-seven calls per step) in steps per second. Run by bench/coppelia.sh next to odolab's figures.
+requests per second and stepped sim.step latency (the reference program's whole loop is timed by
+tests/python/reference_experiment.py). Run by bench/coppelia.sh next to odolab's figures.
 
 Usage: coppelia.py --port PORT
 """
@@ -37,32 +37,8 @@ def main():
         sim.step()
         lat.append((time.perf_counter() - t) * 1e6)
     lat.sort()
-    print(f"  stepped sim.step latency, µs (2 exchanges)         mean {statistics.mean(lat):.1f}, "
+    print(f"  stepped sim.step latency, µs                       mean {statistics.mean(lat):.1f}, "
           f"p50 {lat[len(lat) // 2]:.1f}, p99 {lat[int(len(lat) * 0.99)]:.1f}")
-    sim.stopSimulation()
-    sim.setStepping(False)
-
-    # The reference program: set-up, then per step state, step, time, both joint velocities,
-    # position and orientation of the base.
-    sim.setStepping(True)
-    sim.startSimulation()
-    base = sim.getObject("/PioneerP3DX")
-    left = sim.getObject("/PioneerP3DX/leftMotor")
-    right = sim.getObject("/PioneerP3DX/rightMotor")
-    steps = 3000
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        state = sim.getSimulationState()
-        if state == sim.simulation_stopped:
-            break
-        sim.step()
-        sim.getSimulationTime()
-        sim.getJointVelocity(right)
-        sim.getJointVelocity(left)
-        sim.getObjectPosition(base, -1)
-        sim.getObjectOrientation(base, -1)
-    wall = time.perf_counter() - t0
-    print(f"  reference loop steps/s (7 calls, 8 exchanges)      {steps / wall:9.0f}  ({steps} steps in {wall:.2f} s)")
     sim.stopSimulation()
     sim.setStepping(False)
 

@@ -76,10 +76,12 @@ fn main() {
     let pipelined = (batches * batch.len()) as f64 / t0.elapsed().as_secs_f64();
     println!("  requests/s, pipelined over 6 REQ sockets          {pipelined:>9.0}");
 
-    // Step round-trip latency: sim.step, its _*wait*_, the _*executed*_, the final reply.
+    // Step latency: sim.step, its _*wait*_ rounds (one without the add-on's request window,
+    // as many as fit in it with), the final reply.
     sim.set_stepping(true).unwrap();
     sim.start_simulation().unwrap();
-    let steps = 5_000;
+    let steps = 2_000;
+    let before = sim.client().traffic();
     let mut lat: Vec<f64> = (0..steps)
         .map(|_| {
             let t = Instant::now();
@@ -88,8 +90,9 @@ fn main() {
         })
         .collect();
     lat.sort_by(f64::total_cmp);
+    let exchanges = (sim.client().traffic().exchanges - before.exchanges) as f64 / steps as f64;
     println!(
-        "  stepped sim.step latency, µs (2 exchanges)         mean {:.1}, p50 {:.1}, p99 {:.1}",
+        "  stepped sim.step latency, µs ({exchanges:.1} exchanges) mean {:.1}, p50 {:.1}, p99 {:.1}",
         lat.iter().sum::<f64>() / lat.len() as f64,
         percentile(&lat, 0.5),
         percentile(&lat, 0.99)
@@ -99,7 +102,7 @@ fn main() {
     drop(sim);
 
     // The backend through the whole pipeline (estimator, logger thread), as `odolab run
-    // --sim coppelia --duration 300` runs it: 6000 steps.
+    // --sim coppelia --duration 100` runs it: 2000 steps.
     let mut backend = CoppeliaSim::connect(
         &BackendOptions {
             url: url.clone(),
@@ -118,7 +121,7 @@ fn main() {
             experiments: Experiments::new(90.0, 2.0, 3.0),
         },
         &LoopOptions {
-            duration: Some(300.0),
+            duration: Some(100.0),
             pacing: Pacing::Fast,
             stop: Arc::new(AtomicBool::new(false)),
         },

@@ -2,8 +2,12 @@
 (coppeliasim-zmqremoteapi-client) against `odolab serve-sim`, checking what comes back.
 
 Usage: reference_experiment.py --port PORT --expect-cbor cbor2|cbor --stop-after SECONDS
+                               [--switch-timing SECONDS]
 
-Exits non-zero, saying which check failed, if any does.
+Exits non-zero, saying which check failed, if any does. Prints the stepped loop's speed
+(`loop: N steps in W s …`), which bench/coppelia.sh reads. --switch-timing calls
+sim.setThreadSwitchTiming once the simulation runs (the add-on's request window before each step,
+as `odolab run --sim-queue-window` does); the run ends stopped, so it is not set back.
 """
 
 import argparse
@@ -33,6 +37,7 @@ def main():
     ap.add_argument("--port", type=int, required=True)
     ap.add_argument("--expect-cbor", choices=["cbor2", "cbor"], required=True)
     ap.add_argument("--stop-after", type=float, required=True)
+    ap.add_argument("--switch-timing", type=float)
     a = ap.parse_args()
 
     # The official client imports cbor2 if it can, else cbor: make sure this run uses the one
@@ -80,8 +85,22 @@ def main():
     except Exception as e:
         check(str(e) == "No such function: sim.noSuchFunction", f"an unknown function raises: {e}")
 
+    # A versioned module, as newer scripts ask for it: the add-on strips the `-N` and serves
+    # `sim`; and `info` of a name that does not exist is null.
+    client2 = RemoteAPIClient(a.host, a.port)
+    sim2 = client2.require("sim-2")
+    check(sim2.getObject("/PioneerP3DX") == base, "require('sim-2') serves the sim module")
+    check(sim2.simulation_stopped == 0, "sim-2 has sim's constants")
+    check(client.call("zmqRemoteApi.info", ["noSuchModule"]) is None,
+          "info of an unknown name is null")
+    del sim2, client2
+
+    if a.switch_timing is not None:
+        sim.setThreadSwitchTiming(a.switch_timing)
+
     # The stepped loop, until the twin presses Stop (--stop-after).
     steps, last_t, times = 0, sim.getSimulationTime(), []
+    step_latency = []
     start = time.monotonic()
     while True:
         state = sim.getSimulationState()
@@ -90,7 +109,9 @@ def main():
         if state & sim.simulation_paused:
             time.sleep(0.05)
             continue
+        t_step = time.perf_counter()
         sim.step()
+        step_latency.append(time.perf_counter() - t_step)
         t = sim.getSimulationTime()
         if t <= last_t:
             continue  # the step that found the simulation stopped: the loop ends above
@@ -104,6 +125,12 @@ def main():
         if time.monotonic() - start > 120:
             check(False, "the twin stopped the run within 120 s")
             break
+
+    wall = time.monotonic() - start
+    step_latency.sort()
+    print(f"loop: {steps} steps in {wall:.3f} s: {steps / wall:.0f} steps/s, "
+          f"{1000 * wall / max(steps, 1):.3f} ms per step; sim.step latency p50 "
+          f"{1000 * step_latency[len(step_latency) // 2]:.3f} ms", flush=True)
 
     expected_steps = round(a.stop_after / 0.05)
     check(steps == expected_steps, f"{steps} steps before the twin stopped ({expected_steps} expected)")

@@ -88,6 +88,11 @@ impl Clients {
         self.map.values().any(|c| c.stepping_level > 0)
     }
 
+    /// Some client waits in `sim.step`.
+    pub fn any_step_waiting(&self) -> bool {
+        self.map.values().any(|c| c.step_wait.is_some())
+    }
+
     /// Every stepping client has asked for the step after `current_step`.
     pub fn steppers_ready(&self, current_step: u64) -> bool {
         self.map

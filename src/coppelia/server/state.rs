@@ -159,16 +159,23 @@ impl TwinState {
         !self.clients.steppers_ready(self.simulation.steps())
     }
 
-    /// Whether the pass may end now (`--realtime`: not before the step is due).
+    /// Whether a pass no stepping client holds may end now: at once when a client waits for
+    /// it (`--realtime`: not before it is due); in real time when nobody waits for it — a
+    /// stepping client whose `desiredStep` is still ahead, as after the GUI's Stop and a new
+    /// start, lets the add-on run on, and the twin runs such passes as it runs freely.
     pub fn step_due(&self, now: Instant) -> bool {
-        !self.realtime || self.simulation.due(now)
+        if self.clients.any_step_waiting() && !self.realtime {
+            true
+        } else {
+            self.simulation.due(now)
+        }
     }
 
     pub fn until_step_due(&self, now: Instant) -> Duration {
-        if self.realtime {
-            self.simulation.until_due(now)
-        } else {
+        if self.step_due(now) {
             Duration::ZERO
+        } else {
+            self.simulation.until_due(now)
         }
     }
 
