@@ -72,7 +72,7 @@ reference_row() {
     start_serve_sim "$twin_bin" target/bench-coppelia/serve-sim.log --quiet --scene arena \
         --stop-after "$sim_s" $serve_flags
     # shellcheck disable=SC2086
-    line=$("$venv/bin/python" tests/python/reference_experiment.py --port "${serve_sim_endpoint##*:}" \
+    line=$(timeout 600 "$venv/bin/python" tests/python/reference_experiment.py --port "${serve_sim_endpoint##*:}" \
         --expect-cbor cbor2 --stop-after "$sim_s" $script_flags | grep '^loop: ')
     stop_twin
     # loop: N steps in W s: X steps/s, Y ms per step; sim.step latency p50 Z ms

@@ -85,11 +85,22 @@ def main():
     except Exception as e:
         check(str(e) == "No such function: sim.noSuchFunction", f"an unknown function raises: {e}")
 
-    # A versioned module, as newer scripts ask for it: the add-on strips the `-N` and serves
-    # `sim`; and `info` of a name that does not exist is null.
+    # A versioned module, as newer scripts ask for it: the add-on's zmqRemoteApi.require strips
+    # the `-N` and serves `sim`; `info` of a name that does not exist is null. The official
+    # client's require strips the suffix too since upstream 92b2fc5 (June 2025); PyPI's 2.0.4
+    # (April 2024) asks info('sim-2'), which the add-on answers null, and fails on it (against
+    # CoppeliaSim too): with that client, make the newer client's two calls.
     client2 = RemoteAPIClient(a.host, a.port)
-    sim2 = client2.require("sim-2")
-    check(sim2.getObject("/PioneerP3DX") == base, "require('sim-2') serves the sim module")
+    try:
+        sim2 = client2.require("sim-2")
+        how = "client.require('sim-2')"
+    except AttributeError:
+        check(client2.call("zmqRemoteApi.info", ["sim-2"]) is None,
+              "info('sim-2') is null, as the add-on answers it")
+        client2.call("zmqRemoteApi.require", ["sim-2"])
+        sim2 = client2.getObject("sim")
+        how = "zmqRemoteApi.require('sim-2'), then the sim object (as the newer client's require)"
+    check(sim2.getObject("/PioneerP3DX") == base, f"{how} serves the sim module")
     check(sim2.simulation_stopped == 0, "sim-2 has sim's constants")
     check(client.call("zmqRemoteApi.info", ["noSuchModule"]) is None,
           "info of an unknown name is null")
