@@ -55,8 +55,13 @@ odolab_row() {
     local json=target/bench-coppelia/summary.json start end
     start=$(date +%s.%N)
     # shellcheck disable=SC2086
-    "$run_bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration "$sim_s" \
-        --save target/bench-coppelia/run.rrd --summary "$json" $run_flags >/dev/null 2>&1
+    if ! "$run_bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration "$sim_s" \
+        --save target/bench-coppelia/run.rrd --summary "$json" $run_flags \
+        >target/bench-coppelia/run.log 2>&1; then
+        echo "FAIL: odolab run ($label):" >&2
+        cat target/bench-coppelia/run.log >&2
+        exit 1
+    fi
     end=$(date +%s.%N)
     stop_twin
     "$venv/bin/python" -c "

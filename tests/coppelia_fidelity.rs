@@ -475,3 +475,39 @@ fn without_the_window_the_twin_steps_at_once_for_fast_tests() {
     assert_eq!(sim.client().traffic().exchanges - before.exchanges, 40);
     assert!((time_of(&mut sim) - 1.0).abs() < 1e-9);
 }
+
+#[test]
+fn ctrl_c_while_paused_mid_step_stops_the_simulation() {
+    // A step pending when the simulation pauses does not return until it resumes: the stop
+    // must come from a fresh client.
+    let server = ServeSim::start(&["--scene", "circle"]);
+    let mut other = SimApi::new(client(&server.endpoint));
+    let dir = tempfile::tempdir().unwrap();
+    let run = spawn_run(
+        &server.endpoint,
+        &dir.path().join("p.rrd"),
+        &["--duration", "600"],
+    );
+    wait_for("odolab to step", Duration::from_secs(20), || {
+        time_of(&mut other) > 0.5
+    });
+    // Hold odolab's step, pause, let go: the step now waits for the pause alone.
+    other.set_stepping(true).unwrap();
+    wait_until_held(&mut other);
+    other.pause_simulation().unwrap();
+    other.set_stepping(false).unwrap();
+    assert_eq!(
+        other.get_simulation_state().unwrap(),
+        consts::SIMULATION_PAUSED
+    );
+    interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(!err.contains("could not stop"), "{err}");
+    assert_eq!(
+        other.get_simulation_state().unwrap(),
+        consts::SIMULATION_STOPPED,
+        "{err}"
+    );
+}
