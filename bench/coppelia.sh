@@ -11,7 +11,8 @@
 # --bench coppelia) and the official client alone (bench/coppelia.py) against the default twin.
 #
 # Environment: PROFILE=dev|release (default release), SIM_S (default 100), WINDOW (default
-# 0.0005), ODOLAB_BIN (measure another odolab binary's client against this build's twin).
+# 0.0005), REPEAT (default 3: medians), ODOLAB_BIN (measure another odolab binary's client
+# against this build's twin), ODOLAB_BIN_BEFORE (a second binary measured in the same rounds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source .ci/lib/serve-sim.bash
@@ -47,57 +48,96 @@ stop_twin() {
 }
 trap stop_twin EXIT
 
-# odolab LABEL "SERVE-SIM FLAGS" "RUN FLAGS": one `odolab run` against a fresh twin.
-odolab_row() {
-    local label="$1" serve_flags="$2" run_flags="$3"
+raw=target/bench-coppelia/raw.tsv
+: >"$raw"
+
+# odolab_run BIN SERVE-SIM-FLAGS RUN-FLAGS DURATION: one `odolab run` against a fresh twin;
+# prints "steps wall_s".
+odolab_run() {
+    local bin="$1" serve_flags="$2" run_flags="$3" duration="$4"
     # shellcheck disable=SC2086
     start_serve_sim "$twin_bin" target/bench-coppelia/serve-sim.log --quiet --scene arena $serve_flags
     local json=target/bench-coppelia/summary.json start end
     start=$(date +%s.%N)
     # shellcheck disable=SC2086
-    if ! "$run_bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration "$sim_s" \
+    if ! "$bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration "$duration" \
         --save target/bench-coppelia/run.rrd --summary "$json" $run_flags \
         >target/bench-coppelia/run.log 2>&1; then
-        echo "FAIL: odolab run ($label):" >&2
+        echo "FAIL: odolab run $run_flags against serve-sim $serve_flags:" >&2
         cat target/bench-coppelia/run.log >&2
         exit 1
     fi
     end=$(date +%s.%N)
     stop_twin
-    "$venv/bin/python" -c "
-import json
-steps = json.load(open('$json'))['steps']; wall = $end - $start
-print(f'| odolab | $label | {steps / wall:7.0f} | {1000 * wall / steps:6.3f} | — |')"
+    "$venv/bin/python" -c "import json; print(json.load(open('$json'))['steps'], $end - $start)"
 }
 
-# reference LABEL "SERVE-SIM FLAGS" "SCRIPT FLAGS": the reference loop against a fresh twin.
+# odolab_row LABEL SERVE-SIM-FLAGS RUN-FLAGS: the whole process for SIM_S s, and its loop alone
+# (the difference from a run of SIM_S / 10 s takes out start-up and set-up); also for
+# ODOLAB_BIN_BEFORE, interleaved, so both see the same load.
+odolab_row() {
+    local long short
+    long=$(odolab_run "$run_bin" "$2" "$3" "$sim_s")
+    short=$(odolab_run "$run_bin" "$2" "$3" "$(( sim_s / 10 ))")
+    echo "odolab	$1	$long	$short" >>"$raw"
+    if [ -n "${ODOLAB_BIN_BEFORE:-}" ]; then
+        long=$(odolab_run "$ODOLAB_BIN_BEFORE" "$2" "$3" "$sim_s")
+        short=$(odolab_run "$ODOLAB_BIN_BEFORE" "$2" "$3" "$(( sim_s / 10 ))")
+        echo "before	$1	$long	$short" >>"$raw"
+    fi
+}
+
+# reference_row LABEL SERVE-SIM-FLAGS SCRIPT-FLAGS: the reference loop against a fresh twin.
 reference_row() {
-    local label="$1" serve_flags="$2" script_flags="$3" line
+    local line
     # shellcheck disable=SC2086
     start_serve_sim "$twin_bin" target/bench-coppelia/serve-sim.log --quiet --scene arena \
-        --stop-after "$sim_s" $serve_flags
+        --stop-after "$sim_s" $2
     # shellcheck disable=SC2086
-    line=$(timeout 600 "$venv/bin/python" tests/python/reference_experiment.py --port "${serve_sim_endpoint##*:}" \
-        --expect-cbor cbor2 --stop-after "$sim_s" $script_flags | grep '^loop: ')
+    line=$(timeout 600 "$venv/bin/python" tests/python/reference_experiment.py \
+        --port "${serve_sim_endpoint##*:}" --expect-cbor cbor2 --stop-after "$sim_s" $3 |
+        grep '^loop: ')
     stop_twin
-    # loop: N steps in W s: X steps/s, Y ms per step; sim.step latency p50 Z ms
-    echo "$line" | "$venv/bin/python" -c "
-import re, sys
-n, w, x, y, z = re.match(r'loop: (\d+) steps in ([\d.]+) s: (\d+) steps/s, ([\d.]+) ms per step; sim.step latency p50 ([\d.]+) ms', sys.stdin.read()).groups()
-print(f'| reference loop | $label | {int(x):7d} | {float(y):6.3f} | {float(z):.3f} |')"
+    echo "reference	$1	$line" >>"$raw"
 }
 
-echo "odolab $($run_bin --version 2>/dev/null || echo '?') ($profile build) against odolab serve-sim; $(nproc) cores; $(date -u +%FT%TZ)"
-echo "$sim_s simulated seconds ($(( sim_s * 20 )) steps) per figure, scene arena"
+repeat="${REPEAT:-3}"
+echo "odolab $($run_bin --version 2>/dev/null || echo '?') ($profile build) against odolab serve-sim; $(nproc) cores; $(date -u +%FT%TZ); load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "$sim_s simulated seconds ($(( sim_s * 20 )) steps) per figure, scene arena; median of $repeat runs each"
+for _ in $(seq "$repeat"); do
+    odolab_row "default window (2 ms)" "" ""
+    reference_row "default window (2 ms)" "" ""
+    odolab_row "window $window s" "" "--sim-queue-window $window"
+    reference_row "window $window s" "" "--switch-timing $window"
+    odolab_row "--no-queue-window" "--no-queue-window" ""
+    reference_row "--no-queue-window" "--no-queue-window" ""
+done
+echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo
-echo "| client | twin | steps/s | ms per step | sim.step p50, ms |"
-echo "|---|---|---:|---:|---:|"
-odolab_row "default window (2 ms)" "" ""
-reference_row "default window (2 ms)" "" ""
-odolab_row "window $window s" "" "--sim-queue-window $window"
-reference_row "window $window s" "" "--switch-timing $window"
-odolab_row "--no-queue-window" "--no-queue-window" ""
-reference_row "--no-queue-window" "--no-queue-window" ""
+"$venv/bin/python" - "$raw" <<'PY'
+import re, statistics, sys
+rows = {}
+for line in open(sys.argv[1]):
+    who, label, *rest = line.rstrip("\n").split("\t")
+    if who in ("odolab", "before"):
+        (n_l, w_l), (n_s, w_s) = (map(float, r.split()) for r in rest)
+        whole = n_l / w_l
+        loop = (n_l - n_s) / (w_l - w_s)
+        rows.setdefault((who, label), []).append((whole, loop, None))
+    else:
+        m = re.match(r"loop: (\d+) steps in ([\d.]+) s: (\d+) steps/s, ([\d.]+) ms per step; "
+                     r"sim.step latency p50 ([\d.]+) ms", rest[0])
+        rows.setdefault((who, label), []).append((None, float(m[3]), float(m[5])))
+print("| client | twin | steps/s, whole process | loop steps/s | loop ms per step | sim.step p50, ms |")
+print("|---|---|---:|---:|---:|---:|")
+for (who, label), runs in rows.items():
+    med = lambda i: statistics.median(r[i] for r in runs) if runs[0][i] is not None else None
+    whole, loop, p50 = med(0), med(1), med(2)
+    name = {"odolab": "odolab run", "before": "odolab run, BEFORE (ODOLAB_BIN_BEFORE)"}.get(
+        who, "reference loop (Python)")
+    print(f"| {name} | {label} | {f'{whole:.0f}' if whole else '—'} | {loop:.0f} | "
+          f"{1000 / loop:.3f} | {f'{p50:.3f}' if p50 else '—'} |")
+PY
 echo
 
 start_serve_sim "$twin_bin" target/bench-coppelia/serve-sim.log --quiet --scene arena

@@ -5,6 +5,9 @@
 start_serve_sim() {
     local bin="$1" log="$2"
     shift 2
+    # Emptied here, not by the background job's redirection, which may come after the first
+    # look below and leave a previous server's endpoint to be read.
+    : >"$log"
     "$bin" serve-sim --bind 'tcp://127.0.0.1:*' "$@" >"$log" 2>&1 &
     serve_sim_pid=$!
     serve_sim_endpoint=""

@@ -3,8 +3,12 @@
 //! Set-up follows the reference program: find the base, both motor joints and the right wheel;
 //! L_half = ½|y_R − y_L| from the joint positions in the base frame, R = half the right wheel's
 //! primitive-cylinder diameter, dt from the scene. Then, in stepping mode, each step is
-//! `sim.step` (with its wait acknowledgement) and one pipelined batch of reads — about three
-//! round-trip latencies instead of the reference program's eight or more.
+//! `sim.step` (with its wait rounds: the add-on serves requests for its window, 2 ms × clients,
+//! before each step) and one pipelined batch of reads, which fits in that window.
+//!
+//! However a run ends, [`Simulator::finish`] leaves CoppeliaSim stopped: a step interrupted
+//! mid-wait is finished first (the add-on would swallow any other request of this client as the
+//! step's acknowledgement), or the stop comes from a fresh client id.
 
 use super::api::{self, SimApi};
 use super::client::{CallError, Client, ClientOptions};
