@@ -126,8 +126,9 @@ pub struct Client {
     /// send the acknowledgement next. CoppeliaSim's add-on takes the client's next request as
     /// that acknowledgement whatever it says, so no other call may go first: [`Self::settle`].
     held: Option<String>,
-    /// A blocking call timed out: the server may still hold it for this uuid, and would then
-    /// swallow this client's next request as its acknowledgement.
+    /// A blocking call failed without its final reply (timeout, garbage, transport): the server
+    /// may still hold it for this uuid, and would then swallow this client's next request as
+    /// its acknowledgement.
     unsure: bool,
     /// The last exchange failed for want of an answer (timeout or transport error).
     unreachable: bool,
@@ -394,9 +395,10 @@ impl Client {
                 if matches!(e, CallError::Timeout { .. } | CallError::Transport { .. }) {
                     self.unreachable = true;
                 }
-                if matches!(e, CallError::Timeout { .. })
-                    && (self.saw_wait || calls.iter().any(|c| c.func == "sim.step"))
-                {
+                // A blocking call that failed mid-wait (or a step that got no answer at all)
+                // may still be held by the server for this uuid.
+                let blocking = self.saw_wait || calls.iter().any(|c| c.func == "sim.step");
+                if blocking && !matches!(e, CallError::Remote { .. }) {
                     self.unsure = true;
                 }
                 for socket in self.sockets.iter_mut().take(calls.len()) {
