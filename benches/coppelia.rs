@@ -124,8 +124,9 @@ fn main() {
             duration: Some(100.0),
             pacing: Pacing::Fast,
             stop: Arc::new(AtomicBool::new(false)),
+            controls: None,
         },
-        Box::new(NullSink),
+        NullSink,
     )
     .expect("run");
     let wall = t0.elapsed().as_secs_f64();

@@ -5,13 +5,14 @@
 //! slow viewer never stalls the simulator for longer than the channel's depth. When the channel
 //! is full the acquisition waits (nothing is dropped) and says so once.
 
+use crate::controls::Control;
 use crate::estimator::{Estimator, EstimatorConfig, StepRecord};
 use crate::metrics::{RunSummary, SummaryAccumulator};
 use crate::sim::{SimEvent, Simulator};
-use crossbeam_channel::{Sender, TrySendError, bounded};
+use crate::steering::{Next, Position, Steering};
+use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
 
 /// Records buffered between acquisition and logging: 512 steps, 25.6 s at 20 Hz.
 pub const CHANNEL_DEPTH: usize = 512;
@@ -53,14 +54,14 @@ pub enum Ending {
 }
 
 /// The result of a run: always a summary of what was acquired, and the fault if any.
-pub struct Outcome {
+pub struct Outcome<S> {
     pub summary: RunSummary,
     pub ending: Ending,
     pub fault: Option<anyhow::Error>,
     /// How often acquisition had to wait for a full channel (warned about when paced).
     pub backpressure_waits: u64,
     /// The sink, finished; the caller decides when it goes (a web viewer serves while it lives).
-    pub sink: Box<dyn Sink>,
+    pub sink: S,
 }
 
 /// Loop settings.
@@ -69,6 +70,8 @@ pub struct LoopOptions {
     pub duration: Option<f64>,
     pub pacing: Pacing,
     pub stop: Arc<AtomicBool>,
+    /// The live controls (keys), read between steps.
+    pub controls: Option<Receiver<Control>>,
 }
 
 enum Msg {
@@ -78,12 +81,12 @@ enum Msg {
 
 /// Runs the loop until the duration, a simulator stop, Ctrl-C or a fault; the sink is flushed in
 /// every case. Errors before the first step (the initial read) are returned as errors.
-pub fn run(
+pub fn run<S: Sink + 'static>(
     sim: &mut dyn Simulator,
     config: EstimatorConfig,
     options: &LoopOptions,
-    sink: Box<dyn Sink>,
-) -> anyhow::Result<Outcome> {
+    sink: S,
+) -> anyhow::Result<Outcome<S>> {
     let geometry = sim.geometry();
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, geometry, &first);
@@ -95,7 +98,7 @@ pub fn run(
     let failed = sink_failed.clone();
     let logger = std::thread::Builder::new()
         .name("odolab-logger".into())
-        .spawn(move || -> (Box<dyn Sink>, Option<anyhow::Error>) {
+        .spawn(move || -> (S, Option<anyhow::Error>) {
             let mut sink = sink;
             let mut error = None;
             for msg in rx {
@@ -123,15 +126,7 @@ pub fn run(
     };
     acc.add(&rec0);
     feed.send(Msg::Record(rec0));
-    let (ending, fault) = acquire(
-        sim,
-        est,
-        first.t,
-        options,
-        &sink_failed,
-        &mut acc,
-        &mut feed,
-    );
+    let (ending, fault) = acquire(sim, est, options, &sink_failed, &mut acc, &mut feed);
     let waits = feed.waits;
     drop(feed);
 
@@ -171,7 +166,7 @@ impl Feed {
                 self.waits += 1;
                 if !self.warned {
                     self.warned = true;
-                    crate::progress::say(&format!(
+                    crate::terminal::say(&format!(
                         "odolab: warning: the viewer/recorder is {CHANNEL_DEPTH} steps behind; \
                          the simulation now waits for it to keep up (no step is dropped)"
                     ));
@@ -187,26 +182,37 @@ impl Feed {
 fn acquire(
     sim: &mut dyn Simulator,
     mut est: Estimator,
-    mut t0: f64,
     options: &LoopOptions,
     sink_failed: &AtomicBool,
     acc: &mut SummaryAccumulator,
     feed: &mut Feed,
 ) -> (Ending, Option<anyhow::Error>) {
-    let wall0 = Instant::now();
-    // Sim time already covered by finished segments (restarts), for pacing and duration.
-    let mut elapsed_before = 0.0;
-    let mut last_t = t0;
+    let speed = match options.pacing {
+        Pacing::Fast => None,
+        Pacing::RealTime { speed } => Some(speed),
+    };
+    let mut steering = Steering::new(speed, options.controls.clone());
+    let mut at = Position {
+        elapsed: 0.0,
+        step: 0,
+    };
     loop {
-        if options.stop.load(Ordering::SeqCst) {
-            return (Ending::Interrupted, None);
-        }
         if sink_failed.load(Ordering::SeqCst) {
             // The sink's error becomes the outcome's fault.
             return (Ending::SinkFailed, None);
         }
-        let event = match sim.step() {
+        let next = steering.next(at, &options.stop);
+        let event = match next {
+            Next::Quit => return (Ending::Interrupted, None),
+            Next::Restart => sim.restart().map(SimEvent::Restarted),
+            Next::Step => sim.step(),
+        };
+        let event = match event {
             Ok(ev) => ev,
+            Err(e) if next == Next::Restart => {
+                crate::terminal::say(&format!("odolab: cannot restart: {e:#}"));
+                continue;
+            }
             Err(e) => {
                 // Ctrl-C may interrupt a blocking call: report it as an interruption.
                 if options.stop.load(Ordering::SeqCst) {
@@ -218,29 +224,30 @@ fn acquire(
         let rec = match event {
             SimEvent::Sample(s) => est.update(&s),
             SimEvent::Restarted(s) => {
-                elapsed_before += last_t - t0;
-                t0 = s.t;
                 feed.send(Msg::SegmentBreak);
                 acc.break_path();
-                est.restart(&s)
+                let rec = est.restart(&s);
+                if next == Next::Restart {
+                    crate::terminal::say(&format!(
+                        "odolab: restarted: a new segment from step {} ({:.2} s into the run)",
+                        rec.step, rec.elapsed
+                    ));
+                }
+                rec
             }
             SimEvent::Stopped => return (Ending::SimulatorStopped, None),
         };
         acc.add(&rec);
         feed.send(Msg::Record(rec));
-        last_t = rec.t;
-        let sim_elapsed = elapsed_before + (rec.t - t0);
+        at = Position {
+            elapsed: rec.elapsed,
+            step: rec.step,
+        };
+        steering.stepped_while_paused(at);
         if let Some(d) = options.duration
-            && sim_elapsed >= d - 1e-9
+            && rec.elapsed >= d - 1e-9
         {
             return (Ending::Duration, None);
-        }
-        if let Pacing::RealTime { speed } = options.pacing {
-            let due = wall0 + Duration::from_secs_f64((sim_elapsed / speed).max(0.0));
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            }
         }
     }
 }

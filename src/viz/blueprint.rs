@@ -9,7 +9,7 @@
 //! Every id is fixed, so the generated layout is reproducible (and checked against the committed
 //! `blueprints/four_windows.rbl`).
 
-use super::paths::{self, APP_ID, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
+use super::paths::{self, APP_ID, PerTrack, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use super::scenery::Rect;
 use rerun::blueprint::components::{
     ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, PanelState, PlayState,
@@ -22,7 +22,7 @@ use rerun::external::re_sdk_types::blueprint::archetypes::{
 };
 use rerun::external::re_sdk_types::components::{Name, Visible};
 use rerun::external::re_sdk_types::datatypes::{
-    self as dt, Bool, Float32, TimeInt, TimeRange, TimeRangeBoundary,
+    self as dt, Bool, Float32, TimeRange, TimeRangeBoundary,
 };
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use uuid::Uuid;
@@ -33,10 +33,6 @@ pub const TAB_NAMES: [&str; 4] = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 
 /// The blueprint store's id: fixed, so every sink and the `.rbl` carry the same layout.
 const BLUEPRINT_ID: &str = "odolab-four-windows";
 
-/// A pose marker is shown for the samples in (cursor − 50 ms, cursor]: exactly the latest one at
-/// the P3DX's 50 ms step, whether the cursor sits on a sample or between two.
-const POSE_WINDOW_NS: i64 = 50_000_000 - 1;
-
 /// A fixed, valid (version 4 layout) uuid per container and view.
 const fn id(n: u128) -> Uuid {
     Uuid::from_u128(0x0d01_ab00_0000_4000_8000_0000_0000_0000 | n)
@@ -46,8 +42,8 @@ const fn id(n: u128) -> Uuid {
 /// (the committed `.rbl`, which serves every run).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Framing<'a> {
-    /// Where each track can go (Track::ALL order, see [`super::scenery`]): the 2D views' bounds.
-    pub tracks: Option<&'a [Rect; 5]>,
+    /// Where each track can go (see [`super::scenery`]): the 2D views' bounds.
+    pub tracks: Option<&'a PerTrack<Rect>>,
     /// The predicted E3 − E2 = (R − I)·t: the range of its plot, so its two flat lines sit
     /// inside the plot instead of on its top and bottom edges.
     pub offset: Option<glam::DVec2>,
@@ -60,17 +56,36 @@ fn offset_axis(offset: glam::DVec2) -> [f64; 2] {
     [lo - pad, hi + pad]
 }
 
+/// What kind of view, with what only that kind needs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ViewKind {
+    /// Scalars over time; `offset_axis`: the E3 − E2 plot, framed around (R − I)·t.
+    TimeSeries { offset_axis: bool },
+    /// A top view of these tracks' paths (and their markers).
+    Spatial2D { tracks: Vec<Track> },
+    /// Markdown text.
+    Text,
+}
+
+impl ViewKind {
+    /// Rerun's name for the view class.
+    pub fn class(&self) -> &'static str {
+        match self {
+            ViewKind::TimeSeries { .. } => "TimeSeries",
+            ViewKind::Spatial2D { .. } => "2D",
+            ViewKind::Text => "TextDocument",
+        }
+    }
+}
+
 /// What a view shows and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ViewSpec {
     pub id: Uuid,
-    /// Rerun view class: `TimeSeries`, `2D` or `TextDocument`.
-    pub class: &'static str,
+    pub kind: ViewKind,
     pub name: &'static str,
     /// Entity query expressions, e.g. `+ /world/odo/**`.
     pub contents: Vec<String>,
-    /// The paths a 2D view draws (empty for other views).
-    pub tracks: Vec<Track>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -112,10 +127,9 @@ fn include(paths: &[&str]) -> Vec<String> {
 fn series(n: u128, name: &'static str, paths: &[&str]) -> Node {
     Node::View(ViewSpec {
         id: id(n),
-        class: "TimeSeries",
+        kind: ViewKind::TimeSeries { offset_axis: false },
         name,
         contents: include(paths),
-        tracks: Vec::new(),
     })
 }
 
@@ -126,10 +140,11 @@ fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
         .collect();
     Node::View(ViewSpec {
         id: id(n),
-        class: "2D",
+        kind: ViewKind::Spatial2D {
+            tracks: tracks.to_vec(),
+        },
         name,
         contents: include(&roots),
-        tracks: tracks.to_vec(),
     })
 }
 
@@ -217,11 +232,12 @@ pub fn four_windows(active_tab: usize) -> Node {
                     xy(34, "E3 = R·T·p over ODO", &[Track::Odo, Track::E3]),
                 ],
             ),
-            series(
-                35,
-                "E3 − E2 at every point = (R − I)·t [m]",
-                &[paths::OFFSET],
-            ),
+            Node::View(ViewSpec {
+                id: id(35),
+                kind: ViewKind::TimeSeries { offset_axis: true },
+                name: "E3 − E2 at every point = (R − I)·t [m]",
+                contents: include(&[paths::OFFSET]),
+            }),
         ],
     );
     let overlay = container(
@@ -239,10 +255,9 @@ pub fn four_windows(active_tab: usize) -> Node {
                 vec![
                     Node::View(ViewSpec {
                         id: id(43),
-                        class: "TextDocument",
+                        kind: ViewKind::Text,
                         name: "The experiment",
                         contents: include(&[paths::EXPERIMENT_DOC]),
-                        tracks: Vec::new(),
                     }),
                     series(44, "wheel speeds [rad/s]", &["wheels"]),
                 ],
@@ -277,39 +292,10 @@ fn whole_history() -> VisibleTimeRanges {
     }))
 }
 
-/// The entities that mark the current step (the pose arrows and the E2 → E3 arrow), each with
-/// the root a view's contents include it by.
-fn latest_only_markers() -> impl Iterator<Item = (&'static str, &'static str)> {
-    Track::ALL
-        .iter()
-        .map(|t| (t.root(), t.pose()))
-        .chain(std::iter::once((paths::OFFSET_ARROW, paths::OFFSET_ARROW)))
-}
-
-/// Only the latest pose: the samples in (cursor − one step, cursor].
-fn latest_pose() -> VisibleTimeRanges {
-    VisibleTimeRanges::new([
-        dt::VisibleTimeRange {
-            timeline: TIMELINE_SIM_TIME.into(),
-            range: TimeRange {
-                start: TimeRangeBoundary::CursorRelative(TimeInt(-POSE_WINDOW_NS)),
-                end: TimeRangeBoundary::AT_CURSOR,
-            },
-        },
-        dt::VisibleTimeRange {
-            timeline: TIMELINE_STEP.into(),
-            range: TimeRange::AT_CURSOR,
-        },
-    ])
-}
-
 /// The rectangle a 2D view frames, in view coordinates (the world is mirrored in y for display,
 /// see `style::log_styling`).
-fn visual_bounds(tracks: &[Track], bounds: &[Rect; 5]) -> Option<VisualBounds2D> {
-    let rect = tracks
-        .iter()
-        .map(|t| bounds[Track::ALL.iter().position(|a| a == t).expect("a track")])
-        .reduce(Rect::union)?;
+fn visual_bounds(tracks: &[Track], bounds: &PerTrack<Rect>) -> Option<VisualBounds2D> {
+    let rect = tracks.iter().map(|&t| bounds[t]).reduce(Rect::union)?;
     Some(VisualBounds2D::new(
         rerun::blueprint::components::VisualBounds2D(dt::Range2D {
             x_range: [rect.min.x, rect.max.x].into(),
@@ -365,12 +351,14 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
             )?;
             rec.log(
                 base.as_str(),
-                &ViewBlueprint::new(ViewClass(v.class.into()))
+                &ViewBlueprint::new(ViewClass(v.kind.class().into()))
                     .with_display_name(Name(v.name.into()))
                     .with_space_origin("/"),
             )?;
-            match v.class {
-                "TimeSeries" => {
+            match &v.kind {
+                ViewKind::TimeSeries {
+                    offset_axis: frames_offset,
+                } => {
                     rec.log(
                         format!("{base}/PlotLegend"),
                         &PlotLegend::new()
@@ -387,7 +375,7 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         }),
                     )?;
                     if let Some(offset) = framing.offset
-                        && v.contents == include(&[paths::OFFSET])
+                        && *frames_offset
                     {
                         rec.log(
                             format!("{base}/ScalarAxis"),
@@ -395,26 +383,25 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         )?;
                     }
                 }
-                "2D" => {
-                    rec.log(format!("{base}/VisibleTimeRanges"), &whole_history())?;
-                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(&v.tracks, b)) {
+                ViewKind::Spatial2D { tracks } => {
+                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
                         rec.log(format!("{base}/VisualBounds2D"), &vb)?;
                     }
-                    // The markers of the current step override the view's range with "latest
-                    // only".
-                    for (root, marker) in latest_only_markers() {
-                        let entity = EntityPath::from(marker);
-                        if v.contents.iter().any(|q| *q == include(&[root])[0]) {
-                            rec.log(
-                                ViewContents::blueprint_base_visualizer_path_for_entity(
-                                    v.id, &entity,
-                                ),
-                                &latest_pose(),
-                            )?;
-                        }
+                    // The paths show their whole history; everything else keeps the view's
+                    // default, "latest at the cursor": exactly one pose marker per track (and
+                    // one E2 → E3 arrow) at any cursor position, whatever the step, and also in
+                    // a live viewer whose cursor runs ahead of an entity's latest batch.
+                    for track in tracks {
+                        rec.log(
+                            ViewContents::blueprint_base_visualizer_path_for_entity(
+                                v.id,
+                                &EntityPath::from(track.path()),
+                            ),
+                            &whole_history(),
+                        )?;
                     }
                 }
-                _ => {}
+                ViewKind::Text => {}
             }
         }
     }

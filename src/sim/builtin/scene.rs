@@ -2,6 +2,7 @@
 //! where it starts, the arena, and the drive program. Every key is documented in
 //! `scenes/README.md`; every value is checked before a run starts.
 
+use crate::sim::drive::Drive;
 use serde::Deserialize;
 use std::fmt;
 use std::path::Path;
@@ -18,8 +19,10 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("figure8", include_str!("../../../scenes/figure8.toml")),
 ];
 
-/// The default scene.
-pub const DEFAULT_SCENE: &str = "arena";
+pub use crate::sim::DEFAULT_SCENE;
+
+/// The most physics sub-steps a simulation step may take (1000: 50 µs at the stock 50 ms).
+pub const MAX_SUBSTEPS: u32 = 1000;
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -151,115 +154,6 @@ pub enum ObstacleSpec {
     Cylinder { x: f64, y: f64, radius: f64 },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Turn {
-    /// Counter-clockwise (left turns).
-    Ccw,
-    /// Clockwise (right turns).
-    Cw,
-}
-
-impl Turn {
-    /// +1 for left (counter-clockwise), −1 for right.
-    pub fn sign(self) -> f64 {
-        match self {
-            Turn::Ccw => 1.0,
-            Turn::Cw => -1.0,
-        }
-    }
-}
-
-fn ccw() -> Turn {
-    Turn::Ccw
-}
-
-/// The drive program and its parameters. Wheel speeds are in rad/s.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(tag = "program", rename_all = "lowercase", deny_unknown_fields)]
-pub enum Drive {
-    /// The stock P3DX Braitenberg obstacle avoidance (16 sonars).
-    Braitenberg {
-        #[serde(default = "default_v0")]
-        v0: f64,
-        #[serde(default = "default_no_detection")]
-        no_detection_dist: f64,
-        #[serde(default = "default_max_detection")]
-        max_detection_dist: f64,
-    },
-    /// Straight ahead at `speed`.
-    Straight {
-        #[serde(default = "default_speed")]
-        speed: f64,
-    },
-    /// The UMBmark square: `side` metres, 90° turns in place, `pause` seconds between moves.
-    Square {
-        #[serde(default = "default_side")]
-        side: f64,
-        #[serde(default = "ccw")]
-        direction: Turn,
-        #[serde(default = "default_speed")]
-        speed: f64,
-        #[serde(default = "default_turn_speed")]
-        turn_speed: f64,
-        #[serde(default = "default_pause")]
-        pause: f64,
-    },
-    /// A circle of `radius` metres at a mean wheel speed of `speed`.
-    Circle {
-        #[serde(default = "default_radius")]
-        radius: f64,
-        #[serde(default = "default_speed")]
-        speed: f64,
-        #[serde(default = "ccw")]
-        direction: Turn,
-    },
-    /// Two tangent circles of `radius`, the first to the left, then to the right.
-    Figure8 {
-        #[serde(default = "default_radius")]
-        radius: f64,
-        #[serde(default = "default_speed")]
-        speed: f64,
-    },
-}
-
-fn default_v0() -> f64 {
-    2.0
-}
-fn default_no_detection() -> f64 {
-    0.5
-}
-fn default_max_detection() -> f64 {
-    0.2
-}
-fn default_speed() -> f64 {
-    2.0
-}
-fn default_side() -> f64 {
-    4.0
-}
-fn default_turn_speed() -> f64 {
-    1.0
-}
-fn default_pause() -> f64 {
-    0.5
-}
-fn default_radius() -> f64 {
-    1.0
-}
-
-impl Drive {
-    pub fn name(&self) -> &'static str {
-        match self {
-            Drive::Braitenberg { .. } => "braitenberg",
-            Drive::Straight { .. } => "straight",
-            Drive::Square { .. } => "square",
-            Drive::Circle { .. } => "circle",
-            Drive::Figure8 { .. } => "figure8",
-        }
-    }
-}
-
 /// A scene that could not be used: which file, which key, what is accepted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct SceneError {
@@ -344,12 +238,15 @@ impl Scene {
         positive("robot.half_track", r.half_track, 2.0)?;
         positive("robot.dt", r.dt, 1.0)?;
         positive("robot.substep", r.substep, r.dt)?;
+        // A tiny substep divides dt "exactly" (the ratio is huge, inf or NaN) and would make every
+        // step endless: the count of sub-steps is bounded as well as whole.
         let ratio = r.dt / r.substep;
-        if (ratio - ratio.round()).abs() > 1e-6 {
+        if !(ratio.round() <= MAX_SUBSTEPS as f64 && (ratio - ratio.round()).abs() <= 1e-6) {
             return Err((
                 "robot.substep".into(),
                 format!(
-                    "{} does not divide robot.dt = {} into whole sub-steps; accepted: dt / substep an integer",
+                    "{:?} does not divide robot.dt = {:?} into a whole number of sub-steps up to \
+                     {MAX_SUBSTEPS}; accepted: dt / substep a whole number from 1 to {MAX_SUBSTEPS}",
                     r.substep, r.dt
                 ),
             ));
@@ -467,7 +364,7 @@ fn positive(key: &str, value: f64, max: f64) -> Result<(), (String, String)> {
     } else {
         Err((
             key.to_string(),
-            format!("{value} is out of range; accepted: a finite number > 0 and <= {max}"),
+            format!("{value:?} is out of range; accepted: a finite number > 0 and <= {max}"),
         ))
     }
 }
@@ -479,7 +376,7 @@ fn in_range(key: &str, value: f64, min: f64, max: f64) -> Result<(), (String, St
     } else {
         Err((
             key.to_string(),
-            format!("{value} is out of range; accepted: a finite number from {min} to {max}"),
+            format!("{value:?} is out of range; accepted: a finite number from {min} to {max}"),
         ))
     }
 }
@@ -558,6 +455,11 @@ mod tests {
             ("[robot]\ndt = inf\n", "robot.dt"),
             ("[robot]\ndt = -0.05\n", "robot.dt"),
             ("[robot]\nsubstep = 0.003\n", "robot.substep"),
+            // These divide dt "exactly" (inf or NaN ratios) but would never finish a step.
+            ("[robot]\nsubstep = 1e-300\n", "robot.substep"),
+            ("[robot]\nsubstep = 1e-9\n", "robot.substep"),
+            ("[robot]\nsubstep = 5e-324\n", "robot.substep"),
+            ("[robot]\nsubstep = 0.00001\n", "robot.substep"),
             ("[truth]\nmax_slip = 1.5\n", "truth.max_slip"),
             ("[start]\nyaw_deg = -inf\n", "start.yaw_deg"),
             (
