@@ -452,7 +452,20 @@ fn queue_window_flags_are_checked_and_explained() {
         &["run", "--sim", "coppelia", "--sim-queue-window", "2"],
         &["run", "--sim", "coppelia", "--sim-queue-window", "nan"],
         &["run", "--sim", "coppelia", "--sim-queue-window", "x"],
+        // A CoppeliaSim setting: refused with the built-in simulator.
+        &["run", "--sim-queue-window", "0.001"],
     ]);
+    // The same rule for the config file's key.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("w.toml");
+    std::fs::write(&cfg, "sim = \"coppelia\"\nsim-queue-window = 0\n").unwrap();
+    let o = odolab(&["run", "--config", cfg.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sim-queue-window") && err.contains("at most 1"),
+        "{err}"
+    );
     let help = String::from_utf8_lossy(&odolab(&["run", "--help"]).stdout).into_owned();
     assert!(help.contains("--sim-queue-window <SECONDS>"), "{help}");
     assert!(help.contains("sim.setThreadSwitchTiming"), "{help}");
