@@ -5,7 +5,9 @@
 //! from `config::values`): each setting is defined once, here.
 
 use crate::config::SimKind;
-use crate::config::values::{Checked, Finite, Seconds, Seed, SimUrl, Speed, Timeout, value_enum};
+use crate::config::values::{
+    Checked, Finite, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, value_enum,
+};
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
 use clap::{Args, Parser, Subcommand};
@@ -195,6 +197,13 @@ pub struct RunArgs {
     #[arg(long, help_heading = "Simulator")]
     pub no_stepping: bool,
 
+    /// Set CoppeliaSim's request window before each step (sim.setThreadSwitchTiming, the
+    /// add-on's 2 ms by default) to SECONDS for the run, restored to 0.002 at its end; the
+    /// setting is global: other connected clients see it too (--sim coppelia, stepping)
+    /// [default: leave it]
+    #[arg(long, value_name = "SECONDS", value_parser = QueueWindow::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_queue_window: Option<QueueWindow>,
+
     /// Command the wheels each step with a built-in drive program (--sim coppelia)
     /// [default: the scene's own script drives]
     #[arg(long, value_enum, value_name = "PROGRAM", help_heading = "Simulator")]
@@ -244,6 +253,12 @@ pub struct ServeSimArgs {
     /// [default: off: each sim.step is served at once]
     #[arg(long)]
     pub realtime: bool,
+
+    /// Step as soon as a step's wait is acknowledged, without the request window CoppeliaSim's
+    /// add-on serves before each step (2 ms x clients): faster, for tests — NOT how CoppeliaSim
+    /// behaves [default: off: the add-on's window]
+    #[arg(long)]
+    pub no_queue_window: bool,
 
     /// Alias of the robot base in the served scene [default: PioneerP3DX]
     #[arg(long, value_name = "NAME")]
