@@ -99,16 +99,6 @@ impl SimApi {
         pose(&ret, self.client.endpoint())
     }
 
-    pub fn get_joint_velocity(&mut self, joint: i64) -> Result<f64, CallError> {
-        let ret = self.call("sim.getJointVelocity", vec![int(joint)])?;
-        number("sim.getJointVelocity", &ret, self.client.endpoint())
-    }
-
-    pub fn get_joint_position(&mut self, joint: i64) -> Result<f64, CallError> {
-        let ret = self.call("sim.getJointPosition", vec![int(joint)])?;
-        number("sim.getJointPosition", &ret, self.client.endpoint())
-    }
-
     pub fn get_shape_geom_info(&mut self, shape: i64) -> Result<ShapeGeomInfo, CallError> {
         let func = "sim.getShapeGeomInfo";
         let ret = self.call(func, vec![int(shape)])?;
