@@ -136,11 +136,11 @@ pub fn run<S: Sink + 'static>(
         .map_err(|_| anyhow::anyhow!("the logging thread panicked"))?;
     let finish_error = sink.finish(&summary).err();
     let fault = fault.or(sink_error).or(finish_error);
-    if !matches!(ending, Ending::Fault | Ending::SimulatorStopped) {
-        // Stopping is best effort: the run's data is already safe.
-        if let Err(e) = sim.finish() {
-            eprintln!("odolab: warning: could not stop the simulator cleanly: {e:#}");
-        }
+    // Every ending, faults and the simulator's own stop included: the simulator decides what
+    // is left to undo (CoppeliaSim: a held step, the request window, the stop). Best effort:
+    // the run's data is already safe.
+    if let Err(e) = sim.finish() {
+        eprintln!("odolab: warning: could not stop the simulator cleanly: {e:#}");
     }
     Ok(Outcome {
         summary,
@@ -204,6 +204,12 @@ fn acquire(
         let next = steering.next(at, &options.stop);
         let event = match next {
             Next::Quit => return (Ending::Interrupted, None),
+            Next::Drive(targets) => {
+                if let Err(e) = sim.command_wheels(targets) {
+                    crate::terminal::say(&format!("odolab: cannot drive by hand: {e:#}"));
+                }
+                continue;
+            }
             Next::Restart => sim.restart().map(SimEvent::Restarted),
             Next::Step => sim.step(),
         };

@@ -132,6 +132,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
         ("--sim-url", args.sim_url.is_some()),
         ("--sim-timeout", args.sim_timeout.is_some()),
         ("--no-stepping", args.no_stepping),
+        ("--sim-queue-window", args.sim_queue_window.is_some()),
         ("--base-path", args.base_path.is_some()),
         ("--left-motor-path", args.left_motor_path.is_some()),
         ("--right-motor-path", args.right_motor_path.is_some()),
@@ -181,6 +182,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                     args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
                 ),
                 stepping: !args.no_stepping,
+                queue_window: args.sim_queue_window.map(|w| w.0),
                 drive: args.drive,
                 paths: ObjectPaths {
                     base: args.base_path.clone(),

@@ -117,6 +117,18 @@ checked_number!(
     |v| not_positive(v).or((v > MAX_TIMEOUT_S).then_some("is too long"))
 );
 
+/// The longest accepted `--sim-queue-window`, seconds.
+pub const MAX_QUEUE_WINDOW_S: f64 = 1.0;
+
+checked_number!(
+    /// CoppeliaSim's request window before each step (`sim.setThreadSwitchTiming`), seconds:
+    /// > 0 (0 tells the add-on never to leave its request loop, so it would stop stepping),
+    /// at most 1.
+    QueueWindow,
+    "a number of seconds > 0 and at most 1 (CoppeliaSim's default is 0.002)",
+    |v| not_positive(v).or((v > MAX_QUEUE_WINDOW_S).then_some("is too long"))
+);
+
 /// A noise seed: a whole number that fits in 64 bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(transparent)]
