@@ -28,6 +28,24 @@ pub enum Control {
     Help,
     /// Arrow keys, `x`, `g`: drive the robot by hand.
     Drive(Teleop),
+    /// `[` `]` `t` `T` `y` `Y` `0`: change the experiment's ROT_DEG, TX, TY.
+    Experiment(ParamKey),
+}
+
+/// A key that changes the experiment's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamKey {
+    /// `[` / `]`: ROT_DEG −15° / +15°.
+    RotDown,
+    RotUp,
+    /// `t` / `T`: TX −0.5 m / +0.5 m.
+    TxDown,
+    TxUp,
+    /// `y` / `Y`: TY −0.5 m / +0.5 m.
+    TyDown,
+    TyUp,
+    /// `0`: back to the configured values.
+    Reset,
 }
 
 /// A teleoperation key: a speed step per press, or stop, or hand back.
@@ -55,6 +73,13 @@ impl Control {
             b'-' | b'_' => Control::Slower,
             b'q' => Control::Quit,
             b'?' | b'h' => Control::Help,
+            b'[' => Control::Experiment(ParamKey::RotDown),
+            b']' => Control::Experiment(ParamKey::RotUp),
+            b't' => Control::Experiment(ParamKey::TxDown),
+            b'T' => Control::Experiment(ParamKey::TxUp),
+            b'y' => Control::Experiment(ParamKey::TyDown),
+            b'Y' => Control::Experiment(ParamKey::TyUp),
+            b'0' => Control::Experiment(ParamKey::Reset),
             b'x' => Control::Drive(Teleop::Stop),
             b'g' => Control::Drive(Teleop::HandBack),
             _ => return None,
@@ -74,12 +99,13 @@ impl Control {
 }
 
 /// The short legend on the status line.
-pub const LEGEND: &str =
-    "space pause · s step · r restart · +/− speed · arrows drive · q quit · ? keys";
+pub const LEGEND: &str = "space pause · s step · r restart · +/− speed · [ ] ROT_DEG · t/T TX · \
+    y/Y TY · 0 reset · arrows drive · q quit · ? keys";
 
 /// Every key, for `?`.
 pub const KEYS: &str = "keys: space (or p) pause / resume · s (or .) one step while paused · \
-    r restart (a new segment) · + (or =) twice as fast · - half as fast · ↑/↓ both wheels \
+    r restart (a new segment) · + (or =) twice as fast · - half as fast · [ / ] ROT_DEG −/+ 15° · \
+    t / T TX −/+ 0.5 m · y / Y TY −/+ 0.5 m · 0 ROT_DEG, TX, TY as configured · ↑/↓ both wheels \
     faster forward/backward · ←/→ turn left/right · x wheels to 0 · g give the wheels back to the \
     scene's program · q quit (like Ctrl-C: everything kept) · ? this list";
 

@@ -98,6 +98,11 @@ impl Estimator {
         self.record(first, 0.0)
     }
 
+    /// New experiment parameters from the next step on (a live change of ROT_DEG, TX, TY).
+    pub fn set_experiments(&mut self, experiments: Experiments) {
+        self.config.experiments = experiments;
+    }
+
     /// Integrates one step ending at `sample`.
     pub fn update(&mut self, sample: &Sample) -> StepRecord {
         self.step += 1;

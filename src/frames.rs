@@ -95,6 +95,20 @@ pub fn homogeneous(p: DVec2) -> DVec4 {
     DVec4::new(p.x, p.y, 0.0, 1.0)
 }
 
+/// The experiment's own parameters: R = Rz(ROT_DEG), t = (TX, TY).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ExperimentParams {
+    pub rot_deg: f64,
+    pub tx: f64,
+    pub ty: f64,
+}
+
+impl ExperimentParams {
+    pub fn transforms(&self) -> Experiments {
+        Experiments::new(self.rot_deg, self.tx, self.ty)
+    }
+}
+
 /// The three transforms of the experiment, built once from ROT_DEG, TX, TY.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Experiments {

@@ -3,7 +3,7 @@
 //! too because it is a pure function of the numbers.
 
 use crate::estimator::StepRecord;
-use crate::frames::PoseError;
+use crate::frames::{ExperimentParams, PoseError};
 use glam::DVec2;
 use serde::Serialize;
 use std::fmt;
@@ -12,6 +12,8 @@ use std::fmt;
 #[derive(Debug, Clone)]
 pub struct SummaryAccumulator {
     predicted_offset: DVec2,
+    parameters: ExperimentParams,
+    parameter_changes: Vec<ParameterChange>,
     steps: u64,
     started: bool,
     sim_time: f64,
@@ -24,6 +26,16 @@ pub struct SummaryAccumulator {
     offset_sum: DVec2,
     offset_count: u64,
     offset_max_dev: f64,
+}
+
+/// A live change of the experiment's parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ParameterChange {
+    /// When, in simulated seconds since the run started.
+    pub t_s: f64,
+    pub rot_deg: f64,
+    pub tx: f64,
+    pub ty: f64,
 }
 
 /// The figures printed at the end of a run (and written as JSON by `--summary`).
@@ -48,14 +60,23 @@ pub struct RunSummary {
     pub predicted_offset: [f64; 2],
     /// The mean of the measured E3 − E2 over every record.
     pub measured_offset_mean: [f64; 2],
-    /// The largest |measured E3 − E2 − predicted| over every record, metres.
+    /// The largest |measured E3 − E2 − predicted| over every record, metres (each record
+    /// against the prediction of the parameters it was computed with).
     pub measured_offset_max_deviation_m: f64,
+    /// ROT_DEG, TX, TY in force at the end of the run.
+    pub rot_deg: f64,
+    pub tx: f64,
+    pub ty: f64,
+    /// Every live change of them, in order.
+    pub parameter_changes: Vec<ParameterChange>,
 }
 
 impl SummaryAccumulator {
-    pub fn new(predicted_offset: DVec2) -> Self {
+    pub fn new(parameters: ExperimentParams) -> Self {
         Self {
-            predicted_offset,
+            predicted_offset: parameters.transforms().predicted_offset(),
+            parameters,
+            parameter_changes: Vec::new(),
             steps: 0,
             started: false,
             sim_time: 0.0,
@@ -97,6 +118,19 @@ impl SummaryAccumulator {
             .max(offset.distance(self.predicted_offset));
     }
 
+    /// The parameters change after `t_s` simulated seconds: later records are measured against
+    /// the new (R − I)·t. The mean offset then mixes both (it describes the whole run).
+    pub fn parameters_changed(&mut self, t_s: f64, parameters: ExperimentParams) {
+        self.parameters = parameters;
+        self.predicted_offset = parameters.transforms().predicted_offset();
+        self.parameter_changes.push(ParameterChange {
+            t_s,
+            rot_deg: parameters.rot_deg,
+            tx: parameters.tx,
+            ty: parameters.ty,
+        });
+    }
+
     /// Starts a new segment of the path after a simulator restart: the GT path length does not
     /// jump from the old end to the new start.
     pub fn break_path(&mut self) {
@@ -130,6 +164,10 @@ impl SummaryAccumulator {
             predicted_offset: self.predicted_offset.to_array(),
             measured_offset_mean: mean_offset.to_array(),
             measured_offset_max_deviation_m: self.offset_max_dev,
+            rot_deg: self.parameters.rot_deg,
+            tx: self.parameters.tx,
+            ty: self.parameters.ty,
+            parameter_changes: self.parameter_changes.clone(),
         }
     }
 }
@@ -176,6 +214,14 @@ impl RunSummary {
             (
                 "max position error",
                 format!("{:.4} m", self.max_position_error_m),
+            ),
+            (
+                "ROT_DEG, TX, TY at the end",
+                format!("{} deg, {} m, {} m", self.rot_deg, self.tx, self.ty),
+            ),
+            (
+                "live parameter changes",
+                self.parameter_changes.len().to_string(),
             ),
             ("predicted E3 - E2 = (R - I)t", v2(self.predicted_offset)),
             ("measured E3 - E2 (mean)", v2(self.measured_offset_mean)),
@@ -248,8 +294,13 @@ mod tests {
 
     #[test]
     fn summary_of_a_hand_made_run() {
-        let ex = Experiments::new(90.0, 2.0, 3.0);
-        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        let params = ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        };
+        let ex = params.transforms();
+        let mut acc = SummaryAccumulator::new(params);
         // GT moves 3 m then 4 m (a 3-4-5 corner: 7 m travelled). Odometry errs by 0, 0.3, 0.4 m.
         acc.add(&record(0, 1.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         acc.add(&record(
@@ -283,8 +334,13 @@ mod tests {
 
     #[test]
     fn offset_deviation_is_measured_not_assumed() {
-        let ex = Experiments::new(90.0, 2.0, 3.0);
-        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        let params = ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        };
+        let ex = params.transforms();
+        let mut acc = SummaryAccumulator::new(params);
         let mut rec = record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex);
         rec.experiments = ExperimentPoints {
             e1: [0.0, 0.0],
@@ -298,8 +354,13 @@ mod tests {
 
     #[test]
     fn table_names_every_quantity() {
-        let ex = Experiments::new(90.0, 2.0, 3.0);
-        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        let params = ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        };
+        let ex = params.transforms();
+        let mut acc = SummaryAccumulator::new(params);
         acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         let table = acc.summary().to_string();
         for label in [
@@ -317,8 +378,13 @@ mod tests {
     #[test]
     fn a_full_turn_prints_zero_not_minus_zero_and_rounding_prints_one_way() {
         // Rz(360°) has sin = −2.4e-16: (R − I)·t is (−7e-16, 5e-16), which is 0.
-        let ex = Experiments::new(360.0, 2.0, 3.0);
-        let mut acc = SummaryAccumulator::new(ex.predicted_offset());
+        let params = ExperimentParams {
+            rot_deg: 360.0,
+            tx: 2.0,
+            ty: 3.0,
+        };
+        let ex = params.transforms();
+        let mut acc = SummaryAccumulator::new(params);
         acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         acc.add(&record(
             1,

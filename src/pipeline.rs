@@ -7,6 +7,7 @@
 
 use crate::controls::Control;
 use crate::estimator::{Estimator, EstimatorConfig, StepRecord};
+use crate::frames::ExperimentParams;
 use crate::metrics::{RunSummary, SummaryAccumulator};
 use crate::sim::{SimEvent, Simulator};
 use crate::steering::{Next, Position, Steering};
@@ -23,6 +24,15 @@ pub trait Sink: Send {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()>;
     /// The simulation restarted: the next record starts a new path segment.
     fn segment_break(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// The experiment's parameters changed after the record at `at` (a live key): E1–E3 of the
+    /// whole run so far are to be shown with them from then on.
+    fn experiment_changed(
+        &mut self,
+        _params: ExperimentParams,
+        _at: Position,
+    ) -> anyhow::Result<()> {
         Ok(())
     }
     /// The run is over (normally, interrupted or after a fault): flush everything.
@@ -72,11 +82,14 @@ pub struct LoopOptions {
     pub stop: Arc<AtomicBool>,
     /// The live controls (keys), read between steps.
     pub controls: Option<Receiver<Control>>,
+    /// The experiment's parameters at the start (the estimator's transforms are built from them).
+    pub experiment: ExperimentParams,
 }
 
 enum Msg {
     Record(StepRecord),
     SegmentBreak,
+    Experiment(ExperimentParams, Position),
 }
 
 /// Runs the loop until the duration, a simulator stop, Ctrl-C or a fault; the sink is flushed in
@@ -90,7 +103,7 @@ pub fn run<S: Sink + 'static>(
     let geometry = sim.geometry();
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, geometry, &first);
-    let mut acc = SummaryAccumulator::new(config.experiments.predicted_offset());
+    let mut acc = SummaryAccumulator::new(options.experiment);
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
     // Set by the logger when the sink fails: acquiring more would only be thrown away.
@@ -109,6 +122,7 @@ pub fn run<S: Sink + 'static>(
                 let r = match msg {
                     Msg::Record(rec) => sink.record(&rec),
                     Msg::SegmentBreak => sink.segment_break(),
+                    Msg::Experiment(params, at) => sink.experiment_changed(params, at),
                 };
                 error = r.err();
                 if error.is_some() {
@@ -125,8 +139,13 @@ pub fn run<S: Sink + 'static>(
         warned: options.pacing == Pacing::Fast,
     };
     acc.add(&rec0);
+    let start = Position {
+        elapsed: rec0.elapsed,
+        step: rec0.step,
+        t: rec0.t,
+    };
     feed.send(Msg::Record(rec0));
-    let (ending, fault) = acquire(sim, est, options, &sink_failed, &mut acc, &mut feed);
+    let (ending, fault) = acquire(sim, est, start, options, &sink_failed, &mut acc, &mut feed);
     let waits = feed.waits;
     drop(feed);
 
@@ -182,6 +201,7 @@ impl Feed {
 fn acquire(
     sim: &mut dyn Simulator,
     mut est: Estimator,
+    start: Position,
     options: &LoopOptions,
     sink_failed: &AtomicBool,
     acc: &mut SummaryAccumulator,
@@ -191,11 +211,8 @@ fn acquire(
         Pacing::Fast => None,
         Pacing::RealTime { speed } => Some(speed),
     };
-    let mut steering = Steering::new(speed, options.controls.clone());
-    let mut at = Position {
-        elapsed: 0.0,
-        step: 0,
-    };
+    let mut steering = Steering::new(speed, options.controls.clone(), options.experiment);
+    let mut at = start;
     loop {
         if sink_failed.load(Ordering::SeqCst) {
             // The sink's error becomes the outcome's fault.
@@ -204,6 +221,12 @@ fn acquire(
         let next = steering.next(at, &options.stop);
         let event = match next {
             Next::Quit => return (Ending::Interrupted, None),
+            Next::Experiment(params) => {
+                est.set_experiments(params.transforms());
+                acc.parameters_changed(at.elapsed, params);
+                feed.send(Msg::Experiment(params, at));
+                continue;
+            }
             Next::Drive(targets) => {
                 if let Err(e) = sim.command_wheels(targets) {
                     crate::terminal::say(&format!("odolab: cannot drive by hand: {e:#}"));
@@ -248,6 +271,7 @@ fn acquire(
         at = Position {
             elapsed: rec.elapsed,
             step: rec.step,
+            t: rec.t,
         };
         steering.stepped_while_paused(at);
         if let Some(d) = options.duration

@@ -4,8 +4,10 @@
 //! meanwhile go through [`crate::terminal::say`], above it.
 
 use crate::estimator::StepRecord;
+use crate::frames::ExperimentParams;
 use crate::metrics::RunSummary;
 use crate::pipeline::Sink;
+use crate::steering::Position;
 use crate::terminal;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -108,6 +110,10 @@ impl<S: Sink> Sink for Progress<S> {
 
     fn segment_break(&mut self) -> anyhow::Result<()> {
         self.inner.segment_break()
+    }
+
+    fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
+        self.inner.experiment_changed(params, at)
     }
 
     fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {

@@ -84,6 +84,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         pacing: settings.pacing,
         stop: stop.clone(),
         controls: keyboard.as_ref().map(|k| k.controls.clone()),
+        experiment: settings.experiment,
     };
     let sink = Progress::new(sink, settings.duration, keyboard.is_some());
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);

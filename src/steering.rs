@@ -5,7 +5,8 @@
 //! within that, however slow the pace.
 
 use crate::config::values::SPEED_RANGE;
-use crate::controls::{Control, KEYS, Teleop};
+use crate::controls::{Control, KEYS, ParamKey, Teleop};
+use crate::frames::ExperimentParams;
 use crate::terminal::{say, set_run_state};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,7 +26,14 @@ pub enum Next {
     Quit,
     /// Hold the wheels at these targets (rad/s), or give them back to the scene (None).
     Drive(Option<(f64, f64)>),
+    /// From the next step on, the experiment has these parameters.
+    Experiment(ExperimentParams),
 }
+
+/// One press of `[` / `]` turns ROT_DEG by this much, degrees.
+pub const ROT_STEP_DEG: f64 = 15.0;
+/// One press of `t`/`T`/`y`/`Y` moves TX or TY by this much, metres.
+pub const TRANSLATION_STEP_M: f64 = 0.5;
 
 /// One press of an arrow key changes the wheel targets by this much, rad/s.
 pub const TELEOP_STEP: f64 = 0.5;
@@ -40,6 +48,8 @@ pub struct Position {
     /// Simulated seconds since the run started (all segments).
     pub elapsed: f64,
     pub step: u64,
+    /// The simulator's own time at that step (the `sim_time` timeline).
+    pub t: f64,
 }
 
 /// The pace and the keys of one run.
@@ -50,17 +60,26 @@ pub struct Steering {
     paused: bool,
     /// The wheel targets while driven by hand.
     teleop: Option<(f64, f64)>,
+    /// The experiment's parameters as configured, and in force now.
+    configured: ExperimentParams,
+    experiment: ExperimentParams,
     /// The pace counts from here: this wall instant was this much sim time.
     anchor: (Instant, f64),
 }
 
 impl Steering {
-    pub fn new(speed: Option<f64>, controls: Option<Receiver<Control>>) -> Self {
+    pub fn new(
+        speed: Option<f64>,
+        controls: Option<Receiver<Control>>,
+        experiment: ExperimentParams,
+    ) -> Self {
         let steering = Self {
             speed,
             controls,
             paused: false,
             teleop: None,
+            configured: experiment,
+            experiment,
             anchor: (Instant::now(), 0.0),
         };
         steering.show_state();
@@ -185,6 +204,43 @@ impl Steering {
                 None
             }
             Control::Quit => Some(Next::Quit),
+            Control::Experiment(key) => {
+                let ExperimentParams { rot_deg, tx, ty } = self.experiment;
+                let (r, m) = (ROT_STEP_DEG, TRANSLATION_STEP_M);
+                self.experiment = match key {
+                    ParamKey::RotDown => ExperimentParams {
+                        rot_deg: rot_deg - r,
+                        ..self.experiment
+                    },
+                    ParamKey::RotUp => ExperimentParams {
+                        rot_deg: rot_deg + r,
+                        ..self.experiment
+                    },
+                    ParamKey::TxDown => ExperimentParams {
+                        tx: tx - m,
+                        ..self.experiment
+                    },
+                    ParamKey::TxUp => ExperimentParams {
+                        tx: tx + m,
+                        ..self.experiment
+                    },
+                    ParamKey::TyDown => ExperimentParams {
+                        ty: ty - m,
+                        ..self.experiment
+                    },
+                    ParamKey::TyUp => ExperimentParams {
+                        ty: ty + m,
+                        ..self.experiment
+                    },
+                    ParamKey::Reset => self.configured,
+                };
+                let p = self.experiment;
+                say(&format!(
+                    "odolab: ROT_DEG {}, TX {}, TY {} from step {} ({:.2} s): E1, E2, E3 redrawn",
+                    p.rot_deg, p.tx, p.ty, at.step, at.elapsed
+                ));
+                Some(Next::Experiment(p))
+            }
             Control::Drive(key) => {
                 let (l, r) = self.teleop.unwrap_or((0.0, 0.0));
                 let step = TELEOP_STEP;
@@ -231,16 +287,40 @@ mod tests {
     use super::*;
     use crossbeam_channel::unbounded;
 
+    const PARAMS: ExperimentParams = ExperimentParams {
+        rot_deg: 90.0,
+        tx: 2.0,
+        ty: 3.0,
+    };
+
+    #[test]
+    fn parameter_keys_step_rot_deg_and_t_and_0_resets() {
+        let mut s = Steering::new(Some(1.0), None, PARAMS);
+        let key = |s: &mut Steering, k| s.act(Control::Experiment(k), AT);
+        key(&mut s, ParamKey::RotUp);
+        key(&mut s, ParamKey::TxDown);
+        assert_eq!(
+            key(&mut s, ParamKey::TyUp),
+            Some(Next::Experiment(ExperimentParams {
+                rot_deg: 105.0,
+                tx: 1.5,
+                ty: 3.5
+            }))
+        );
+        assert_eq!(key(&mut s, ParamKey::Reset), Some(Next::Experiment(PARAMS)));
+    }
+
     const AT: Position = Position {
         elapsed: 1.0,
         step: 20,
+        t: 1.0,
     };
 
     #[test]
     fn unpaced_steps_at_once_and_keys_come_first() {
         let stop = AtomicBool::new(false);
         let (tx, rx) = unbounded();
-        let mut s = Steering::new(None, Some(rx));
+        let mut s = Steering::new(None, Some(rx), PARAMS);
         assert_eq!(s.next(AT, &stop), Next::Step);
         tx.send(Control::Restart).unwrap();
         assert_eq!(s.next(AT, &stop), Next::Restart);
@@ -252,7 +332,7 @@ mod tests {
     fn paused_it_takes_exactly_the_steps_asked_for() {
         let stop = AtomicBool::new(false);
         let (tx, rx) = unbounded();
-        let mut s = Steering::new(Some(1.0), Some(rx));
+        let mut s = Steering::new(Some(1.0), Some(rx), PARAMS);
         for c in [Control::TogglePause, Control::Step] {
             tx.send(c).unwrap();
         }
@@ -269,7 +349,7 @@ mod tests {
 
     #[test]
     fn arrows_step_the_wheels_within_the_p3dx_limits_and_g_hands_back() {
-        let mut s = Steering::new(Some(1.0), None);
+        let mut s = Steering::new(Some(1.0), None, PARAMS);
         let drive = |s: &mut Steering, t| s.act(Control::Drive(t), AT);
         assert_eq!(
             drive(&mut s, Teleop::Forward),
@@ -292,7 +372,7 @@ mod tests {
 
     #[test]
     fn speed_keys_double_and_halve_within_the_range() {
-        let mut s = Steering::new(Some(1.0), None);
+        let mut s = Steering::new(Some(1.0), None, PARAMS);
         s.act(Control::Faster, AT);
         assert_eq!(s.speed, Some(2.0));
         s.act(Control::Slower, AT);
@@ -307,13 +387,14 @@ mod tests {
     #[test]
     fn a_pace_too_slow_for_a_duration_waits_in_slices_and_still_stops() {
         let stop = AtomicBool::new(true);
-        let mut s = Steering::new(Some(SPEED_RANGE.0), None);
+        let mut s = Steering::new(Some(SPEED_RANGE.0), None, PARAMS);
         assert_eq!(s.left(1e300), None);
         assert_eq!(
             s.next(
                 Position {
                     elapsed: 1e300,
-                    step: 1
+                    step: 1,
+                    t: 1e300,
                 },
                 &stop
             ),

@@ -216,3 +216,88 @@ fn the_arrow_keys_drive_the_built_in_robot() {
         );
     }
 }
+
+#[test]
+fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("summary.json");
+    let mut term = Terminal::run(&format!(
+        "--duration 600 --speed 4 --summary '{}'",
+        json.display()
+    ));
+    term.wait_for(" · step 2");
+    term.press("]");
+    let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));
+    term.wait_for_after("ROT_DEG 105", &format!(" · step {}", changed_at + 20));
+    term.press("q");
+    let (screen, rrd_path, _keep) = term.finish();
+    assert!(screen.contains("EXIT=130"), "{screen}");
+    let contents = rrd::read(&rrd_path);
+    // Each experiment track got its new transform at the change: the whole path, history
+    // included, is drawn with it from then on (and with the old one before).
+    let rotations = |deg: f64| {
+        let (s, c) = deg.to_radians().sin_cos();
+        [c as f32, s as f32, -s as f32, c as f32]
+    };
+    for (track, t_old, t_new) in [
+        (odolab::viz::paths::Track::E1, [0.0, 0.0], [0.0, 0.0]),
+        (odolab::viz::paths::Track::E2, [2.0, 3.0], [2.0, 3.0]),
+    ] {
+        let m = rrd::by_step::<rerun::components::TransformMat3x3>(
+            &contents.recording,
+            track.root(),
+            rerun::Transform3D::descriptor_mat3x3().component,
+        );
+        let tr = rrd::by_step::<rerun::components::Translation3D>(
+            &contents.recording,
+            track.root(),
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        assert_eq!(
+            m.len(),
+            2,
+            "{track:?}: the first transform and the change's"
+        );
+        assert_eq!((m[0].0, m[1].0), (0, changed_at as i64), "{track:?}");
+        for ((_, mat), want) in m.iter().zip([rotations(90.0), rotations(105.0)]) {
+            let got = mat[0].0.0;
+            let got = [got[0], got[1], got[3], got[4]];
+            assert!(
+                got.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+                "{got:?}"
+            );
+        }
+        for ((_, t), want) in tr.iter().zip([t_old, t_new]) {
+            assert!((t[0].0.0[0] - want[0]).abs() < 1e-6 && (t[0].0.0[1] - want[1]).abs() < 1e-6);
+        }
+    }
+    // The measured E3 − E2 is the old (R − I)·t up to the change and the new one after it.
+    let offset = rrd::by_step::<rerun::components::Scalar>(
+        &contents.recording,
+        paths::OFFSET,
+        rerun::Scalars::descriptor_scalars().component,
+    );
+    let predicted = |deg: f64| {
+        let (s, c) = deg.to_radians().sin_cos();
+        [(c - 1.0) * 2.0 - s * 3.0, s * 2.0 + (c - 1.0) * 3.0]
+    };
+    for (step, v) in &offset {
+        let want = predicted(if *step as u64 <= changed_at {
+            90.0
+        } else {
+            105.0
+        });
+        assert!(
+            (v[0].0.0 - want[0]).abs() < 1e-9 && (v[1].0.0 - want[1]).abs() < 1e-9,
+            "step {step}: {v:?} vs {want:?}"
+        );
+    }
+    // The summary reports the parameters in force at the end and the change with its time.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(summary["rot_deg"], 105.0);
+    let changes = summary["parameter_changes"].as_array().unwrap();
+    assert_eq!(changes.len(), 1, "{summary}");
+    assert_eq!(changes[0]["rot_deg"], 105.0);
+    assert!((changes[0]["t_s"].as_f64().unwrap() - changed_at as f64 * 0.05).abs() < 1e-9);
+}

@@ -56,6 +56,11 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
         pacing: Pacing::RealTime { speed: 10_000.0 },
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
+        experiment: odolab::frames::ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        },
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::Duration);
@@ -85,6 +90,11 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
         pacing: Pacing::RealTime { speed: 100.0 },
         stop: stop.clone(),
         controls: None,
+        experiment: odolab::frames::ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        },
     };
     let stopper = {
         let stop = stop.clone();
@@ -135,6 +145,11 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         pacing: Pacing::Fast,
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
+        experiment: odolab::frames::ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        },
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::SinkFailed);

@@ -58,8 +58,16 @@ fn every_entity_has_one_row_per_step() {
             "{entity}: {rows:?}"
         );
     }
-    // Nothing else is logged per step (the rest is static).
-    assert_eq!(rows.len(), paths::per_step_entities().len(), "{rows:?}");
+    // Besides, only the experiment tracks' transforms are temporal (one row: no live change),
+    // so that a live change of ROT_DEG, TX, TY can replace them; the rest is static.
+    for track in [Track::E1, Track::E2, Track::E3] {
+        assert_eq!(
+            rows.get(&format!("/{}", track.root())),
+            Some(&1),
+            "{rows:?}"
+        );
+    }
+    assert_eq!(rows.len(), paths::per_step_entities().len() + 3, "{rows:?}");
 }
 
 #[test]
@@ -80,7 +88,9 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
             "step {step}: {v:?}"
         );
     }
-    // The path segments themselves (f32 on the wire): the same offset to f32 precision.
+    // E1, E2, E3 are logged as the odometry path itself, under the transforms R, T·R, R·T of
+    // their entities (f32 on the wire): so their drawn E3 − E2 is the same offset to f32
+    // precision, at every point.
     let strips = |t: Track| {
         rrd::by_step::<LineStrip2D>(
             &c.recording,
@@ -88,17 +98,53 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
             LineStrips2D::descriptor_strips().component,
         )
     };
-    let (e2, e3) = (strips(Track::E2), strips(Track::E3));
+    let (odo, e2, e3) = (strips(Track::Odo), strips(Track::E2), strips(Track::E3));
     assert_eq!((e2.len(), e3.len()), (STEPS, STEPS));
-    for ((step, a), (_, b)) in e2.iter().zip(&e3) {
-        let (p2, p3) = (a[0].0[1], b[0].0[1]);
-        let d = [f64::from(p3.x() - p2.x()), f64::from(p3.y() - p2.y())];
+    assert!(
+        e2 == odo && e3 == odo,
+        "E2 and E3 are logged as the ODO path"
+    );
+    let transform = |t: Track| {
+        let m = rrd::by_step::<rerun::components::TransformMat3x3>(
+            &c.recording,
+            t.root(),
+            rerun::Transform3D::descriptor_mat3x3().component,
+        );
+        let tr = rrd::by_step::<rerun::components::Translation3D>(
+            &c.recording,
+            t.root(),
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        assert_eq!(
+            (m.len(), tr.len()),
+            (1, 1),
+            "{t:?}: one transform, at the start"
+        );
+        let m = m[0].1[0].0.0;
+        let tr = tr[0].1[0].0.0;
+        move |p: [f32; 2]| {
+            // Column-major 3×3, then the translation.
+            [
+                m[0] * p[0] + m[3] * p[1] + tr[0],
+                m[1] * p[0] + m[4] * p[1] + tr[1],
+            ]
+        }
+    };
+    let (to_e2, to_e3) = (transform(Track::E2), transform(Track::E3));
+    let drawn_e2: Vec<[f32; 2]> = odo
+        .iter()
+        .map(|(_, s)| to_e2([s[0].0[1].x(), s[0].0[1].y()]))
+        .collect();
+    for ((step, s), p2) in odo.iter().zip(&drawn_e2) {
+        let p = [s[0].0[1].x(), s[0].0[1].y()];
+        let p3 = to_e3(p);
+        let d = [f64::from(p3[0] - p2[0]), f64::from(p3[1] - p2[1])];
         assert!(
             (d[0] - want[0]).abs() < 1e-5 && (d[1] - want[1]).abs() < 1e-5,
             "step {step}: {d:?}"
         );
     }
-    // The E2 → E3 arrow: from the E2 point, the same vector at every step.
+    // The E2 → E3 arrow: from the drawn E2 point, the same vector at every step.
     let arrow =
         |component| rrd::by_step::<Position2D>(&c.recording, paths::OFFSET_ARROW, component);
     let origins = arrow(Arrows2D::descriptor_origins().component);
@@ -108,9 +154,9 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
         Arrows2D::descriptor_vectors().component,
     );
     assert_eq!((origins.len(), vectors.len()), (STEPS, STEPS));
-    for ((step, o), ((_, v), (_, e2))) in origins.iter().zip(vectors.iter().zip(&e2)) {
-        assert_eq!(
-            o[0].0, e2[0].0[1],
+    for ((step, o), ((_, v), p2)) in origins.iter().zip(vectors.iter().zip(&drawn_e2)) {
+        assert!(
+            (o[0].x() - p2[0]).abs() < 1e-5 && (o[0].y() - p2[1]).abs() < 1e-5,
             "step {step}: the arrow starts at the E2 point"
         );
         let v = [f64::from(v[0].x()), f64::from(v[0].y())];

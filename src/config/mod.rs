@@ -9,7 +9,7 @@ pub mod values;
 use crate::cli::RunArgs;
 use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S, ObjectPaths};
 use crate::error::bad_input;
-use crate::frames::Experiments;
+pub use crate::frames::ExperimentParams;
 use crate::odometry::{InputMode, Integrator};
 use crate::pipeline::Pacing;
 use crate::sim::Source;
@@ -35,20 +35,6 @@ pub enum SimKind {
     Builtin,
     /// CoppeliaSim (or `odolab serve-sim`) over the ZMQ Remote API.
     Coppelia,
-}
-
-/// The experiment's own parameters: R = Rz(ROT_DEG), t = (TX, TY).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ExperimentParams {
-    pub rot_deg: f64,
-    pub tx: f64,
-    pub ty: f64,
-}
-
-impl ExperimentParams {
-    pub fn transforms(&self) -> Experiments {
-        Experiments::new(self.rot_deg, self.tx, self.ty)
-    }
 }
 
 /// A fully resolved `run`.

@@ -44,16 +44,19 @@ const fn id(n: u128) -> Uuid {
 pub struct Framing<'a> {
     /// Where each track can go (see [`super::scenery`]): the 2D views' bounds.
     pub tracks: Option<&'a PerTrack<Rect>>,
-    /// The predicted E3 − E2 = (R − I)·t: the range of its plot, so its two flat lines sit
-    /// inside the plot instead of on its top and bottom edges.
-    pub offset: Option<glam::DVec2>,
+    /// Every predicted E3 − E2 = (R − I)·t of the run (one per set of parameters): the range of
+    /// its plot, so its flat lines sit inside the plot instead of on its top and bottom edges.
+    pub offsets: &'a [glam::DVec2],
 }
 
-/// The plotted range for the E3 − E2 series (x and y of `offset`), with a margin.
-fn offset_axis(offset: glam::DVec2) -> [f64; 2] {
-    let (lo, hi) = (offset.x.min(offset.y), offset.x.max(offset.y));
+/// The plotted range for the E3 − E2 series (x and y of every offset), with a margin; None
+/// without offsets.
+fn offset_axis(offsets: &[glam::DVec2]) -> Option<[f64; 2]> {
+    let values = || offsets.iter().flat_map(|o| [o.x, o.y]);
+    let lo = values().reduce(f64::min)?;
+    let hi = values().reduce(f64::max)?;
     let pad = (0.15 * (hi - lo)).max(0.5);
-    [lo - pad, hi + pad]
+    Some([lo - pad, hi + pad])
 }
 
 /// What kind of view, with what only that kind needs.
@@ -374,19 +377,12 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                             end: TimeRangeBoundary::Infinite,
                         }),
                     )?;
-                    if let Some(offset) = framing.offset
-                        && *frames_offset
-                    {
-                        rec.log(
-                            format!("{base}/ScalarAxis"),
-                            &ScalarAxis::new().with_range(offset_axis(offset)),
-                        )?;
+                    if *frames_offset {
+                        log_framing(rec, v, framing)?;
                     }
                 }
                 ViewKind::Spatial2D { tracks } => {
-                    if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
-                        rec.log(format!("{base}/VisualBounds2D"), &vb)?;
-                    }
+                    log_framing(rec, v, framing)?;
                     // The paths show their whole history; everything else keeps the view's
                     // default, "latest at the cursor": exactly one pose marker per track (and
                     // one E2 → E3 arrow) at any cursor position, whatever the step, and also in
@@ -408,14 +404,31 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
     Ok(())
 }
 
-/// The blueprint as messages of a blueprint store, and the command that activates it (as the
-/// active and the default layout). Opens on tab `active_tab` (0-based; 0 everywhere but in
-/// screenshots of the other tabs). With track bounds in `framing` the 2D views frame the whole
-/// arena from the start; without, the viewer frames them itself.
-pub fn messages(
-    active_tab: usize,
-    framing: Framing<'_>,
-) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
+/// What of a view depends on the run's data: a 2D view's bounds, the E3 − E2 plot's range.
+fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> anyhow::Result<()> {
+    let base = format!("view/{}", v.id);
+    match &v.kind {
+        ViewKind::TimeSeries { offset_axis: true } => {
+            if let Some(range) = offset_axis(framing.offsets) {
+                rec.log(
+                    format!("{base}/ScalarAxis"),
+                    &ScalarAxis::new().with_range(range),
+                )?;
+            }
+        }
+        ViewKind::Spatial2D { tracks } => {
+            if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
+                rec.log(format!("{base}/VisualBounds2D"), &vb)?;
+            }
+        }
+        ViewKind::TimeSeries { offset_axis: false } | ViewKind::Text => {}
+    }
+    Ok(())
+}
+
+/// A blueprint stream for the layout's store: the same id, so what is logged into it goes into
+/// the layout a viewer already shows.
+fn layout_stream() -> anyhow::Result<(RecordingStream, rerun::sink::MemorySinkStorage)> {
     let (rec, storage) = RecordingStreamBuilder::new(APP_ID)
         .recording_id(BLUEPRINT_ID)
         .blueprint()
@@ -424,6 +437,50 @@ pub fn messages(
     // same layout always encodes to the same content.
     rec.set_log_time_enabled(false);
     rec.set_log_tick_enabled(false);
+    Ok((rec, storage))
+}
+
+/// Re-frames the views of the layout a stream already has (new bounds, a new offset range)
+/// without sending the rest again — which would also send the viewer back to the first tab.
+pub fn send_framing(rec: &RecordingStream, framing: Framing<'_>) -> anyhow::Result<()> {
+    let (layout, storage) = layout_stream()?;
+    // Later on the blueprint timeline than the whole layout (at 0), so these values win.
+    layout.set_time_sequence("blueprint", 1);
+    for v in four_windows(0).views() {
+        log_framing(&layout, v, framing)?;
+    }
+    let msgs = storage.take();
+    let blueprint_id = store_id(&msgs)?;
+    rec.send_blueprint(
+        msgs,
+        BlueprintActivationCommand {
+            blueprint_id,
+            make_active: false,
+            make_default: false,
+        },
+    );
+    Ok(())
+}
+
+/// The id of the store that blueprint messages belong to.
+fn store_id(msgs: &[LogMsg]) -> anyhow::Result<rerun::external::re_log_types::StoreId> {
+    msgs.iter()
+        .find_map(|m| match m {
+            LogMsg::SetStoreInfo(info) => Some(info.info.store_id.clone()),
+            _ => None,
+        })
+        .ok_or_else(|| anyhow::anyhow!("the blueprint stream produced no store info"))
+}
+
+/// The blueprint as messages of a blueprint store, and the command that activates it (as the
+/// active and the default layout). Opens on tab `active_tab` (0-based; 0 everywhere but in
+/// screenshots of the other tabs). With track bounds in `framing` the 2D views frame the whole
+/// arena from the start; without, the viewer frames them itself.
+pub fn messages(
+    active_tab: usize,
+    framing: Framing<'_>,
+) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
+    let (rec, storage) = layout_stream()?;
     rec.set_time_sequence("blueprint", 0);
     let root = four_windows(active_tab);
     log_node(&rec, &root, framing)?;
@@ -452,13 +509,7 @@ pub fn messages(
             .with_auto_views(false),
     )?;
     let msgs = storage.take();
-    let blueprint_id = msgs
-        .iter()
-        .find_map(|m| match m {
-            LogMsg::SetStoreInfo(info) => Some(info.info.store_id.clone()),
-            _ => None,
-        })
-        .ok_or_else(|| anyhow::anyhow!("the blueprint stream produced no store info"))?;
+    let blueprint_id = store_id(&msgs)?;
     let activation = BlueprintActivationCommand {
         blueprint_id,
         make_active: true,

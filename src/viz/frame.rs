@@ -24,28 +24,19 @@ pub struct Frame {
 }
 
 /// Turns records into frames, remembering where each path was at the previous step.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Framer {
-    rot_rad: f64,
     previous: Option<PerTrack<[f32; 2]>>,
 }
 
 impl Framer {
-    /// `rot_deg` rotates the E1/E2/E3 headings along with their positions.
-    pub fn new(rot_deg: f64) -> Self {
-        Self {
-            rot_rad: rot_deg.to_radians(),
-            previous: None,
-        }
-    }
-
     /// The next path segment starts afresh (after a simulator restart).
     pub fn break_paths(&mut self) {
         self.previous = None;
     }
 
     pub fn frame(&mut self, rec: &StepRecord) -> Frame {
-        let poses = PerTrack::from_fn(|track| track.pose_of(rec, self.rot_rad));
+        let poses = PerTrack::from_fn(|track| track.logged_pose(rec));
         let points = poses.map(|(p, _)| [p[0] as f32, p[1] as f32]);
         let arrows = PerTrack::from_fn(|track| {
             let (s, c) = poses[track].1.sin_cos();
@@ -66,7 +57,10 @@ impl Framer {
             offset: [offset.x, offset.y],
             segments,
             arrows,
-            offset_arrow: (points[Track::E2], [offset.x as f32, offset.y as f32]),
+            offset_arrow: (
+                Track::E2.drawn_point(rec).map(|v| v as f32),
+                [offset.x as f32, offset.y as f32],
+            ),
         }
     }
 }

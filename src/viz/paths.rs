@@ -28,6 +28,8 @@ pub const OFFSET_ARROW: &str = "world/e3_minus_e2";
 
 /// The static experiment description (markdown).
 pub const EXPERIMENT_DOC: &str = "experiment/description";
+/// Live changes of ROT_DEG, TX, TY: one text log entry each, at the moment of the change.
+pub const EXPERIMENT_CHANGES: &str = "experiment/changes";
 /// The run summary table, logged at the end of the run (markdown).
 pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
 

@@ -16,6 +16,8 @@ use glam::{DMat4, DVec2};
 pub struct Scenery {
     /// Where each track can be.
     pub bounds: PerTrack<Rect>,
+    /// The floor's corners: where ground truth can be (E1–E3 are its images).
+    pub floor: [DVec2; 4],
     /// Closed outlines of walls and obstacles, initial frame.
     pub outlines: Vec<Vec<DVec2>>,
 }
@@ -23,8 +25,10 @@ pub struct Scenery {
 impl Scenery {
     /// The scenery of a walled arena; None for an open floor (nothing bounds the paths).
     pub fn of(arena: &Arena, experiments: &Experiments) -> Option<Scenery> {
+        let floor = arena.floor?;
         Some(Scenery {
-            bounds: track_bounds(arena.floor?, experiments),
+            bounds: track_bounds(floor, experiments),
+            floor,
             outlines: arena.outlines.clone(),
         })
     }

@@ -6,13 +6,18 @@ use super::experiment_doc::{RunDescription, describe};
 use super::frame::Framer;
 use super::live::RowWriter;
 use super::outputs::{Outputs, WebServerGuard};
-use super::paths::{EXPERIMENT_DOC, EXPERIMENT_SUMMARY, PerTrack};
-use super::scenery::{Rect, Scenery};
+use super::paths::{
+    EXPERIMENT_CHANGES, EXPERIMENT_DOC, EXPERIMENT_SUMMARY, PerTrack, TIMELINE_SIM_TIME,
+    TIMELINE_STEP, Track,
+};
+use super::scenery::{Rect, Scenery, track_bounds};
 use super::{blueprint, style};
 use crate::estimator::StepRecord;
+use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
 use crate::pipeline::Sink;
-use rerun::{RecordingStream, TextDocument};
+use crate::steering::Position;
+use rerun::{RecordingStream, TextDocument, TextLog};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -123,13 +128,20 @@ pub struct SavedFile {
 pub struct RerunSink {
     framer: Framer,
     rows: RowWriter,
-    /// The experiment document (the summary is appended at the end of the run).
+    /// What the experiment document describes (its parameters change with live keys), and the
+    /// document (the summary is appended at the end of the run).
+    run: RunDescription,
     description: String,
     /// Where each track went, to frame the 2D views at the end of a run whose arena was not
     /// known up front (CoppeliaSim).
     extents: Option<PerTrack<Option<Rect>>>,
-    /// The predicted E3 − E2, which frames its plot.
-    offset: glam::DVec2,
+    /// Where each track can be when the arena is known (grown by every change of parameters),
+    /// and the floor it comes from.
+    bounds: Option<(PerTrack<Rect>, [glam::DVec2; 4])>,
+    /// Every predicted E3 − E2 of the run, which frame its plot.
+    offsets: Vec<glam::DVec2>,
+    /// Whether the experiment tracks' transforms are logged yet (at the first record).
+    transforms_logged: bool,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
@@ -147,7 +159,7 @@ impl RerunSink {
         scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
         let description = describe(run);
-        let offset = run.estimator.experiments.predicted_offset();
+        let offsets = vec![run.estimator.experiments.predicted_offset()];
         let doc = TextDocument::from_markdown(description.clone());
         let streams = outputs
             .live
@@ -158,7 +170,7 @@ impl RerunSink {
                 rec,
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
-                    offset: Some(offset),
+                    offsets: &offsets,
                 },
             )?;
             style::log_styling(rec)?;
@@ -178,16 +190,48 @@ impl RerunSink {
         // A file that cannot take even the layout fails now, before the run starts.
         write_chunk_or_abandon(&mut file, Wait::ForWriter)?;
         Ok(Self {
+            run: run.clone(),
             description,
-            offset,
+            offsets,
             extents: scenery.is_none().then(PerTrack::default),
-            framer: Framer::new(run.rot_deg),
+            bounds: scenery.map(|s| (s.bounds, s.floor)),
+            transforms_logged: false,
+            framer: Framer::default(),
             rows: RowWriter::default(),
             live: outputs.live,
             file,
             _web_server: outputs.web_server,
             saved: None,
         })
+    }
+
+    /// Every stream: the live one and the file's.
+    fn streams(&self) -> impl Iterator<Item = &RecordingStream> {
+        self.live.iter().chain(self.file.as_ref().map(|f| &f.rec))
+    }
+
+    /// Logs the experiment tracks' transforms at sim time `t`, step `step`, on every stream.
+    fn log_transforms(&self, t: f64, step: u64) -> anyhow::Result<()> {
+        for rec in self.streams() {
+            rec.set_duration_secs(TIMELINE_SIM_TIME, t);
+            rec.set_time_sequence(TIMELINE_STEP, step as i64);
+            style::log_experiment_transforms(rec, &self.run.estimator.experiments)?;
+        }
+        Ok(())
+    }
+
+    /// The layout's framing again, for every path and offset seen or possible so far.
+    fn send_layout(&self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
+        for rec in self.streams() {
+            blueprint::send_framing(
+                rec,
+                blueprint::Framing {
+                    tracks,
+                    offsets: &self.offsets,
+                },
+            )?;
+        }
+        Ok(())
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).
@@ -211,11 +255,14 @@ fn framing(extents: &PerTrack<Option<Rect>>) -> Option<PerTrack<Rect>> {
 
 impl Sink for RerunSink {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        if !self.transforms_logged {
+            self.log_transforms(rec.t, rec.step)?;
+            self.transforms_logged = true;
+        }
         let frame = self.framer.frame(rec);
         if let Some(extents) = &mut self.extents {
             for (track, extent) in extents.iter_mut() {
-                let end = frame.segments[track][1];
-                let p = glam::DVec2::new(f64::from(end[0]), f64::from(end[1]));
+                let p = glam::DVec2::from(track.drawn_point(rec));
                 *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
             }
         }
@@ -240,21 +287,67 @@ impl Sink for RerunSink {
         Ok(())
     }
 
+    fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
+        let experiments = params.transforms();
+        self.run.estimator.experiments = experiments;
+        self.run.rot_deg = params.rot_deg;
+        self.run.tx = params.tx;
+        self.run.ty = params.ty;
+        // E1–E3 of the whole run so far: one new transform per track, from this moment on.
+        self.log_transforms(at.t, at.step)?;
+        let note = format!(
+            "ROT_DEG {} deg, TX {} m, TY {} m from step {}: (R - I)t = ({:.3}, {:.3}) m",
+            params.rot_deg,
+            params.tx,
+            params.ty,
+            at.step,
+            experiments.predicted_offset().x,
+            experiments.predicted_offset().y
+        );
+        self.description = describe(&self.run);
+        let doc = TextDocument::from_markdown(self.description.clone());
+        for rec in self.streams() {
+            rec.log(EXPERIMENT_CHANGES, &TextLog::new(note.clone()))?;
+            rec.log_static(EXPERIMENT_DOC, &doc)?;
+        }
+        self.offsets.push(experiments.predicted_offset());
+        // Where the paths can be now: with a known arena, the floor's images under the new
+        // transforms too; without, the extents seen so far carried by them.
+        if let Some((bounds, floor)) = &mut self.bounds {
+            let new = track_bounds(*floor, &experiments);
+            for (track, b) in bounds.iter_mut() {
+                *b = b.union(new[track]);
+            }
+        }
+        if let Some(extents) = &mut self.extents
+            && let Some(odo) = extents[Track::Odo]
+        {
+            for (track, extent) in extents.iter_mut() {
+                if let Some(m) = track.transform(&experiments) {
+                    let corners = [
+                        odo.min,
+                        glam::DVec2::new(odo.max.x, odo.min.y),
+                        odo.max,
+                        glam::DVec2::new(odo.min.x, odo.max.y),
+                    ];
+                    for c in corners {
+                        let p = (m * homogeneous(c)).truncate().truncate();
+                        *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
+                    }
+                }
+            }
+        }
+        let bounds = self.bounds.map(|(b, _)| b);
+        self.send_layout(bounds.as_ref())
+    }
+
     fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
         // Without a known arena the viewer framed the 2D views itself; now that the paths are
         // known, send the layout again with bounds that hold them (it replaces the first one).
         if let Some(extents) = &self.extents
             && let Some(bounds) = framing(extents)
         {
-            for rec in self.live.iter().chain(self.file.as_ref().map(|f| &f.rec)) {
-                blueprint::send(
-                    rec,
-                    blueprint::Framing {
-                        tracks: Some(&bounds),
-                        offset: Some(self.offset),
-                    },
-                )?;
-            }
+            self.send_layout(Some(&bounds))?;
         }
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
         let table = TextDocument::from_markdown(table_md.clone());

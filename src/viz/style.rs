@@ -3,6 +3,8 @@
 
 use super::paths::{Series, Track};
 use crate::estimator::StepRecord;
+use crate::frames::Experiments;
+use glam::DMat4;
 
 /// RGB colours chosen to stay distinct and readable on the native viewer's dark background and on
 /// the light one a browser in light mode gives the web viewer (and for the common colour-vision
@@ -50,16 +52,65 @@ impl Track {
         }
     }
 
-    /// Position and heading of this track at a step. E1/E2/E3 rotate the heading by R too.
-    pub fn pose_of(self, rec: &StepRecord, rot_rad: f64) -> ([f64; 2], f64) {
+    /// Position and heading of this track at a step, as its entity logs them: GT and ODO in the
+    /// initial frame; E1, E2, E3 as the ODO pose itself, which their entity's transform
+    /// ([`Track::transform`]) carries to R·p, T·R·p and R·T·p — so a new ROT_DEG, TX or TY
+    /// redraws each of them, whole history included, with one transform.
+    pub fn logged_pose(self, rec: &StepRecord) -> ([f64; 2], f64) {
         match self {
             Track::Gt => ([rec.gt.x, rec.gt.y], rec.gt.yaw),
-            Track::Odo => ([rec.odo.x, rec.odo.y], rec.odo.yaw),
-            Track::E1 => (rec.experiments.e1, rec.odo.yaw + rot_rad),
-            Track::E2 => (rec.experiments.e2, rec.odo.yaw + rot_rad),
-            Track::E3 => (rec.experiments.e3, rec.odo.yaw + rot_rad),
+            Track::Odo | Track::E1 | Track::E2 | Track::E3 => ([rec.odo.x, rec.odo.y], rec.odo.yaw),
         }
     }
+
+    /// Where the track is drawn at a step, in the initial frame (after its transform).
+    pub fn drawn_point(self, rec: &StepRecord) -> [f64; 2] {
+        match self {
+            Track::Gt => [rec.gt.x, rec.gt.y],
+            Track::Odo => [rec.odo.x, rec.odo.y],
+            Track::E1 => rec.experiments.e1,
+            Track::E2 => rec.experiments.e2,
+            Track::E3 => rec.experiments.e3,
+        }
+    }
+
+    /// The homogeneous transform from the logged to the drawn coordinates: R, T·R, R·T for
+    /// E1, E2, E3; none for GT and ODO.
+    pub fn transform(self, ex: &Experiments) -> Option<DMat4> {
+        match self {
+            Track::Gt | Track::Odo => None,
+            Track::E1 => Some(ex.r),
+            Track::E2 => Some(ex.tr),
+            Track::E3 => Some(ex.rt),
+        }
+    }
+}
+
+/// Logs each experiment track's transform (R, T·R, R·T as rerun `Transform3D`s on
+/// `world/e1`, `world/e2`, `world/e3`) at the stream's current time.
+pub fn log_experiment_transforms(
+    rec: &rerun::RecordingStream,
+    ex: &Experiments,
+) -> rerun::RecordingStreamResult<()> {
+    for track in Track::ALL {
+        let Some(m) = track.transform(ex) else {
+            continue;
+        };
+        let column = |i: usize| {
+            let c = m.col(i);
+            rerun::datatypes::Vec3D([c.x as f32, c.y as f32, c.z as f32])
+        };
+        let mat = rerun::datatypes::Mat3x3::from([column(0), column(1), column(2)]);
+        let t = m.col(3);
+        rec.log(
+            track.root(),
+            &rerun::Transform3D::from_translation_mat3x3(
+                [t.x as f32, t.y as f32, t.z as f32],
+                rerun::components::TransformMat3x3(mat),
+            ),
+        )?;
+    }
+    Ok(())
 }
 
 impl Series {
