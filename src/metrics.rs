@@ -292,15 +292,19 @@ mod tests {
         }
     }
 
-    #[test]
-    fn summary_of_a_hand_made_run() {
+    /// A fresh accumulator for ROT_DEG `rot_deg`, t = (2, 3), and its transforms.
+    fn accumulator(rot_deg: f64) -> (SummaryAccumulator, Experiments) {
         let params = ExperimentParams {
-            rot_deg: 90.0,
+            rot_deg,
             tx: 2.0,
             ty: 3.0,
         };
-        let ex = params.transforms();
-        let mut acc = SummaryAccumulator::new(params);
+        (SummaryAccumulator::new(params), params.transforms())
+    }
+
+    #[test]
+    fn summary_of_a_hand_made_run() {
+        let (mut acc, ex) = accumulator(90.0);
         // GT moves 3 m then 4 m (a 3-4-5 corner: 7 m travelled). Odometry errs by 0, 0.3, 0.4 m.
         acc.add(&record(0, 1.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         acc.add(&record(
@@ -334,13 +338,7 @@ mod tests {
 
     #[test]
     fn offset_deviation_is_measured_not_assumed() {
-        let params = ExperimentParams {
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
-        };
-        let ex = params.transforms();
-        let mut acc = SummaryAccumulator::new(params);
+        let (mut acc, ex) = accumulator(90.0);
         let mut rec = record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex);
         rec.experiments = ExperimentPoints {
             e1: [0.0, 0.0],
@@ -354,13 +352,7 @@ mod tests {
 
     #[test]
     fn table_names_every_quantity() {
-        let params = ExperimentParams {
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
-        };
-        let ex = params.transforms();
-        let mut acc = SummaryAccumulator::new(params);
+        let (mut acc, ex) = accumulator(90.0);
         acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         let table = acc.summary().to_string();
         for label in [
@@ -378,13 +370,7 @@ mod tests {
     #[test]
     fn a_full_turn_prints_zero_not_minus_zero_and_rounding_prints_one_way() {
         // Rz(360°) has sin = −2.4e-16: (R − I)·t is (−7e-16, 5e-16), which is 0.
-        let params = ExperimentParams {
-            rot_deg: 360.0,
-            tx: 2.0,
-            ty: 3.0,
-        };
-        let ex = params.transforms();
-        let mut acc = SummaryAccumulator::new(params);
+        let (mut acc, ex) = accumulator(360.0);
         acc.add(&record(0, 0.0, Pose2::ORIGIN, Pose2::ORIGIN, &ex));
         acc.add(&record(
             1,

@@ -183,11 +183,7 @@ fn ctrl_c_interrupts_a_paused_run_and_exits_130() {
     let mut control = odolab::coppelia::api::SimApi::new(common::client(&server.endpoint));
     control.pause_simulation().unwrap();
     err_lines.wait_for("paused in CoppeliaSim");
-    let status = Command::new("kill")
-        .args(["-INT", &run.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    common::interrupt(&run);
     let t0 = Instant::now();
     let o = run.wait_with_output().unwrap();
     // The wait polls every 100 ms; a generous margin for a busy machine.

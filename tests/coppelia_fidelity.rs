@@ -259,14 +259,6 @@ fn spawn_run(endpoint: &str, rrd: &std::path::Path, extra: &[&str]) -> Child {
         .unwrap()
 }
 
-fn interrupt(child: &Child) {
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-}
-
 fn summary_steps(path: &std::path::Path) -> u64 {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(path).expect("summary written")).unwrap();
@@ -303,7 +295,7 @@ fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_st
     });
     other.set_stepping(true).unwrap();
     wait_until_held(&mut other);
-    interrupt(&run);
+    common::interrupt(&run);
     let t0 = Instant::now();
     let o = run.wait_with_output().unwrap();
     let err = stderr(&o);
@@ -341,7 +333,7 @@ fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
         wait_for("odolab to step", Duration::from_secs(20), || {
             time_of(&mut control) > min_t
         });
-        interrupt(&run);
+        common::interrupt(&run);
         let o = run.wait_with_output().unwrap();
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(130), "attempt {attempt}: {err}");
@@ -395,7 +387,7 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     wait_for("odolab to step", Duration::from_secs(20), || {
         time_of(&mut control) > 0.5
     });
-    interrupt(&run);
+    common::interrupt(&run);
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     wait_for("the restore", Duration::from_secs(5), || {
@@ -414,7 +406,7 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     });
     control.set_stepping(true).unwrap();
     wait_until_held(&mut control);
-    interrupt(&run);
+    common::interrupt(&run);
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     wait_for("the restore", Duration::from_secs(5), || {
@@ -513,7 +505,7 @@ fn ctrl_c_while_paused_mid_step_stops_the_simulation() {
         other.get_simulation_state().unwrap(),
         consts::SIMULATION_PAUSED
     );
-    interrupt(&run);
+    common::interrupt(&run);
     let o = run.wait_with_output().unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(130), "{err}");

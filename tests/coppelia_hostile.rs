@@ -239,13 +239,7 @@ fn interrupted_while_waiting_for(func: &'static str) {
         .unwrap();
     server.wait_for(func);
     let sent = Instant::now();
-    assert!(
-        Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap()
-            .success()
-    );
+    common::interrupt(&child);
     let o = child.wait_with_output().unwrap();
     // Well before the 60 s timeout (checked every 50 ms; a generous margin for a busy machine).
     assert!(

@@ -34,11 +34,7 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
     let running = Instant::now();
     std::thread::sleep(Duration::from_millis(2500));
     let sent = Instant::now();
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    common::interrupt(&child);
     let out = child.wait_with_output().unwrap();
     let exited = Instant::now();
     let stdout = stdout_lines.all();

@@ -34,14 +34,6 @@ fn start_run(args: &[&str], path: &std::path::Path) -> Child {
     child
 }
 
-fn interrupt(child: &Child) {
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-}
-
 /// The file is whole: readable, with the summary the run writes when it closes the file.
 fn assert_closed_with_summary(path: &std::path::Path) {
     let contents = rrd::read(path);
@@ -68,7 +60,7 @@ fn ctrl_c_during_a_long_pacing_sleep_stops_at_once() {
     let path = dir.path().join("slow.rrd");
     let child = start_run(&["--duration", "1", "--speed", "0.001"], &path);
     let sent = Instant::now();
-    interrupt(&child);
+    common::interrupt(&child);
     let out = child.wait_with_output().unwrap();
     let took = sent.elapsed();
     assert_eq!(out.status.code(), Some(130), "{}", common::stderr(&out));
@@ -82,8 +74,8 @@ fn a_second_ctrl_c_still_closes_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("twice.rrd");
     let child = start_run(&["--duration", "600", "--speed", "1"], &path);
-    interrupt(&child);
-    interrupt(&child);
+    common::interrupt(&child);
+    common::interrupt(&child);
     let out = child.wait_with_output().unwrap();
     let err = common::stderr(&out);
     assert_eq!(out.status.code(), Some(130), "{err}");

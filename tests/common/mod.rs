@@ -402,3 +402,12 @@ pub fn summary_steps(stdout: &str) -> Option<u64> {
             .map(|v| v.trim().parse().expect("a step count"))
     })
 }
+
+/// Sends SIGINT (what Ctrl-C sends) to a child.
+pub fn interrupt(child: &Child) {
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
