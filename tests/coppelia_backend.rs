@@ -440,3 +440,28 @@ fn a_timed_out_socket_is_replaced_not_reused() {
         "the second request came from a new socket"
     );
 }
+
+#[test]
+fn wheels_held_by_hand_are_commanded_every_step_and_followed() {
+    // The twin answers sim.setJointTargetVelocity as CoppeliaSim does: the wheel is taken from
+    // the scene's program. odolab commands the held targets before every step.
+    let twin = twin("arena");
+    let mut sim =
+        CoppeliaSim::connect(&options(twin.endpoint()), Arc::new(AtomicBool::new(false))).unwrap();
+    sim.command_wheels(Some((1.5, 2.5))).unwrap();
+    let samples = backend_samples(&mut sim, 80);
+    for s in samples.iter().rev().take(20) {
+        assert!(
+            (s.omega_l - 1.5).abs() < 0.2 && (s.omega_r - 2.5).abs() < 0.2,
+            "{} {}",
+            s.omega_l,
+            s.omega_r
+        );
+    }
+    // The scene's script cannot be given the wheels back through the API: said, not pretended.
+    let err = sim.command_wheels(None).unwrap_err();
+    assert!(
+        format!("{err:#}").contains("keeps the last target velocities"),
+        "{err:#}"
+    );
+}

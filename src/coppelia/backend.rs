@@ -84,6 +84,8 @@ pub struct CoppeliaSim {
     stop: Arc<AtomicBool>,
     /// The open-loop schedule commanded with `--drive`.
     schedule: Option<Schedule>,
+    /// Wheel targets held by hand (the arrow keys), over the schedule or the scene's script.
+    teleop: Option<(f64, f64)>,
     /// Simulation time of the last sample.
     last_t: f64,
     /// The simulation was found stopped (by the user or CoppeliaSim): nothing left to stop.
@@ -175,6 +177,7 @@ impl CoppeliaSim {
             options: options.clone(),
             stop,
             schedule,
+            teleop: None,
             last_t: 0.0,
             found_stopped: false,
             window_set: false,
@@ -229,12 +232,14 @@ impl CoppeliaSim {
         })
     }
 
-    /// `--drive`: the wheel speeds for the coming step, both set in one pipelined batch.
-    fn command_wheels(&mut self) -> anyhow::Result<()> {
-        let Some(schedule) = &self.schedule else {
-            return Ok(());
+    /// The wheel speeds for the coming step — held by hand, or `--drive`'s program — both set in
+    /// one pipelined batch; nothing when the scene's own script drives.
+    fn command_step_wheels(&mut self) -> anyhow::Result<()> {
+        let (left, right) = match (self.teleop, &self.schedule) {
+            (Some(targets), _) => targets,
+            (None, Some(schedule)) => schedule.command(self.last_t, self.geometry.dt),
+            (None, None) => return Ok(()),
         };
-        let (left, right) = schedule.command(self.last_t, self.geometry.dt);
         let calls = [
             SimApi::target_velocity_call(self.robot.left_motor.0, left),
             SimApi::target_velocity_call(self.robot.right_motor.0, right),
@@ -358,6 +363,20 @@ impl Simulator for CoppeliaSim {
         Ok(first)
     }
 
+    /// Held by hand from the next step on (`sim.setJointTargetVelocity` every step, as
+    /// `--drive` does). Handing back works with `--drive` (its program drives again); a scene
+    /// script cannot be given the wheels back through the API.
+    fn command_wheels(&mut self, targets: Option<(f64, f64)>) -> anyhow::Result<()> {
+        if targets.is_none() && self.schedule.is_none() && self.teleop.is_some() {
+            anyhow::bail!(
+                "CoppeliaSim keeps the last target velocities odolab set; the scene's script \
+                 drives again only if it sets them itself each step (or run with --drive)"
+            );
+        }
+        self.teleop = targets;
+        Ok(())
+    }
+
     fn step(&mut self) -> anyhow::Result<SimEvent> {
         // Without stepping, how long the time may stand still before the state is asked.
         let mut still_since = Instant::now();
@@ -366,7 +385,7 @@ impl Simulator for CoppeliaSim {
             if self.stop.load(Ordering::SeqCst) {
                 anyhow::bail!("interrupted");
             }
-            self.command_wheels()?;
+            self.command_step_wheels()?;
             if self.options.stepping {
                 self.api.step().map_err(sim_failure)?;
             } else {
