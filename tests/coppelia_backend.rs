@@ -465,3 +465,19 @@ fn wheels_held_by_hand_are_commanded_every_step_and_followed() {
         "{err:#}"
     );
 }
+
+#[test]
+fn restart_stops_and_starts_coppeliasim_and_steps_on_from_its_start() {
+    let twin = twin("circle");
+    let mut sim = connect(twin.endpoint());
+    let before = backend_samples(&mut sim, 20);
+    assert!(before.last().unwrap().t > 0.9);
+    let first = sim.restart().unwrap();
+    // The new run starts at the scene's start, at time 0, as the first run did.
+    assert_eq!(first.t, 0.0);
+    assert_eq!(first.gt_world, before[0].gt_world);
+    // Still lock-stepped: one step, one sample, 50 ms on.
+    let next = sample(sim.step().unwrap());
+    assert!((next.t - 0.05).abs() < 1e-9, "{}", next.t);
+    assert_eq!(next, before[1], "the same run again (same seed)");
+}

@@ -363,6 +363,27 @@ impl Simulator for CoppeliaSim {
         Ok(first)
     }
 
+    /// The `r` key: Stop and Play in CoppeliaSim, between two steps (no step is pending), and
+    /// the first sample of the new run.
+    fn restart(&mut self) -> anyhow::Result<Sample> {
+        self.api.stop_simulation().map_err(sim_failure)?;
+        let deadline = Instant::now() + self.options.timeout;
+        while self.state()? != SIMULATION_STOPPED {
+            if Instant::now() >= deadline {
+                anyhow::bail!("CoppeliaSim did not stop within --sim-timeout");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        // A client's sim.stopSimulation resets every client's stepping level (the add-on).
+        if self.options.stepping {
+            self.api.set_stepping(true).map_err(sim_failure)?;
+        }
+        self.api.start_simulation().map_err(sim_failure)?;
+        let first = self.read_sample()?;
+        self.last_t = first.t;
+        Ok(first)
+    }
+
     /// Held by hand from the next step on (`sim.setJointTargetVelocity` every step, as
     /// `--drive` does). Handing back works with `--drive` (its program drives again); a scene
     /// script cannot be given the wheels back through the API.
