@@ -5,7 +5,8 @@ Needs Debian's chromium (apt-get install -y chromium) and websocket-client in th
 runs this. Drives Chromium over the DevTools protocol: a one-shot --screenshot does not wait for
 the viewer's wasm to load. WebGL2 on SwiftShader renders correctly (WebGPU on SwiftShader does not).
 Usage: web-screenshot.py URL OUT.png      (env WAIT: seconds before the shot, default 25;
-       CLICK=x,y: click there first, e.g. on a tab, then shoot 3 s later)
+       CLICK=x,y: click there first, e.g. on a tab, then shoot 3 s later;
+       SHOTS=N INTERVAL=S: N shots S seconds apart in the same page, OUT-1.png … OUT-N.png)
 Example: odolab run --web --speed 2 &  then
          web-screenshot.py 'http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9877/proxy' shot.png"""
 import base64, json, os, socket, subprocess, sys, tempfile, time, urllib.request
@@ -55,9 +56,14 @@ try:
         for kind in ("mousePressed", "mouseReleased"):
             call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left", clickCount=1)
         time.sleep(3)
-    shot = call("Page.captureScreenshot", format="png")["result"]["data"]
-    with open(out, "wb") as f:
-        f.write(base64.b64decode(shot))
-    print(out, os.path.getsize(out), "bytes")
+    shots = int(os.environ.get("SHOTS", "1"))
+    for n in range(1, shots + 1):
+        if n > 1:
+            time.sleep(float(os.environ.get("INTERVAL", "5")))
+        path = out if shots == 1 else out.replace(".png", f"-{n}.png")
+        shot = call("Page.captureScreenshot", format="png")["result"]["data"]
+        with open(path, "wb") as f:
+            f.write(base64.b64decode(shot))
+        print(path, os.path.getsize(path), "bytes")
 finally:
     browser.terminate()
