@@ -60,6 +60,16 @@ fn web_viewer_serves_the_page_allows_its_origin_and_late_joiners_get_the_whole_r
         url,
         format!("http://{host}:{web}/?url=rerun%2Bhttp://{host}:{grpc}/proxy")
     );
+    // And once more as the line for a slide: the same URL, and how to zoom.
+    let slide = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .find_map(|l| l.strip_prefix("for the class: ").map(str::to_owned))
+        .expect("a line for the slide");
+    assert!(
+        slide.starts_with(&url) && slide.contains("Ctrl +"),
+        "{slide}"
+    );
 
     // The page: the bundled web viewer.
     let page = http(

@@ -119,6 +119,9 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
         sinks.push(Box::new(sink));
         web_server = Some(server);
         notices.push(format!("web viewer: open {url}"));
+        // The line to put on a slide for the class (the viewer needs the whole URL: the bare
+        // page opens without the stream).
+        notices.push(format!("for the class: {url}   (zoom: Ctrl + / Ctrl −)"));
     }
     let live = if sinks.is_empty() {
         None
