@@ -159,14 +159,7 @@ fn a_server_killed_mid_run_ends_the_run_within_the_timeout_keeping_what_was_acqu
     // recording, which is complete and readable (one row per step for every entity).
     let steps = summary_json(&json)["steps"].as_u64().unwrap();
     assert!(steps >= 19, "{steps} steps");
-    let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
-    for entity in odolab::viz::paths::per_step_entities() {
-        assert_eq!(
-            rows.get(&format!("/{entity}")),
-            Some(&(steps as usize + 1)),
-            "{entity}: {rows:?}"
-        );
-    }
+    common::rrd::assert_every_step_kept(&rrd, steps);
 }
 
 #[test]

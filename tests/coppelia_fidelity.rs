@@ -265,18 +265,6 @@ fn summary_steps(path: &std::path::Path) -> u64 {
     json["steps"].as_u64().unwrap()
 }
 
-/// The recording holds the first sample and every step of the summary, for every entity.
-fn assert_every_step_kept(rrd: &std::path::Path, steps: u64) {
-    let rows = common::rrd::rows_per_entity(&common::rrd::read(rrd).recording);
-    for entity in odolab::viz::paths::per_step_entities() {
-        assert_eq!(
-            rows.get(&format!("/{entity}")),
-            Some(&(steps as usize + 1)),
-            "{entity}: {rows:?}"
-        );
-    }
-}
-
 #[test]
 fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_step() {
     // A second stepping client that does not step holds odolab's step: the add-on would take
@@ -311,7 +299,7 @@ fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_st
     assert_eq!(other.set_stepping(false).unwrap(), 0);
     let steps = summary_steps(&json);
     assert!(steps >= 10, "{steps}");
-    assert_every_step_kept(&rrd, steps);
+    common::rrd::assert_every_step_kept(&rrd, steps);
 }
 
 #[test]
@@ -343,7 +331,7 @@ fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
             consts::SIMULATION_STOPPED,
             "attempt {attempt}: {err}"
         );
-        assert_every_step_kept(&rrd, summary_steps(&json));
+        common::rrd::assert_every_step_kept(&rrd, summary_steps(&json));
     }
 }
 

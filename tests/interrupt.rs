@@ -57,15 +57,8 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
         "{steps} steps, signalled {:.2} s after the run began, exited {wall:.2} s after the start",
         sent.duration_since(running).as_secs_f64()
     );
+    rrd::assert_every_step_kept(&path, steps as u64);
     let contents = rrd::read(&path);
-    let rows = rrd::rows_per_entity(&contents.recording);
-    for entity in paths::per_step_entities() {
-        assert_eq!(
-            rows.get(&format!("/{entity}")),
-            Some(&(steps + 1)),
-            "{entity}: {rows:?}"
-        );
-    }
     // The summary table made it into the file too.
     let summary = rrd::static_value::<rerun::components::Text>(
         &contents.recording,

@@ -133,3 +133,16 @@ pub fn canonical(chunks: &[Chunk]) -> Vec<String> {
     lines.sort();
     lines
 }
+
+/// The recording holds the first sample and every one of `steps` steps, for every per-step
+/// entity: nothing acquired was lost.
+pub fn assert_every_step_kept(path: &std::path::Path, steps: u64) {
+    let rows = rows_per_entity(&read(path).recording);
+    for entity in odolab::viz::paths::per_step_entities() {
+        assert_eq!(
+            rows.get(&format!("/{entity}")),
+            Some(&(steps as usize + 1)),
+            "{entity}: {rows:?}"
+        );
+    }
+}
