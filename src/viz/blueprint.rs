@@ -238,7 +238,7 @@ pub fn four_windows(active_tab: usize) -> Node {
             Node::View(ViewSpec {
                 id: id(35),
                 kind: ViewKind::TimeSeries { offset_axis: true },
-                name: "E3 − E2 at every point = (R − I)·t [m]",
+                name: "E3 − E2 at every point: the constant (R − I)·t [m]",
                 contents: include(&[paths::OFFSET]),
             }),
         ],

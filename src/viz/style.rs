@@ -18,6 +18,8 @@ pub const ERROR_COLOR: [u8; 3] = [216, 27, 96]; // magenta: odo − gt (yellow v
 pub const WHEEL_LEFT_COLOR: [u8; 3] = [38, 198, 218]; // cyan
 pub const WHEEL_RIGHT_COLOR: [u8; 3] = [175, 180, 43]; // olive
 pub const OFFSET_ARROW_COLOR: [u8; 3] = [0, 150, 136]; // teal: neither E2 nor E3, seen on both themes
+/// The y line of the E3 − E2 plot (its x line is the arrow's teal): a brown no track uses.
+pub const OFFSET_Y_COLOR: [u8; 3] = [141, 110, 99];
 
 /// Line width of the time series, UI points.
 pub const SERIES_WIDTH: f32 = 2.0;
@@ -207,7 +209,9 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
         super::paths::OFFSET,
         &SeriesLines::new()
             .with_names(["E3 − E2, x [m]", "E3 − E2, y [m]"])
-            .with_colors([rgb(E3_COLOR), rgb(E2_COLOR)])
+            // Colours of their own: in E3's red and E2's green they read as "the E3 line" and
+            // "the E2 line". Teal like the E2 → E3 arrow, and a brown for y.
+            .with_colors([rgb(OFFSET_ARROW_COLOR), rgb(OFFSET_Y_COLOR)])
             .with_widths([SERIES_WIDTH, SERIES_WIDTH]),
     )?;
     for t in Track::ALL {
