@@ -3,23 +3,8 @@
 
 mod common;
 
-use common::{ServeSim, assert_bad_input, dead_endpoint, odolab, stderr};
-use std::process::{Child, Command, Stdio};
+use common::{ServeSim, assert_bad_input, dead_endpoint, odolab, spawn_coppelia, stderr};
 use std::time::{Duration, Instant};
-
-/// `odolab run --sim coppelia` against `endpoint` for `duration` s, saving to `rrd`, as a
-/// child process with stdout and stderr piped; `extra` flags are added.
-fn spawn_coppelia(endpoint: &str, duration: &str, rrd: &std::path::Path, extra: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args(["run", "--sim", "coppelia", "--sim-url", endpoint])
-        .args(["--duration", duration, "--save"])
-        .arg(rrd)
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
 
 /// `odolab run --sim coppelia` against `endpoint` for `duration` s, writing the summary JSON
 /// (and the recording next to it).

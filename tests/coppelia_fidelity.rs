@@ -5,7 +5,9 @@
 
 mod common;
 
-use common::{RawReq, ServeSim, assert_bad_input, client, hex, odolab, stderr, twin_with};
+use common::{
+    RawReq, ServeSim, assert_bad_input, client, hex, odolab, spawn_coppelia, stderr, twin_with,
+};
 use odolab::coppelia::api::SimApi;
 use odolab::coppelia::codec::{self, Reply, Value, int, text};
 use odolab::coppelia::consts;
@@ -248,15 +250,27 @@ impl Drop for LoggedServeSim {
     }
 }
 
-fn spawn_run(endpoint: &str, rrd: &std::path::Path, extra: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args(["run", "--sim", "coppelia", "--sim-url", endpoint, "--save"])
-        .arg(rrd)
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+/// Ctrl-C to `run`: it must exit 130 and leave CoppeliaSim stopped (asked through `control`),
+/// without a "could not stop". Returns its stderr and how long it took to exit. `context`
+/// prefixes the failure messages.
+fn interrupt_expecting_stopped(
+    run: Child,
+    control: &mut SimApi,
+    context: &str,
+) -> (String, Duration) {
+    common::interrupt(&run);
+    let t0 = Instant::now();
+    let o = run.wait_with_output().unwrap();
+    let took = t0.elapsed();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{context}{err}");
+    assert!(!err.contains("could not stop"), "{context}{err}");
+    assert_eq!(
+        control.get_simulation_state().unwrap(),
+        consts::SIMULATION_STOPPED,
+        "{context}{err}"
+    );
+    (err, took)
 }
 
 fn summary_steps(path: &std::path::Path) -> u64 {
@@ -273,28 +287,19 @@ fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_st
     let mut other = SimApi::new(client(&server.endpoint));
     let dir = tempfile::tempdir().unwrap();
     let (rrd, json) = (dir.path().join("held.rrd"), dir.path().join("held.json"));
-    let run = spawn_run(
+    let run = spawn_coppelia(
         &server.endpoint,
+        "600",
         &rrd,
-        &["--duration", "600", "--summary", json.to_str().unwrap()],
+        &["--summary", json.to_str().unwrap()],
     );
     wait_for("odolab to step", Duration::from_secs(20), || {
         time_of(&mut other) > 0.5
     });
     other.set_stepping(true).unwrap();
     wait_until_held(&mut other);
-    common::interrupt(&run);
-    let t0 = Instant::now();
-    let o = run.wait_with_output().unwrap();
-    let err = stderr(&o);
-    assert!(t0.elapsed() < Duration::from_secs(8), "{:?}", t0.elapsed());
-    assert_eq!(o.status.code(), Some(130), "{err}");
-    assert!(!err.contains("could not stop"), "{err}");
-    assert_eq!(
-        other.get_simulation_state().unwrap(),
-        consts::SIMULATION_STOPPED,
-        "{err}"
-    );
+    let (_, took) = interrupt_expecting_stopped(run, &mut other, "");
+    assert!(took < Duration::from_secs(8), "{took:?}");
     // The stop was a client's: it reset the other client's stepping too.
     assert_eq!(other.set_stepping(false).unwrap(), 0);
     let steps = summary_steps(&json);
@@ -312,25 +317,17 @@ fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
     for attempt in 0..4 {
         let rrd = dir.path().join(format!("c{attempt}.rrd"));
         let json = dir.path().join(format!("c{attempt}.json"));
-        let run = spawn_run(
+        let run = spawn_coppelia(
             &server.endpoint,
+            "600",
             &rrd,
-            &["--duration", "600", "--summary", json.to_str().unwrap()],
+            &["--summary", json.to_str().unwrap()],
         );
         let min_t = 0.3 + 0.2 * attempt as f64;
         wait_for("odolab to step", Duration::from_secs(20), || {
             time_of(&mut control) > min_t
         });
-        common::interrupt(&run);
-        let o = run.wait_with_output().unwrap();
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(130), "attempt {attempt}: {err}");
-        assert!(!err.contains("could not stop"), "attempt {attempt}: {err}");
-        assert_eq!(
-            control.get_simulation_state().unwrap(),
-            consts::SIMULATION_STOPPED,
-            "attempt {attempt}: {err}"
-        );
+        interrupt_expecting_stopped(run, &mut control, &format!("attempt {attempt}: "));
         common::rrd::assert_every_step_kept(&rrd, summary_steps(&json));
     }
 }
@@ -343,10 +340,11 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     let restored = "0.002): request window 0.002 s while running";
     // A normal end: 20 steps, each after a 20 ms window.
     let t0 = Instant::now();
-    let o = spawn_run(
+    let o = spawn_coppelia(
         &server.endpoint,
+        "1",
         &dir.path().join("a.rrd"),
-        &["--duration", "1", "--sim-queue-window", "0.02"],
+        &["--sim-queue-window", "0.02"],
     )
     .wait_with_output()
     .unwrap();
@@ -367,10 +365,11 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     );
     assert_eq!(control.get_simulation_state().unwrap(), 0);
     // Ctrl-C.
-    let run = spawn_run(
+    let run = spawn_coppelia(
         &server.endpoint,
+        "600",
         &dir.path().join("b.rrd"),
-        &["--duration", "600", "--sim-queue-window", "0.001"],
+        &["--sim-queue-window", "0.001"],
     );
     wait_for("odolab to step", Duration::from_secs(20), || {
         time_of(&mut control) > 0.5
@@ -384,10 +383,11 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     assert_eq!(server.windows_set()[3], restored);
     assert_eq!(control.get_simulation_state().unwrap(), 0);
     // Ctrl-C while another client holds the step: restored from a fresh client.
-    let run = spawn_run(
+    let run = spawn_coppelia(
         &server.endpoint,
+        "600",
         &dir.path().join("c.rrd"),
-        &["--duration", "600", "--sim-queue-window", "0.001"],
+        &["--sim-queue-window", "0.001"],
     );
     wait_for("odolab to step", Duration::from_secs(20), || {
         time_of(&mut control) > 0.5
@@ -408,10 +408,11 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
 fn a_stop_pressed_in_coppeliasim_leaves_the_window_unrestorable_and_says_so() {
     let server = LoggedServeSim::start(&["--scene", "circle", "--stop-after", "1"]);
     let dir = tempfile::tempdir().unwrap();
-    let o = spawn_run(
+    let o = spawn_coppelia(
         &server.endpoint,
+        "60",
         &dir.path().join("s.rrd"),
-        &["--duration", "60", "--sim-queue-window", "0.001"],
+        &["--sim-queue-window", "0.001"],
     )
     .wait_with_output()
     .unwrap();
@@ -476,11 +477,7 @@ fn ctrl_c_while_paused_mid_step_stops_the_simulation() {
     let server = ServeSim::start(&["--scene", "circle"]);
     let mut other = SimApi::new(client(&server.endpoint));
     let dir = tempfile::tempdir().unwrap();
-    let run = spawn_run(
-        &server.endpoint,
-        &dir.path().join("p.rrd"),
-        &["--duration", "600"],
-    );
+    let run = spawn_coppelia(&server.endpoint, "600", &dir.path().join("p.rrd"), &[]);
     wait_for("odolab to step", Duration::from_secs(20), || {
         time_of(&mut other) > 0.5
     });
@@ -493,14 +490,5 @@ fn ctrl_c_while_paused_mid_step_stops_the_simulation() {
         other.get_simulation_state().unwrap(),
         consts::SIMULATION_PAUSED
     );
-    common::interrupt(&run);
-    let o = run.wait_with_output().unwrap();
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(130), "{err}");
-    assert!(!err.contains("could not stop"), "{err}");
-    assert_eq!(
-        other.get_simulation_state().unwrap(),
-        consts::SIMULATION_STOPPED,
-        "{err}"
-    );
+    interrupt_expecting_stopped(run, &mut other, "");
 }

@@ -411,3 +411,22 @@ pub fn interrupt(child: &Child) {
         .unwrap();
     assert!(status.success());
 }
+
+/// `odolab run --sim coppelia` against `endpoint` for `duration` s, saving to `rrd`, as a
+/// child process with stdout and stderr piped; `extra` flags are added.
+pub fn spawn_coppelia(
+    endpoint: &str,
+    duration: &str,
+    rrd: &std::path::Path,
+    extra: &[&str],
+) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--sim", "coppelia", "--sim-url", endpoint])
+        .args(["--duration", duration, "--save"])
+        .arg(rrd)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
