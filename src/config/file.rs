@@ -72,18 +72,17 @@ fn reword(key: &str, message: &str) -> String {
             .replace('`', "");
         return format!("unknown key `{name}`; accepted keys: {keys}");
     }
-    // "invalid type: string \"two\", expected a finite decimal number"
-    if let Some(rest) = message.strip_prefix("invalid type: ")
-        && let Some((got, accepted)) = rest.rsplit_once(", expected ")
-    {
-        return format!("key `{key}`: {got} is not accepted; accepted: {accepted}");
+    // "invalid type: string \"two\", expected a finite decimal number", or "invalid value: …"
+    let got_accepted = ["invalid type: ", "invalid value: "]
+        .iter()
+        .find_map(|prefix| message.strip_prefix(prefix))
+        .and_then(|rest| rest.rsplit_once(", expected "));
+    match got_accepted {
+        Some((got, accepted)) => {
+            format!("key `{key}`: {got} is not accepted; accepted: {accepted}")
+        }
+        None => format!("key `{key}`: {message}"),
     }
-    if let Some(rest) = message.strip_prefix("invalid value: ")
-        && let Some((got, accepted)) = rest.rsplit_once(", expected ")
-    {
-        return format!("key `{key}`: {got} is not accepted; accepted: {accepted}");
-    }
-    format!("key `{key}`: {message}")
 }
 
 fn one_line(s: &str) -> String {

@@ -67,6 +67,16 @@ impl Rect {
         }
     }
 
+    /// The four corners, counter-clockwise from `min`.
+    pub fn corners(self) -> [DVec2; 4] {
+        [
+            self.min,
+            DVec2::new(self.max.x, self.min.y),
+            self.max,
+            DVec2::new(self.min.x, self.max.y),
+        ]
+    }
+
     pub fn grow(self, margin: f64) -> Rect {
         Rect {
             min: self.min - DVec2::splat(margin),

@@ -128,10 +128,9 @@ pub struct SavedFile {
 pub struct RerunSink {
     framer: Framer,
     rows: RowWriter,
-    /// What the experiment document describes (its parameters change with live keys), and the
-    /// document (the summary is appended at the end of the run).
+    /// What the experiment document describes (its parameters change with live keys; the
+    /// summary is appended to the document at the end of the run).
     run: RunDescription,
-    description: String,
     /// Where each track went, to frame the 2D views at the end of a run whose arena was not
     /// known up front (CoppeliaSim).
     extents: Option<PerTrack<Option<Rect>>>,
@@ -158,9 +157,8 @@ impl RerunSink {
         run: &RunDescription,
         scenery: Option<&Scenery>,
     ) -> anyhow::Result<Self> {
-        let description = describe(run);
         let offsets = vec![run.estimator.experiments.predicted_offset()];
-        let doc = TextDocument::from_markdown(description.clone());
+        let doc = TextDocument::from_markdown(describe(run));
         let streams = outputs
             .live
             .iter()
@@ -191,7 +189,6 @@ impl RerunSink {
         write_chunk_or_abandon(&mut file, Wait::ForWriter)?;
         Ok(Self {
             run: run.clone(),
-            description,
             offsets,
             extents: scenery.is_none().then(PerTrack::default),
             bounds: scenery.map(|s| (s.bounds, s.floor)),
@@ -304,8 +301,7 @@ impl Sink for RerunSink {
             experiments.predicted_offset().x,
             experiments.predicted_offset().y
         );
-        self.description = describe(&self.run);
-        let doc = TextDocument::from_markdown(self.description.clone());
+        let doc = TextDocument::from_markdown(describe(&self.run));
         for rec in self.streams() {
             rec.log(EXPERIMENT_CHANGES, &TextLog::new(note.clone()))?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
@@ -324,12 +320,7 @@ impl Sink for RerunSink {
         {
             for (track, extent) in extents.iter_mut() {
                 if let Some(m) = track.transform(&experiments) {
-                    let corners = [
-                        odo.min,
-                        glam::DVec2::new(odo.max.x, odo.min.y),
-                        odo.max,
-                        glam::DVec2::new(odo.min.x, odo.max.y),
-                    ];
+                    let corners = odo.corners();
                     for c in corners {
                         let p = (m * homogeneous(c)).truncate().truncate();
                         *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
@@ -352,7 +343,7 @@ impl Sink for RerunSink {
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
         let table = TextDocument::from_markdown(table_md.clone());
         // The experiment document, now with the summary at its end (one document per view).
-        let doc = TextDocument::from_markdown(format!("{}\n{table_md}", self.description));
+        let doc = TextDocument::from_markdown(format!("{}\n{table_md}", describe(&self.run)));
         if let Some(live) = &self.live {
             live.log_static(EXPERIMENT_SUMMARY, &table)?;
             live.log_static(EXPERIMENT_DOC, &doc)?;
