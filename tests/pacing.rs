@@ -5,13 +5,12 @@ mod common;
 
 use common::{assert_bad_input, rrd};
 use odolab::viz::paths;
-use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-/// Starts `odolab run ARGS --save PATH` and waits (generously) until it has started stepping.
-fn start_run(args: &[&str], path: &std::path::Path) -> Child {
+/// Starts `odolab run ARGS --save PATH` and waits (generously) until it has started stepping;
+/// keep the returned lines until the child exits (they read its stdout).
+fn start_run(args: &[&str], path: &std::path::Path) -> (Child, common::Lines) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
         .arg("run")
         .args(args)
@@ -20,18 +19,9 @@ fn start_run(args: &[&str], path: &std::path::Path) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let stdout = child.stdout.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if line.starts_with("running ") {
-                let _ = tx.send(());
-            }
-        }
-    });
-    rx.recv_timeout(Duration::from_secs(60))
-        .expect("the run starts within a minute");
-    child
+    let mut stdout = common::Lines::read(child.stdout.take().unwrap());
+    stdout.wait_for("running ");
+    (child, stdout)
 }
 
 /// The file is whole: readable, with the summary the run writes when it closes the file.
@@ -58,7 +48,7 @@ fn ctrl_c_during_a_long_pacing_sleep_stops_at_once() {
     // asleep when the signal comes, and must not finish the sleep first.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("slow.rrd");
-    let child = start_run(&["--duration", "1", "--speed", "0.001"], &path);
+    let (child, _stdout) = start_run(&["--duration", "1", "--speed", "0.001"], &path);
     let sent = Instant::now();
     common::interrupt(&child);
     let out = child.wait_with_output().unwrap();
@@ -73,7 +63,7 @@ fn ctrl_c_during_a_long_pacing_sleep_stops_at_once() {
 fn a_second_ctrl_c_still_closes_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("twice.rrd");
-    let child = start_run(&["--duration", "600", "--speed", "1"], &path);
+    let (child, _stdout) = start_run(&["--duration", "600", "--speed", "1"], &path);
     common::interrupt(&child);
     common::interrupt(&child);
     let out = child.wait_with_output().unwrap();
