@@ -125,11 +125,6 @@ fn main() {
             pacing: Pacing::Fast,
             stop: Arc::new(AtomicBool::new(false)),
             controls: None,
-            experiment: odolab::frames::ExperimentParams {
-                rot_deg: 90.0,
-                tx: 2.0,
-                ty: 3.0,
-            },
         },
         NullSink,
     )

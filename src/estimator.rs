@@ -98,6 +98,11 @@ impl Estimator {
         self.record(first, 0.0)
     }
 
+    /// The transforms in force.
+    pub fn experiments(&self) -> &Experiments {
+        &self.config.experiments
+    }
+
     /// New experiment parameters from the next step on (a live change of ROT_DEG, TX, TY).
     pub fn set_experiments(&mut self, experiments: Experiments) {
         self.config.experiments = experiments;

@@ -122,6 +122,8 @@ pub struct Experiments {
     pub rt: DMat4,
     /// The translation vector t = (TX, TY).
     pub offset_t: DVec2,
+    /// What they were built from.
+    pub params: ExperimentParams,
 }
 
 /// The transformed positions of one odometry point.
@@ -149,6 +151,7 @@ impl Experiments {
             tr: t * r,
             rt: r * t,
             offset_t: DVec2::new(tx, ty),
+            params: ExperimentParams { rot_deg, tx, ty },
         }
     }
 

@@ -82,8 +82,6 @@ pub struct LoopOptions {
     pub stop: Arc<AtomicBool>,
     /// The live controls (keys), read between steps.
     pub controls: Option<Receiver<Control>>,
-    /// The experiment's parameters at the start (the estimator's transforms are built from them).
-    pub experiment: ExperimentParams,
 }
 
 enum Msg {
@@ -103,7 +101,7 @@ pub fn run<S: Sink + 'static>(
     let geometry = sim.geometry();
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, geometry, &first);
-    let mut acc = SummaryAccumulator::new(options.experiment);
+    let mut acc = SummaryAccumulator::new(config.experiments.params);
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
     // Set by the logger when the sink fails: acquiring more would only be thrown away.
@@ -211,7 +209,7 @@ fn acquire(
         Pacing::Fast => None,
         Pacing::RealTime { speed } => Some(speed),
     };
-    let mut steering = Steering::new(speed, options.controls.clone(), options.experiment);
+    let mut steering = Steering::new(speed, options.controls.clone(), est.experiments().params);
     let mut at = start;
     loop {
         if sink_failed.load(Ordering::SeqCst) {

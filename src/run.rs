@@ -32,9 +32,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         source: sim.describe(),
         geometry,
         estimator,
-        rot_deg: ex.rot_deg,
-        tx: ex.tx,
-        ty: ex.ty,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
     println!(
@@ -84,7 +81,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         pacing: settings.pacing,
         stop: stop.clone(),
         controls: keyboard.as_ref().map(|k| k.controls.clone()),
-        experiment: settings.experiment,
     };
     let sink = Progress::new(sink, settings.duration, keyboard.is_some());
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);

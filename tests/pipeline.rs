@@ -56,11 +56,6 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
         pacing: Pacing::RealTime { speed: 10_000.0 },
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
-        experiment: odolab::frames::ExperimentParams {
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
-        },
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::Duration);
@@ -90,11 +85,6 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
         pacing: Pacing::RealTime { speed: 100.0 },
         stop: stop.clone(),
         controls: None,
-        experiment: odolab::frames::ExperimentParams {
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
-        },
     };
     // Stop once more than 100 steps reached the sink, however long that takes.
     let stopper = {
@@ -149,11 +139,6 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         pacing: Pacing::Fast,
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
-        experiment: odolab::frames::ExperimentParams {
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
-        },
     };
     let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::SinkFailed);

@@ -11,10 +11,8 @@ pub struct RunDescription {
     /// The source, e.g. "built-in P3DX simulator, scene `arena` (drive: braitenberg, seed 1)".
     pub source: String,
     pub geometry: Geometry,
+    /// The estimator's settings, the experiment's transforms (and their parameters) included.
     pub estimator: EstimatorConfig,
-    pub rot_deg: f64,
-    pub tx: f64,
-    pub ty: f64,
 }
 
 /// A 4×4 matrix as a markdown code block, rows as printed in a textbook.
@@ -73,9 +71,9 @@ pub fn describe(run: &RunDescription) -> String {
         dt = g.dt,
         integ = run.estimator.integrator.name(),
         input = run.estimator.input.name(),
-        rot = run.rot_deg,
-        tx = run.tx,
-        ty = run.ty,
+        rot = ex.params.rot_deg,
+        tx = ex.params.tx,
+        ty = ex.params.ty,
         mr = matrix("R = Rz(ROT_DEG)", &ex.r),
         mt = matrix("T = T(TX, TY, 0)", &ex.t),
         mtr = matrix("T·R (E2)", &ex.tr),
@@ -107,9 +105,6 @@ mod tests {
                 input: InputMode::Velocity,
                 experiments: Experiments::new(90.0, 2.0, 3.0),
             },
-            rot_deg: 90.0,
-            tx: 2.0,
-            ty: 3.0,
         };
         let doc = describe(&run);
         for needle in [

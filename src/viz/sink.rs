@@ -287,9 +287,6 @@ impl Sink for RerunSink {
     fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
         let experiments = params.transforms();
         self.run.estimator.experiments = experiments;
-        self.run.rot_deg = params.rot_deg;
-        self.run.tx = params.tx;
-        self.run.ty = params.ty;
         // E1–E3 of the whole run so far: one new transform per track, from this moment on.
         self.log_transforms(at.t, at.step)?;
         let note = format!(
