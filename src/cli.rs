@@ -6,7 +6,7 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, value_enum,
+    Checked, Finite, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -54,8 +54,8 @@ pub struct BlueprintArgs {
     pub out: PathBuf,
 
     /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay)
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=4))]
-    pub tab: u8,
+    #[arg(long, value_name = "N", default_value = "1", value_parser = Tab::parse)]
+    pub tab: Tab,
 }
 
 #[derive(Debug, Clone, Default, Args, Serialize, Deserialize)]
@@ -158,6 +158,15 @@ pub struct RunArgs {
         help_heading = "Rerun outputs (any combination)"
     )]
     pub grpc_port: Option<u16>,
+
+    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay) [default: 1]
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = Tab::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub tab: Option<Tab>,
 
     /// With --web: exit when the run ends instead of serving the viewer until Ctrl-C
     #[arg(long, help_heading = "Rerun outputs (any combination)")]

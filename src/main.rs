@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => odolab::run::run(&args),
         Command::Blueprint(args) => {
-            odolab::viz::blueprint::write_rbl(&args.out, usize::from(args.tab) - 1).map(|()| {
+            odolab::viz::blueprint::write_rbl(&args.out, args.tab.0).map(|()| {
                 println!(
                     "wrote the four-window layout to {}; apply it with `rerun RECORDING.rrd {}`",
                     args.out.display(),

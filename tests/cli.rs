@@ -19,13 +19,18 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--bogus"],
         &["run", "--speed", "0"],
         &["run", "--connect", "http://not-a-rerun-url"],
-        &["blueprint", "--tab", "5"],
+        &["blueprint", "--tab", "0"],
+        &["blueprint", "--tab", "99"],
+        &["run", "--tab", "99"],
+        &["run", "--tab", "one"],
     ]);
     // The message says what is accepted.
     let err = stderr(&odolab(&["run", "--integrator", "rk4"]));
     assert!(err.contains("euler") && err.contains("exact"), "{err}");
     let err = stderr(&odolab(&["run", "--duration", "-5"]));
     assert!(err.contains("--duration") && err.contains("> 0"), "{err}");
+    let err = stderr(&odolab(&["run", "--tab", "99"]));
+    assert!(err.contains("--tab") && err.contains("4 Overlay"), "{err}");
 }
 
 #[test]

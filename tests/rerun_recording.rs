@@ -198,49 +198,13 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
     assert_eq!(c.activations.len(), 1, "one activation command");
     assert!(c.activations[0].make_default && c.activations[0].make_active);
     let entities = rrd::blueprint_entities(&c.blueprint);
-    let one = |path: &str, component| -> Option<String> {
-        entities.get(path).and_then(|chunks| {
-            chunks.iter().find_map(|ch| {
-                ch.iter_component::<Name>(component)
-                    .next()
-                    .map(|v| v[0].to_string())
-            })
-        })
-    };
-    // Containers: the root Tabs with the four tab names in order.
-    let mut tabs = None;
-    for (path, chunks) in &entities {
-        for ch in chunks {
-            let kinds: Vec<ContainerKind> = ch
-                .iter_component::<ContainerKind>(
-                    ContainerBlueprint::descriptor_container_kind().component,
-                )
-                .flat_map(|v| v.to_vec())
-                .collect();
-            if kinds == [ContainerKind::Tabs] {
-                tabs = Some(path.clone());
-            }
-        }
-    }
-    let tabs = tabs.expect("a Tabs container");
-    let children: Vec<String> = rrd::values::<rerun::blueprint::components::IncludedContent>(
-        &entities[&tabs],
-        ContainerBlueprint::descriptor_contents().component,
-    )
-    .iter()
-    .map(|ic| ic.0.to_string())
-    .collect();
-    let names: Vec<String> = children
-        .iter()
-        .map(|child| {
-            one(
-                &format!("/{}", child.trim_start_matches('/')),
-                ContainerBlueprint::descriptor_display_name().component,
-            )
-            .unwrap()
-        })
-        .collect();
+    let one = |path: &str, component| one_name(&entities, path, component);
+    let (names, active) = tabs(&c);
     assert_eq!(names, TAB_NAMES);
+    assert_eq!(
+        active, TAB_NAMES[0],
+        "a run opens on the first tab by default"
+    );
 
     // Views: class, name, contents.
     let mut views = Vec::new();
@@ -381,6 +345,68 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             }
         }
     }
+}
+
+/// The first `Name`-like string `component` of the blueprint entity at `path`.
+fn one_name(
+    entities: &std::collections::BTreeMap<String, Vec<&rerun::log::Chunk>>,
+    path: &str,
+    component: rerun::ComponentIdentifier,
+) -> Option<String> {
+    entities.get(path).and_then(|chunks| {
+        chunks.iter().find_map(|ch| {
+            ch.iter_component::<Name>(component)
+                .next()
+                .map(|v| v[0].to_string())
+        })
+    })
+}
+
+/// The root Tabs container's tab names in order, and the name of the tab it opens on.
+fn tabs(c: &rrd::Contents) -> (Vec<String>, String) {
+    let entities = rrd::blueprint_entities(&c.blueprint);
+    let mut tabs = None;
+    for (path, chunks) in &entities {
+        for ch in chunks {
+            let kinds: Vec<ContainerKind> = ch
+                .iter_component::<ContainerKind>(
+                    ContainerBlueprint::descriptor_container_kind().component,
+                )
+                .flat_map(|v| v.to_vec())
+                .collect();
+            if kinds == [ContainerKind::Tabs] {
+                tabs = Some(path.clone());
+            }
+        }
+    }
+    let tabs = tabs.expect("a Tabs container");
+    let display_name = |child: &str| {
+        one_name(
+            &entities,
+            &format!("/{}", child.trim_start_matches('/')),
+            ContainerBlueprint::descriptor_display_name().component,
+        )
+        .unwrap()
+    };
+    let names = rrd::values::<rerun::blueprint::components::IncludedContent>(
+        &entities[&tabs],
+        ContainerBlueprint::descriptor_contents().component,
+    )
+    .iter()
+    .map(|ic| display_name(&ic.0))
+    .collect();
+    let active = rrd::values::<rerun::blueprint::components::ActiveTab>(
+        &entities[&tabs],
+        ContainerBlueprint::descriptor_active_tab().component,
+    );
+    let active = display_name(&active.last().expect("an active tab").0);
+    (names, active)
+}
+
+#[test]
+fn a_run_opens_on_the_tab_asked_for() {
+    let (_dir, c) = record(&["--tab", "4"]);
+    assert_eq!(tabs(&c).1, "4 Overlay");
 }
 
 #[test]

@@ -104,6 +104,7 @@ fn outputs(args: &RunArgs) -> OutputOptions {
         file_chunk_steps: args
             .file_chunk_steps
             .map_or(defaults.file_chunk_steps, |n| n as usize),
+        tab: args.tab.map_or(defaults.tab, |t| t.0),
     };
     if !outputs.has_live_sink() && outputs.save.is_none() {
         outputs.save = Some(PathBuf::from(DEFAULT_SAVE));

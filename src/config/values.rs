@@ -166,6 +166,38 @@ impl<'de> Deserialize<'de> for Seed {
     }
 }
 
+/// A tab of the layout, as its number in the tab bar (1 = "1 ODO vs GT" …); kept 0-based.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Tab(pub usize);
+
+impl Tab {
+    pub fn parse(s: &str) -> Result<Tab, String> {
+        let names = crate::viz::blueprint::TAB_NAMES;
+        match s.trim().parse::<usize>() {
+            Ok(n) if (1..=names.len()).contains(&n) => Ok(Tab(n - 1)),
+            _ => Err(format!(
+                "`{s}` is not a tab; accepted: 1 to {} ({})",
+                names.len(),
+                names.join(", ")
+            )),
+        }
+    }
+}
+
+impl Serialize for Tab {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(self.0 as u64 + 1)
+    }
+}
+
+impl<'de> Deserialize<'de> for Tab {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // A number in the file, as on the command line: one rule, one message.
+        let n = u64::deserialize(d)?;
+        Tab::parse(&n.to_string()).map_err(de::Error::custom)
+    }
+}
+
 /// Where CoppeliaSim's ZMQ Remote API listens: `tcp://HOST:PORT`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(transparent)]

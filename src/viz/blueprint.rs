@@ -519,8 +519,9 @@ pub fn messages(
 }
 
 /// Sends the blueprint into a recording stream (before any data, so a saved file opens with it).
-pub fn send(rec: &RecordingStream, framing: Framing<'_>) -> anyhow::Result<()> {
-    let (msgs, activation) = messages(0, framing)?;
+/// Opens on tab `active_tab` (0-based).
+pub fn send(rec: &RecordingStream, active_tab: usize, framing: Framing<'_>) -> anyhow::Result<()> {
+    let (msgs, activation) = messages(active_tab, framing)?;
     rec.send_blueprint(msgs, activation);
     Ok(())
 }

@@ -43,6 +43,8 @@ pub struct OutputOptions {
     pub viewer_port: u16,
     /// Steps per `.rrd` chunk (see `sink::FILE_CHUNK_STEPS`).
     pub file_chunk_steps: usize,
+    /// The tab the layout opens on (0-based), in the viewers and in the saved file.
+    pub tab: usize,
 }
 
 impl Default for OutputOptions {
@@ -57,6 +59,7 @@ impl Default for OutputOptions {
             grpc_port: 9877,
             viewer_port: 9876,
             file_chunk_steps: super::sink::FILE_CHUNK_STEPS,
+            tab: 0,
         }
     }
 }
@@ -71,6 +74,8 @@ impl OutputOptions {
 pub struct Outputs {
     pub live: Option<RecordingStream>,
     pub file_chunk_steps: usize,
+    /// The tab the layout opens on (0-based).
+    pub tab: usize,
     pub file: Option<(RecordingStream, PathBuf)>,
     /// The web viewer's HTTP server; serves while this lives.
     pub web_server: Option<WebServerGuard>,
@@ -138,6 +143,7 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
     Ok(Outputs {
         live,
         file_chunk_steps: options.file_chunk_steps,
+        tab: options.tab,
         file,
         web_server,
         notices,

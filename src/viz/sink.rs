@@ -166,6 +166,7 @@ impl RerunSink {
         for rec in streams {
             blueprint::send(
                 rec,
+                outputs.tab,
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
                     offsets: &offsets,
