@@ -15,6 +15,7 @@ use odolab::estimator::EstimatorConfig;
 use odolab::frames::Experiments;
 use odolab::odometry::{InputMode, Integrator};
 use odolab::pipeline::{self, LoopOptions, NullSink, Pacing};
+use odolab::sim::Simulator;
 use odolab::sim::builtin::scene::Scene;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -113,9 +114,11 @@ fn main() {
     .expect("backend");
     let before = backend.traffic();
     let t0 = Instant::now();
+    let wheels = backend.geometry().wheels();
     let outcome = pipeline::run(
         &mut backend,
         EstimatorConfig {
+            wheels,
             integrator: Integrator::Euler,
             input: InputMode::Velocity,
             experiments: Experiments::new(90.0, 2.0, 3.0),

@@ -3,15 +3,16 @@
 
 use odolab::estimator::{Estimator, EstimatorConfig};
 use odolab::frames::Experiments;
-use odolab::odometry::{InputMode, Integrator};
+use odolab::odometry::{InputMode, Integrator, WheelGeometry};
 use odolab::sim::builtin::BuiltinSim;
 use odolab::sim::builtin::scene::Scene;
 use odolab::sim::{Sample, Simulator};
 use std::hint::black_box;
 use std::time::Instant;
 
-fn config(integrator: Integrator) -> EstimatorConfig {
+fn config(integrator: Integrator, wheels: WheelGeometry) -> EstimatorConfig {
     EstimatorConfig {
+        wheels,
         integrator,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),
@@ -41,7 +42,7 @@ fn main() {
     println!("odolab benchmark (release build, one core), {N} steps of the `arena` scene");
     for integrator in [Integrator::Euler, Integrator::Rk2, Integrator::Exact] {
         let est_only = best_of_three(N, || {
-            let (mut est, _) = Estimator::start(config(integrator), geometry, &first);
+            let (mut est, _) = Estimator::start(config(integrator, geometry.wheels()), &first);
             for s in &samples {
                 black_box(est.update(black_box(s)));
             }
@@ -49,7 +50,7 @@ fn main() {
         let sim_and_est = best_of_three(N, || {
             let mut sim = BuiltinSim::new(scene.clone(), None);
             let first = sim.initial().unwrap();
-            let (mut est, _) = Estimator::start(config(integrator), geometry, &first);
+            let (mut est, _) = Estimator::start(config(integrator, geometry.wheels()), &first);
             for _ in 0..N {
                 black_box(est.update(&sim.advance()));
             }

@@ -6,7 +6,7 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, value_enum,
+    Checked, Finite, Metres, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -102,6 +102,10 @@ pub struct RunArgs {
     /// Seed of the simulator's noise [default: the scene's `seed`]
     #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
     pub seed: Option<Seed>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub geometry: GeometryArgs,
 
     /// Also write the summary as JSON to this file
     #[arg(long, value_name = "FILE.json")]
@@ -227,6 +231,38 @@ pub struct RunArgs {
     /// [default: RIGHT_MOTOR/rightWheel]
     #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub right_wheel_path: Option<String>,
+}
+
+/// The geometry odometry uses when it should not be the one read from the simulator (a
+/// calibrated robot's): shared by every subcommand that runs the estimator. Precedence, per
+/// value: `--wheel-radius-left`/`-right`, then `--wheel-radius`, then `--geometry FILE`, then
+/// what the simulator reports.
+#[derive(Debug, Clone, Default, PartialEq, Args, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
+pub struct GeometryArgs {
+    /// Odometry's radius of both wheels, metres [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius: Option<Metres>,
+
+    /// Odometry's left wheel radius, metres (over --wheel-radius)
+    /// [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius_left: Option<Metres>,
+
+    /// Odometry's right wheel radius, metres (over --wheel-radius)
+    /// [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius_right: Option<Metres>,
+
+    /// Odometry's half-track L_half (half the distance between the wheels), metres
+    /// [default: the half-track read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub half_track: Option<Metres>,
+
+    /// Odometry geometry from a TOML file with the keys wheel_radius_left, wheel_radius_right,
+    /// half_track (any of them; `odolab calibrate` writes one); the flags above override it
+    #[arg(long, value_name = "FILE.toml", help_heading = "Odometry geometry")]
+    pub geometry: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Default, Args)]

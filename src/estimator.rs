@@ -4,8 +4,8 @@
 //! Pure and deterministic, no I/O: this is where students read the physics.
 
 use crate::frames::{ExperimentPoints, Experiments, Pose2, PoseError, to_initial_frame};
-use crate::odometry::{InputMode, Integrator, Odometry};
-use crate::sim::{Geometry, Sample};
+use crate::odometry::{InputMode, Integrator, Odometry, WheelGeometry};
+use crate::sim::Sample;
 use serde::Serialize;
 
 /// Everything known about one step, ready for the sinks.
@@ -36,6 +36,9 @@ pub struct StepRecord {
 /// The estimator's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimatorConfig {
+    /// The geometry odometry uses (by default what the simulator reports; `calibrate` corrects
+    /// it).
+    pub wheels: WheelGeometry,
     pub integrator: Integrator,
     pub input: InputMode,
     pub experiments: Experiments,
@@ -45,7 +48,6 @@ pub struct EstimatorConfig {
 #[derive(Debug, Clone)]
 pub struct Estimator {
     config: EstimatorConfig,
-    geometry: Geometry,
     initial_gt: Pose2,
     odometry: Odometry,
     /// Sim time of the last record.
@@ -59,20 +61,15 @@ pub struct Estimator {
 impl Estimator {
     /// Starts from `first`: odometry at (0, 0, 0), ground truth measured relative to
     /// `first.gt_world`. Returns the estimator and the initial record (step 0).
-    pub fn start(
-        config: EstimatorConfig,
-        geometry: Geometry,
-        first: &Sample,
-    ) -> (Self, StepRecord) {
+    pub fn start(config: EstimatorConfig, first: &Sample) -> (Self, StepRecord) {
         let odometry = Odometry::new(
-            geometry.wheels(),
+            config.wheels,
             config.integrator,
             config.input,
             first.wheel_reading(),
         );
         let est = Self {
             config,
-            geometry,
             initial_gt: first.gt_world,
             odometry,
             last_t: first.t,
@@ -89,7 +86,7 @@ impl Estimator {
     pub fn restart(&mut self, first: &Sample) -> StepRecord {
         let step = self.step + 1;
         let elapsed_before = self.elapsed_before + (self.last_t - self.segment_start);
-        let (fresh, _) = Self::start(self.config, self.geometry, first);
+        let (fresh, _) = Self::start(self.config, first);
         *self = Self {
             step,
             elapsed_before,
@@ -140,17 +137,12 @@ mod tests {
 
     fn config() -> EstimatorConfig {
         EstimatorConfig {
+            wheels: WheelGeometry::symmetric(0.0975, 0.1655),
             integrator: Integrator::Euler,
             input: InputMode::Velocity,
             experiments: Experiments::new(90.0, 2.0, 3.0),
         }
     }
-
-    const GEOM: Geometry = Geometry {
-        wheel_radius: 0.0975,
-        half_track: 0.1655,
-        dt: 0.05,
-    };
 
     #[test]
     fn initial_record_is_at_the_origin_in_both_frames() {
@@ -159,7 +151,7 @@ mod tests {
             gt_world: Pose2::new(-1.2, 0.7, 2.9),
             ..Default::default()
         };
-        let (_, rec) = Estimator::start(config(), GEOM, &first);
+        let (_, rec) = Estimator::start(config(), &first);
         assert_eq!(rec.step, 0);
         assert_eq!(rec.odo, Pose2::ORIGIN);
         assert!(rec.gt.x.abs() < 1e-15 && rec.gt.y.abs() < 1e-15 && rec.gt.yaw == 0.0);
@@ -173,7 +165,7 @@ mod tests {
             gt_world: Pose2::new(1.0, 1.0, yaw0),
             ..Default::default()
         };
-        let (mut est, _) = Estimator::start(config(), GEOM, &first);
+        let (mut est, _) = Estimator::start(config(), &first);
         let d = 0.0975 * 2.0 * 0.05;
         let rec = est.update(&Sample {
             t: 0.05,
@@ -191,7 +183,7 @@ mod tests {
 
     #[test]
     fn restart_resets_the_frame_and_continues_the_step_count() {
-        let (mut est, _) = Estimator::start(config(), GEOM, &Sample::default());
+        let (mut est, _) = Estimator::start(config(), &Sample::default());
         est.update(&Sample {
             t: 0.05,
             omega_l: 1.0,

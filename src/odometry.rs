@@ -11,29 +11,49 @@ use serde::{Deserialize, Serialize};
 /// precision there anyway.
 pub const EXACT_ARC_MIN_DTHETA: f64 = 1e-6;
 
-/// The nominal wheel geometry odometry believes in.
+/// The wheel geometry odometry believes in: one radius per wheel (a calibrated robot's wheels
+/// differ, see `calibrate`) and the half-track.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct WheelGeometry {
-    /// Wheel radius R in metres.
-    pub wheel_radius: f64,
+    /// Left wheel radius R_l in metres.
+    pub wheel_radius_left: f64,
+    /// Right wheel radius R_r in metres.
+    pub wheel_radius_right: f64,
     /// Half the distance between the wheels' contact points, L_half, in metres.
     pub half_track: f64,
 }
 
 impl WheelGeometry {
+    /// Both wheels of radius `wheel_radius` (what a simulator reports).
+    pub const fn symmetric(wheel_radius: f64, half_track: f64) -> Self {
+        Self {
+            wheel_radius_left: wheel_radius,
+            wheel_radius_right: wheel_radius,
+            half_track,
+        }
+    }
+
+    /// The mean of the two radii.
+    pub fn mean_radius(&self) -> f64 {
+        (self.wheel_radius_left + self.wheel_radius_right) / 2.0
+    }
+
     /// Body twist (v, ω) from wheel angular velocities:
-    /// v = (R·ω_r + R·ω_l)/2, ω = (R·ω_r − R·ω_l)/(2·L_half).
+    /// v = (R_r·ω_r + R_l·ω_l)/2, ω = (R_r·ω_r − R_l·ω_l)/(2·L_half).
     pub fn body_twist(&self, omega_l: f64, omega_r: f64) -> (f64, f64) {
-        let v_r = self.wheel_radius * omega_r;
-        let v_l = self.wheel_radius * omega_l;
+        let v_r = self.wheel_radius_right * omega_r;
+        let v_l = self.wheel_radius_left * omega_l;
         ((v_r + v_l) / 2.0, (v_r - v_l) / (2.0 * self.half_track))
     }
 
     /// The inverse: wheel angular velocities (ω_l, ω_r) for a body twist (v m/s, ω rad/s):
-    /// ω_l = (v − ω·L_half)/R, ω_r = (v + ω·L_half)/R.
+    /// ω_l = (v − ω·L_half)/R_l, ω_r = (v + ω·L_half)/R_r.
     pub fn wheel_speeds(&self, v: f64, omega: f64) -> (f64, f64) {
-        let (r, l) = (self.wheel_radius, self.half_track);
-        ((v - omega * l) / r, (v + omega * l) / r)
+        let l = self.half_track;
+        (
+            (v - omega * l) / self.wheel_radius_left,
+            (v + omega * l) / self.wheel_radius_right,
+        )
     }
 }
 
@@ -175,10 +195,7 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    const P3DX: WheelGeometry = WheelGeometry {
-        wheel_radius: 0.0975,
-        half_track: 0.1655,
-    };
+    const P3DX: WheelGeometry = WheelGeometry::symmetric(0.0975, 0.1655);
 
     /// Drives constant wheel speeds for `duration` seconds in steps of `dt`.
     fn drive(integrator: Integrator, omega_l: f64, omega_r: f64, duration: f64, dt: f64) -> Pose2 {
@@ -213,6 +230,21 @@ mod tests {
         let (v, w) = P3DX.body_twist(1.0, 3.0);
         assert!((v - 0.195).abs() < 1e-15);
         assert!((w - 0.195 / 0.331).abs() < 1e-15);
+    }
+
+    #[test]
+    fn unequal_wheels_by_hand() {
+        // R_l = 0.1, R_r = 0.2, L_half = 0.25; ω_l = ω_r = 2: v_l = 0.2, v_r = 0.4 →
+        // v = 0.3, ω = 0.2/0.5 = 0.4; and back.
+        let g = WheelGeometry {
+            wheel_radius_left: 0.1,
+            wheel_radius_right: 0.2,
+            half_track: 0.25,
+        };
+        let (v, w) = g.body_twist(2.0, 2.0);
+        assert!((v - 0.3).abs() < 1e-15 && (w - 0.4).abs() < 1e-15);
+        let (l, r) = g.wheel_speeds(v, w);
+        assert!((l - 2.0).abs() < 1e-12 && (r - 2.0).abs() < 1e-12);
     }
 
     #[test]
@@ -328,7 +360,7 @@ mod tests {
     fn turning_in_place_changes_only_the_heading() {
         // ω_r = −ω_l: v = 0; a quarter turn takes (π/2)·L_half/(R·ω) seconds.
         let w = 1.0;
-        let t = (PI / 2.0) * P3DX.half_track / (P3DX.wheel_radius * w);
+        let t = (PI / 2.0) * P3DX.half_track / (P3DX.wheel_radius_left * w);
         for integ in [Integrator::Euler, Integrator::Rk2, Integrator::Exact] {
             let mut odo = Odometry::new(P3DX, integ, InputMode::Velocity, WheelReading::default());
             odo.update(WheelReading {

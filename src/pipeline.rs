@@ -98,9 +98,8 @@ pub fn run<S: Sink + 'static>(
     options: &LoopOptions,
     sink: S,
 ) -> anyhow::Result<Outcome<S>> {
-    let geometry = sim.geometry();
     let first = sim.initial()?;
-    let (est, rec0) = Estimator::start(config, geometry, &first);
+    let (est, rec0) = Estimator::start(config, &first);
     let mut acc = SummaryAccumulator::new(config.experiments.params);
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);

@@ -21,16 +21,18 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let settings = RunSettings::resolve(args)?;
     let stop = install_ctrl_c()?;
     let mut sim = crate::sim::open(&settings.source, stop.clone())?;
+    let geometry = sim.geometry();
     let estimator = EstimatorConfig {
+        wheels: settings.geometry.apply(&geometry),
         integrator: settings.integrator,
         input: settings.input,
         experiments: settings.experiment.transforms(),
     };
-    let geometry = sim.geometry();
     let ex = settings.experiment;
     let description = RunDescription {
         source: sim.describe(),
         geometry,
+        odometry_geometry: settings.geometry.describe(&geometry),
         estimator,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
@@ -39,8 +41,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         env!("CARGO_PKG_VERSION"),
         description.source
     );
+    println!("odometry geometry: {}", description.odometry_geometry);
     println!(
-        "geometry: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
+        "geometry read: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,
         geometry.half_track,
         geometry.dt,

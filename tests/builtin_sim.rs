@@ -20,12 +20,13 @@ fn records(
 ) -> Vec<StepRecord> {
     let mut sim = BuiltinSim::new(scene, None);
     let config = EstimatorConfig {
+        wheels: sim.geometry().wheels(),
         integrator,
         input,
         experiments: Experiments::new(90.0, 2.0, 3.0),
     };
     let first = sim.initial().unwrap();
-    let (mut est, rec0) = Estimator::start(config, sim.geometry(), &first);
+    let (mut est, rec0) = Estimator::start(config, &first);
     let steps = (seconds / sim.geometry().dt).round() as usize;
     let mut out = vec![rec0];
     out.extend((0..steps).map(|_| est.update(&sim.advance())));
@@ -92,12 +93,13 @@ fn default_arena_for_120_s_stays_inside_keeps_moving_and_drifts_plausibly() {
     let mut sim = BuiltinSim::new(scene.clone(), None);
     let world = sim.world().clone();
     let config = EstimatorConfig {
+        wheels: sim.geometry().wheels(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),
     };
     let first = sim.initial().unwrap();
-    let (mut est, _) = Estimator::start(config, sim.geometry(), &first);
+    let (mut est, _) = Estimator::start(config, &first);
     let mut positions = vec![first.gt_world.position()];
     let mut last = None;
     for _ in 0..2400 {

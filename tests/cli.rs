@@ -20,7 +20,16 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--speed", "0"],
         &["run", "--connect", "http://not-a-rerun-url"],
         &["blueprint", "--tab", "5"],
+        &["run", "--wheel-radius", "-0.1"],
+        &["run", "--wheel-radius-left", "0"],
+        &["run", "--half-track", "nan"],
+        &["run", "--geometry", "/no/such/geometry.toml"],
     ]);
+    let err = stderr(&odolab(&["run", "--half-track", "-1"]));
+    assert!(
+        err.contains("--half-track") && err.contains("metres > 0"),
+        "{err}"
+    );
     // The message says what is accepted.
     let err = stderr(&odolab(&["run", "--integrator", "rk4"]));
     assert!(err.contains("euler") && err.contains("exact"), "{err}");
@@ -127,4 +136,63 @@ fn an_output_that_cannot_be_opened_is_bad_input_with_one_line() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no Rerun viewer is listening"), "{err}");
+}
+
+#[test]
+fn the_geometry_odometry_uses_is_printed_and_the_true_one_tracks_better() {
+    // The circle scene's robot really has R_l = 0.09748, R_r = 0.09752, L_half = 0.1690 (its
+    // `[truth]`), while the simulator reports 0.0975 and 0.1655: odometry given the true
+    // geometry drifts less.
+    let dir = tempfile::tempdir().unwrap();
+    let geometry = dir.path().join("truth.toml");
+    std::fs::write(
+        &geometry,
+        "wheel_radius_left = 0.09748\nwheel_radius_right = 0.09752\n",
+    )
+    .unwrap();
+    let final_error = |extra: &[&str]| {
+        let json = dir.path().join("s.json");
+        let rrd = dir.path().join("r.rrd");
+        let mut args = vec![
+            "run",
+            "--scene",
+            "circle",
+            "--duration",
+            "30",
+            "--save",
+            rrd.to_str().unwrap(),
+            "--summary",
+            json.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = odolab(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            v["final_position_error_m"].as_f64().unwrap(),
+        )
+    };
+    let (out, nominal) = final_error(&[]);
+    assert!(
+        out.contains("odometry geometry: R_l = 0.0975 m (read from the simulator)"),
+        "{out}"
+    );
+    let (out, truth) = final_error(&[
+        "--geometry",
+        geometry.to_str().unwrap(),
+        "--half-track",
+        "0.169",
+    ]);
+    assert!(
+        out.contains("R_l = 0.09748 m (--geometry ")
+            && out.contains("L_half = 0.169 m (--half-track)")
+            && out.contains("read from the simulator: R = 0.0975 m, L_half = 0.1655 m"),
+        "{out}"
+    );
+    assert!(
+        truth < nominal / 3.0,
+        "true geometry {truth} m vs nominal {nominal} m"
+    );
 }

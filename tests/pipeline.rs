@@ -4,7 +4,7 @@
 use odolab::estimator::{EstimatorConfig, StepRecord};
 use odolab::frames::Experiments;
 use odolab::metrics::RunSummary;
-use odolab::odometry::{InputMode, Integrator};
+use odolab::odometry::{InputMode, Integrator, WheelGeometry};
 use odolab::pipeline::{self, Ending, LoopOptions, Pacing, Sink};
 use odolab::sim::builtin::BuiltinSim;
 use odolab::sim::builtin::scene::Scene;
@@ -33,6 +33,8 @@ impl Sink for SlowSink {
 
 fn config() -> EstimatorConfig {
     EstimatorConfig {
+        // The built-in scenes' nominal P3DX.
+        wheels: WheelGeometry::symmetric(0.0975, 0.1655),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),

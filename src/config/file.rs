@@ -8,30 +8,14 @@
 
 use crate::cli::RunArgs;
 use crate::error::bad_input;
+use serde::de::DeserializeOwned;
 use serde_json::Value;
 use std::path::Path;
 
 /// The settings of `flags` over those of the file at `path`.
 pub fn merged(path: &Path, flags: &RunArgs) -> anyhow::Result<RunArgs> {
-    let shown = path.display();
-    let fail = |what: String| bad_input(format!("config {shown}: {what}"));
-    let text = std::fs::read_to_string(path).map_err(|e| fail(format!("cannot read it ({e})")))?;
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| fail(one_line(e.message())))?;
-    // Accept `rot_deg` as well as the flag spelling `rot-deg`, but not both.
-    let mut normalized = toml::Table::new();
-    for (k, v) in table {
-        let key = k.replace('_', "-");
-        if normalized.insert(key.clone(), v).is_some() {
-            return Err(fail(format!(
-                "key `{key}` is given twice (as `{k}` and as `{key}`)"
-            )));
-        }
-    }
-    // The file's values pass the same checks as the flags', reported against the file's keys.
-    let from_file: RunArgs = serde_path_to_error::deserialize(toml::Value::Table(normalized))
-        .map_err(|e| fail(reword(&e.path().to_string(), &e.into_inner().to_string())))?;
+    let fail = |what: String| bad_input(format!("config {}: {what}", path.display()));
+    let from_file: RunArgs = read_keys(path, "config", &run_keys())?;
     // Both are checked now; merge them as plain values.
     let to_object = |args: &RunArgs| match serde_json::to_value(args) {
         Ok(Value::Object(map)) => Ok(map),
@@ -52,8 +36,45 @@ pub fn merged(path: &Path, flags: &RunArgs) -> anyhow::Result<RunArgs> {
     Ok(args)
 }
 
+/// A TOML file of settings deserialized into `T`, accepting `rot_deg` as well as the flag
+/// spelling `rot-deg` (not both); `what` names the file in messages ("config", "geometry").
+/// The values pass `T`'s checks (`config::values`), reported against the file's keys.
+pub fn read_keys<T: DeserializeOwned>(path: &Path, what: &str, keys: &str) -> anyhow::Result<T> {
+    let shown = path.display();
+    let fail = |why: String| bad_input(format!("{what} {shown}: {why}"));
+    let text = std::fs::read_to_string(path).map_err(|e| fail(format!("cannot read it ({e})")))?;
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| fail(one_line(e.message())))?;
+    let mut normalized = toml::Table::new();
+    for (k, v) in table {
+        let key = k.replace('_', "-");
+        if normalized.insert(key.clone(), v).is_some() {
+            return Err(fail(format!(
+                "key `{key}` is given twice (as `{k}` and as `{key}`)"
+            )));
+        }
+    }
+    serde_path_to_error::deserialize(toml::Value::Table(normalized)).map_err(|e| {
+        let key = e.path().to_string();
+        fail(reword(&key, &e.into_inner().to_string(), keys))
+    })
+}
+
+/// The keys a `--config` file accepts, in the order `--help` lists the flags (serde's own list
+/// in its "unknown field" message is empty since `RunArgs` flattens `GeometryArgs`).
+fn run_keys() -> String {
+    use clap::Args;
+    RunArgs::augment_args(clap::Command::new("run"))
+        .get_arguments()
+        .filter_map(|a| a.get_long())
+        .filter(|long| *long != "config")
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// serde's wording made into "key, what was wrong, what is accepted".
-fn reword(key: &str, message: &str) -> String {
+fn reword(key: &str, message: &str, keys: &str) -> String {
     let message = one_line(message)
         .replace("expected u16", "expected a port number from 0 to 65535")
         .replace(
@@ -66,10 +87,7 @@ fn reword(key: &str, message: &str) -> String {
         );
     }
     if let Some(rest) = message.strip_prefix("unknown field `") {
-        let (name, accepted) = rest.split_once('`').unwrap_or((rest, ""));
-        let keys = accepted
-            .trim_start_matches(", expected one of ")
-            .replace('`', "");
+        let name = rest.split_once('`').map_or(rest, |(name, _)| name);
         return format!("unknown key `{name}`; accepted keys: {keys}");
     }
     // "invalid type: string \"two\", expected a finite decimal number", or "invalid value: …"

@@ -4,6 +4,7 @@
 //! `--save`, the pacing — so `run` only wires.
 
 mod file;
+pub mod geometry;
 pub mod values;
 
 use crate::cli::RunArgs;
@@ -14,6 +15,7 @@ use crate::odometry::{InputMode, Integrator};
 use crate::pipeline::Pacing;
 use crate::sim::Source;
 use crate::viz::outputs::OutputOptions;
+use geometry::GeometryChoice;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -43,6 +45,8 @@ pub struct RunSettings {
     pub source: Source,
     pub integrator: Integrator,
     pub input: InputMode,
+    /// The odometry geometry chosen over the simulator's (none: the simulator's).
+    pub geometry: GeometryChoice,
     pub experiment: ExperimentParams,
     /// Simulated seconds to run.
     pub duration: f64,
@@ -76,6 +80,7 @@ impl RunSettings {
             source: source(&args)?,
             integrator: args.integrator.unwrap_or_default(),
             input: args.input.unwrap_or_default(),
+            geometry: GeometryChoice::resolve(&args.geometry)?,
             experiment: ExperimentParams {
                 rot_deg: args.rot_deg.map_or(DEFAULT_ROT_DEG, |v| v.0),
                 tx: args.tx.map_or(DEFAULT_TX, |v| v.0),
@@ -242,6 +247,30 @@ mod tests {
         assert!(s.outputs.web);
         assert_eq!(s.outputs.save, None);
         assert_eq!(s.pacing, Pacing::RealTime { speed: 1.0 });
+    }
+
+    #[test]
+    fn geometry_keys_in_the_config_file_and_flags_over_them() {
+        let (_f, mut args) = with_file("half_track = 0.17\nwheel-radius = 0.1\n");
+        args.geometry.wheel_radius_left = Some(crate::config::values::Metres(0.09));
+        let s = RunSettings::resolve(&args).unwrap();
+        let read = crate::sim::Geometry {
+            wheel_radius: 0.0975,
+            half_track: 0.1655,
+            dt: 0.05,
+        };
+        let used = s.geometry.apply(&read);
+        assert_eq!(
+            (
+                used.wheel_radius_left,
+                used.wheel_radius_right,
+                used.half_track
+            ),
+            (0.09, 0.1, 0.17)
+        );
+        // Nothing given: the simulator's.
+        let s = RunSettings::resolve(&RunArgs::default()).unwrap();
+        assert!(s.geometry.is_simulator());
     }
 
     #[test]

@@ -96,6 +96,13 @@ checked_number!(
     |v| not_positive(v)
 );
 
+checked_number!(
+    /// A length of the robot (a wheel radius, the half-track), metres, > 0.
+    Metres,
+    "a finite number of metres > 0",
+    |v| not_positive(v)
+);
+
 /// The slowest and fastest pace a run accepts (× real time): from a step every few minutes
 /// to far beyond what any simulator here steps.
 pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e4);

@@ -277,7 +277,7 @@ pub enum Program {
 impl Program {
     /// Builds the program a scene asks for, planned with the nominal `geometry`.
     pub fn from_drive(drive: &Drive, geometry: WheelGeometry) -> Program {
-        let (r, l) = (geometry.wheel_radius, geometry.half_track);
+        let (r, l) = (geometry.mean_radius(), geometry.half_track);
         let arc = |radius: f64, speed: f64, turn: f64, duration: f64| {
             let v = speed * r;
             let (left, right) = geometry.wheel_speeds(v, turn * v / radius);
@@ -366,10 +366,7 @@ mod tests {
     use crate::frames::Pose2;
     use crate::odometry::{InputMode, Integrator, Odometry, WheelReading};
 
-    const GEOM: WheelGeometry = WheelGeometry {
-        wheel_radius: 0.0975,
-        half_track: 0.1655,
-    };
+    const GEOM: WheelGeometry = WheelGeometry::symmetric(0.0975, 0.1655);
 
     /// Runs a scripted program through ideal odometry (exact arcs) for exactly `duration`
     /// seconds (the last step is shortened to land on it).

@@ -34,11 +34,9 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// Both wheels of the radius read, and the half-track read.
     pub fn wheels(&self) -> WheelGeometry {
-        WheelGeometry {
-            wheel_radius: self.wheel_radius,
-            half_track: self.half_track,
-        }
+        WheelGeometry::symmetric(self.wheel_radius, self.half_track)
     }
 }
 

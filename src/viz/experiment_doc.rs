@@ -11,6 +11,8 @@ pub struct RunDescription {
     /// The source, e.g. "built-in P3DX simulator, scene `arena` (drive: braitenberg, seed 1)".
     pub source: String,
     pub geometry: Geometry,
+    /// What odometry uses and where each value comes from (`GeometryChoice::describe`).
+    pub odometry_geometry: String,
     /// The estimator's settings, the experiment's transforms (and their parameters) included.
     pub estimator: EstimatorConfig,
 }
@@ -49,8 +51,9 @@ pub fn describe(run: &RunDescription) -> String {
          **Source:** {source}\n\n\
          **Geometry read from the simulator:** wheel radius R = {r} m, half-track L_half = {l} m, \
          step dt = {dt} s.\n\n\
-         **Odometry:** integrator `{integ}`, input `{input}`: v = R·(ω_r + ω_l)/2, \
-         ω = R·(ω_r − ω_l)/(2·L_half), integrated with each step's own Δt. \
+         **Geometry odometry uses:** {used}.\n\n\
+         **Odometry:** integrator `{integ}`, input `{input}`: v = (R_r·ω_r + R_l·ω_l)/2, \
+         ω = (R_r·ω_r − R_l·ω_l)/(2·L_half), integrated with each step's own Δt. \
          Ground truth is expressed in the robot's initial frame, so both start at (0, 0, 0).\n\n\
          ## The transforms (ROT_DEG = {rot}°, TX = {tx} m, TY = {ty} m)\n\n\
          Applied to every odometry point p = [x y 0 1]^T:\n\n\
@@ -69,6 +72,7 @@ pub fn describe(run: &RunDescription) -> String {
         r = g.wheel_radius,
         l = g.half_track,
         dt = g.dt,
+        used = run.odometry_geometry,
         integ = run.estimator.integrator.name(),
         input = run.estimator.input.name(),
         rot = ex.params.rot_deg,
@@ -100,7 +104,9 @@ mod tests {
                 half_track: 0.1655,
                 dt: 0.05,
             },
+            odometry_geometry: "R_l = 0.0974 m (--wheel-radius-left)".into(),
             estimator: EstimatorConfig {
+                wheels: crate::odometry::WheelGeometry::symmetric(0.0975, 0.1655),
                 integrator: Integrator::Euler,
                 input: InputMode::Velocity,
                 experiments: Experiments::new(90.0, 2.0, 3.0),
@@ -111,6 +117,7 @@ mod tests {
             "R = 0.0975 m",
             "L_half = 0.1655 m",
             "dt = 0.05 s",
+            "**Geometry odometry uses:** R_l = 0.0974 m (--wheel-radius-left).",
             "(R − I)·t = (-5.0000, -1.0000) m",
             "R·t = (-3.0000, 2.0000)",
             // Rz(90°) first row: [0 −1 0 0]; R·T's last column: R·t = (−3, 2).
