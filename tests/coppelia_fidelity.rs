@@ -205,15 +205,7 @@ impl LoggedServeSim {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        let mut first = String::new();
-        out.read_line(&mut first).unwrap();
-        std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
-        let endpoint = first
-            .trim()
-            .strip_prefix("odolab serve-sim: serving on ")
-            .unwrap_or_else(|| panic!("unexpected first line: {first:?}"))
-            .to_owned();
+        let endpoint = common::serving_endpoint(&mut child);
         let lines = Arc::new(Mutex::new(Vec::new()));
         let sink = lines.clone();
         let err = BufReader::new(child.stderr.take().unwrap());

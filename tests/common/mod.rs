@@ -118,6 +118,20 @@ pub fn assert_bad_input(cases: &[&[&str]]) {
     }
 }
 
+/// Where a started `odolab serve-sim` (stdout piped) serves: its first line says. The rest of its
+/// stdout is read on, so it never writes into a closed pipe.
+pub fn serving_endpoint(serve_sim: &mut Child) -> String {
+    let mut first = String::new();
+    let mut out = BufReader::new(serve_sim.stdout.take().expect("serve-sim's stdout piped"));
+    out.read_line(&mut first).unwrap();
+    std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
+    first
+        .trim()
+        .strip_prefix("odolab serve-sim: serving on ")
+        .unwrap_or_else(|| panic!("unexpected first line: {first:?}"))
+        .to_owned()
+}
+
 /// `odolab serve-sim` as a child process on a free port; killed when dropped.
 pub struct ServeSim {
     pub child: Child,
@@ -134,16 +148,7 @@ impl ServeSim {
             .stderr(Stdio::null())
             .spawn()
             .expect("spawn odolab serve-sim");
-        let mut first = String::new();
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        out.read_line(&mut first).unwrap();
-        // Keep reading whatever else it prints, so it never writes into a closed pipe.
-        std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
-        let endpoint = first
-            .trim()
-            .strip_prefix("odolab serve-sim: serving on ")
-            .unwrap_or_else(|| panic!("unexpected first line: {first:?}"))
-            .to_owned();
+        let endpoint = serving_endpoint(&mut child);
         ServeSim { child, endpoint }
     }
 

@@ -16,14 +16,7 @@ from PIL import Image
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "tools"))
 import headless_viewer  # noqa: E402  (the viewer start and screenshot the docs use too)
-
-COLOURS = {
-    "GT": (255, 167, 38),
-    "ODO": (66, 165, 245),
-    "E1": (171, 71, 188),
-    "E2": (102, 187, 106),
-    "E3": (239, 83, 80),
-}
+from marker_labels import TRACK_COLOURS as COLOURS  # noqa: E402
 # A path 1-2 px wide and several metres long covers hundreds of pixels.
 MIN_PIXELS = 150
 TOLERANCE = 30
