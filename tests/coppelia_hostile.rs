@@ -465,42 +465,29 @@ fn serve_sim_prints_a_clients_log_text_and_lang_as_safe_lines() {
         .unwrap()
         .to_owned();
     let raw = common::RawReq::connect(&endpoint);
-    let hello = request(vec![
-        (text("func"), text("sim.addLog")),
-        (
-            text("args"),
-            Value::Array(vec![
-                int(450),
-                text(&format!(
-                    "hi\nodolab serve-sim: simulation stopped\r\x1b[31m{}",
-                    "B".repeat(1 << 20)
-                )),
-            ]),
-        ),
-        (text("uuid"), text("\x1b[2Jevil-uuid")),
-        (text("ver"), int(2)),
-        (text("lang"), text("py\nthon\x1b[0m")),
-        (text("timeout"), int(600)),
-    ]);
+    // A hostile hello: terminal controls in every text, a log line of `filler` bytes.
+    let hello = |filler: usize| {
+        request(vec![
+            (text("func"), text("sim.addLog")),
+            (
+                text("args"),
+                Value::Array(vec![
+                    int(450),
+                    text(&format!(
+                        "hi\nodolab serve-sim: simulation stopped\r\x1b[31m{}",
+                        "B".repeat(filler)
+                    )),
+                ]),
+            ),
+            (text("uuid"), text("\x1b[2Jevil-uuid")),
+            (text("ver"), int(2)),
+            (text("lang"), text("py\nthon\x1b[0m")),
+            (text("timeout"), int(600)),
+        ])
+    };
     // Over the request size limit: refused, nothing printed of it.
-    assert!(err_of(&raw.roundtrip(&hello)).contains("at most 1048576"));
-    let hello = request(vec![
-        (text("func"), text("sim.addLog")),
-        (
-            text("args"),
-            Value::Array(vec![
-                int(450),
-                text(&format!(
-                    "hi\nodolab serve-sim: simulation stopped\r\x1b[31m{}",
-                    "B".repeat(5000)
-                )),
-            ]),
-        ),
-        (text("uuid"), text("\x1b[2Jevil-uuid")),
-        (text("ver"), int(2)),
-        (text("lang"), text("py\nthon\x1b[0m")),
-        (text("timeout"), int(600)),
-    ]);
+    assert!(err_of(&raw.roundtrip(&hello(1 << 20))).contains("at most 1048576"));
+    let hello = hello(5000);
     assert!(matches!(
         codec::decode_reply(&raw.roundtrip(&hello)),
         Ok(codec::Reply::Ret(_))
