@@ -1,7 +1,9 @@
-//! The run summary: how far the robot went, how wrong odometry got, and how constant the
-//! measured E3 − E2 offset stayed. Pure math over [`StepRecord`]s; formatting as a table is here
-//! too because it is a pure function of the numbers.
+//! The run summary: how far the robot went, how wrong odometry got (the standard metrics of
+//! [`super::standard`] included), and how constant the measured E3 − E2 offset stayed. Pure
+//! math over [`StepRecord`]s; formatting as a table is here too because it is a pure function
+//! of the numbers.
 
+use super::standard::{StandardAccumulator, StandardMetrics, named};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, PoseError};
 use glam::DVec2;
@@ -26,6 +28,7 @@ pub struct SummaryAccumulator {
     offset_sum: DVec2,
     offset_count: u64,
     offset_max_dev: f64,
+    standard: StandardAccumulator,
 }
 
 /// A live change of the experiment's parameters.
@@ -53,6 +56,9 @@ pub struct RunSummary {
     pub final_position_error_m: f64,
     /// Final position error as a percentage of the distance travelled (0 if it did not move).
     pub final_error_pct_of_distance: f64,
+    /// odolab's own position-error figures from before the standard metrics: over the
+    /// integration steps only (the initial pose, error 0, left out), so they differ from
+    /// `ape_trans_rmse_m` etc. in the last digits. Kept for existing users of the JSON.
     pub rms_position_error_m: f64,
     pub mean_position_error_m: f64,
     pub max_position_error_m: f64,
@@ -69,6 +75,9 @@ pub struct RunSummary {
     pub ty: f64,
     /// Every live change of them, in order.
     pub parameter_changes: Vec<ParameterChange>,
+    /// APE, RPE and drift as evo and KITTI define them (flat keys: `ape_trans_rmse_m`, …).
+    #[serde(flatten)]
+    pub metrics: StandardMetrics,
 }
 
 impl SummaryAccumulator {
@@ -89,6 +98,7 @@ impl SummaryAccumulator {
             offset_sum: DVec2::ZERO,
             offset_count: 0,
             offset_max_dev: 0.0,
+            standard: StandardAccumulator::default(),
         }
     }
 
@@ -96,6 +106,7 @@ impl SummaryAccumulator {
     /// time, path and offset but not as an integration step.
     pub fn add(&mut self, rec: &StepRecord) {
         let gt = rec.gt.position();
+        self.standard.add(rec);
         if self.started {
             self.steps += 1;
             let e = rec.error.position_norm();
@@ -135,6 +146,7 @@ impl SummaryAccumulator {
     /// jump from the old end to the new start.
     pub fn break_path(&mut self) {
         self.last_gt = None;
+        self.standard.restart();
     }
 
     pub fn summary(&self) -> RunSummary {
@@ -168,6 +180,7 @@ impl SummaryAccumulator {
             tx: self.parameters.tx,
             ty: self.parameters.ty,
             parameter_changes: self.parameter_changes.clone(),
+            metrics: self.standard.metrics(),
         }
     }
 }
@@ -175,7 +188,7 @@ impl SummaryAccumulator {
 impl RunSummary {
     /// The summary as rows of (label, value) — shared by the terminal table and the markdown
     /// table logged into the recording.
-    pub fn rows(&self) -> Vec<(&'static str, String)> {
+    pub fn rows(&self) -> Vec<(String, String)> {
         // Rounding leaves ±1e-16 where the value is 0 (cos 90°, sin 360°): shown as 0, not −0.
         let v2 = |v: [f64; 2]| format!("({:+.6}, {:+.6}) m", clean(v[0]), clean(v[1]));
         vec![
@@ -204,16 +217,13 @@ impl RunSummary {
                 ),
             ),
             (
-                "RMS position error",
-                format!("{:.4} m", self.rms_position_error_m),
-            ),
-            (
-                "mean position error",
-                format!("{:.4} m", self.mean_position_error_m),
-            ),
-            (
-                "max position error",
-                format!("{:.4} m", self.max_position_error_m),
+                "RMS position error, steps 1..n",
+                format!(
+                    "{:.4} m (mean {:.4} m, max {:.4} m; initial pose left out)",
+                    self.rms_position_error_m,
+                    self.mean_position_error_m,
+                    self.max_position_error_m
+                ),
             ),
             (
                 "ROT_DEG, TX, TY at the end",
@@ -223,13 +233,69 @@ impl RunSummary {
                 "live parameter changes",
                 self.parameter_changes.len().to_string(),
             ),
-            ("predicted E3 - E2 = (R - I)t", v2(self.predicted_offset)),
-            ("measured E3 - E2 (mean)", v2(self.measured_offset_mean)),
-            (
-                "measured E3 - E2, max deviation",
-                deviation(self.measured_offset_max_deviation_m),
-            ),
         ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .chain(self.standard_rows())
+        .chain(
+            [
+                ("predicted E3 - E2 = (R - I)t", v2(self.predicted_offset)),
+                ("measured E3 - E2 (mean)", v2(self.measured_offset_mean)),
+                (
+                    "measured E3 - E2, max deviation",
+                    deviation(self.measured_offset_max_deviation_m),
+                ),
+            ]
+            .map(|(k, v)| (k.to_owned(), v)),
+        )
+        .collect()
+    }
+
+    /// The standard metrics' rows: one per error array (rmse first, as evo prints), one per
+    /// drift length.
+    fn standard_rows(&self) -> Vec<(String, String)> {
+        let m = &self.metrics;
+        let labels = [
+            format!("APE translation, {} poses (evo)", m.ape_poses),
+            format!("APE yaw, {} poses (evo)", m.ape_poses),
+            format!("RPE translation, delta 1 frame, {} pairs", m.rpe_pairs),
+            format!("RPE rotation, delta 1 frame, {} pairs", m.rpe_pairs),
+            format!("RPE translation, delta 1 m, {} pairs", m.rpe_1m_pairs),
+            format!("RPE rotation, delta 1 m, {} pairs", m.rpe_1m_pairs),
+        ];
+        let mut rows: Vec<(String, String)> = m
+            .arrays()
+            .into_iter()
+            .zip(labels)
+            .map(|((_, unit, stats), label)| {
+                let value = match stats {
+                    None => "none (no pose or pair to measure)".to_owned(),
+                    Some(_) => {
+                        named(stats)
+                            .iter()
+                            .filter(|(name, _)| *name != "sse")
+                            .map(|(name, v)| format!("{name} {:.6}", v.unwrap_or(f64::NAN)))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                            + " "
+                            + unit.symbol()
+                    }
+                };
+                (label, value)
+            })
+            .collect();
+        for d in &m.drift {
+            let label = format!("drift over {} m (KITTI)", d.length_m);
+            let value = match (d.trans_pct, d.rot_deg_per_m) {
+                (Some(t), Some(r)) => format!(
+                    "{t:.3} % of distance, {r:.4} deg/m ({} sub-trajectories)",
+                    d.segments
+                ),
+                _ => "run too short".to_owned(),
+            };
+            rows.push((label, value));
+        }
+        rows
     }
 
     /// The summary as a markdown table.
