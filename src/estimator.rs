@@ -26,9 +26,9 @@ pub struct StepRecord {
     pub gt: Pose2,
     /// odo − gt.
     pub error: PoseError,
-    /// Measured wheel angular velocities, rad/s.
-    pub omega_l: f64,
-    pub omega_r: f64,
+    /// The measurement this record was computed from (wheel speeds and angles, the world GT
+    /// pose): recordings keep it, so that a replay can compute the record again.
+    pub sample: Sample,
     /// E1, E2, E3 applied to the odometry position.
     pub experiments: ExperimentPoints,
 }
@@ -127,8 +127,7 @@ impl Estimator {
             odo,
             gt,
             error: PoseError::between(odo, gt),
-            omega_l: sample.omega_l,
-            omega_r: sample.omega_r,
+            sample: *sample,
             experiments: self.config.experiments.apply(odo.position()),
         }
     }

@@ -16,6 +16,7 @@ pub mod metrics;
 pub mod odometry;
 pub mod pipeline;
 pub mod progress;
+pub mod report;
 pub mod run;
 pub mod sim;
 pub mod steering;

@@ -8,6 +8,7 @@ use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::progress::Progress;
+use crate::report::{Provenance, Report};
 use crate::terminal;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
@@ -28,6 +29,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     };
     let geometry = sim.geometry();
     let ex = settings.experiment;
+    let provenance = Provenance::new(sim.provenance(), geometry, &estimator, settings.duration);
     let description = RunDescription {
         source: sim.describe(),
         geometry,
@@ -89,8 +91,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
 
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &settings.summary {
-        let json = serde_json::to_string_pretty(&outcome.summary)?;
-        std::fs::write(path, json + "\n")
+        let json = Report {
+            provenance: &provenance,
+            summary: &outcome.summary,
+        }
+        .to_json()?;
+        std::fs::write(path, json)
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }

@@ -104,6 +104,52 @@ fn run_prints_the_summary_and_writes_json_and_config_is_honoured() {
     // ROT_DEG 0 from the file: no rotation, so E3 − E2 = (R − I)·t = 0 for t = (1, −2).
     assert!(v["measured_offset_mean"][0].as_f64().unwrap().abs() < 1e-12);
     assert!(v["predicted_offset"][1].as_f64().unwrap().abs() < 1e-12);
+    // What produced it: the source, the geometry read, the settings.
+    assert_eq!(v["odolab_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(v["source"]["kind"], "builtin");
+    assert_eq!(v["source"]["scene"], "circle");
+    assert!(v["source"]["seed"].is_u64(), "{v}");
+    assert_eq!(v["integrator"], "exact");
+    assert_eq!(v["input"], "velocity");
+    assert_eq!(
+        (&v["initial_rot_deg"], &v["initial_tx"], &v["initial_ty"]),
+        (&0.0.into(), &1.0.into(), &(-2.0).into())
+    );
+    assert_eq!(v["dt_s"], 0.05);
+    assert_eq!(v["duration_s"], 10.0);
+    assert_eq!(v["geometry"]["dt_s"], 0.05);
+    assert!(v["geometry"]["wheel_radius_m"].as_f64().unwrap() > 0.0);
+    // The standard metrics: every pose (201 of them, the initial one included); the live
+    // series end on the summary's numbers.
+    assert_eq!(v["ape_poses"], 201);
+    assert_eq!(v["rpe_pairs"], 200);
+    for key in [
+        "ape_trans_rmse_m",
+        "ape_trans_mean_m",
+        "ape_trans_median_m",
+        "ape_trans_std_m",
+        "ape_trans_max_m",
+        "ape_yaw_rmse_deg",
+        "rpe_trans_rmse_m",
+    ] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {v}");
+    }
+    let chunks = common::rrd::read(&rrd).recording;
+    let last = |entity: &str| {
+        common::rrd::by_step::<rerun::components::Scalar>(
+            &chunks,
+            entity,
+            rerun::Scalars::descriptor_scalars().component,
+        )
+        .last()
+        .map(|(_, v)| v[0].0.0)
+        .unwrap()
+    };
+    assert_eq!(last("plots/rpe"), v["rpe_trans_rmse_m"].as_f64().unwrap());
+    // The same distance: the final error's hypot and evo's sqrt(x² + y²) may differ in the
+    // last bit.
+    let final_error = v["final_position_error_m"].as_f64().unwrap();
+    assert!((last("plots/ape") - final_error).abs() <= 1e-15 * final_error);
 }
 
 #[test]

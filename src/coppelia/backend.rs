@@ -313,6 +313,14 @@ impl Simulator for CoppeliaSim {
         "CoppeliaSim".to_owned()
     }
 
+    fn provenance(&self) -> crate::sim::SourceProvenance {
+        crate::sim::SourceProvenance::Coppelia {
+            url: self.options.url.clone(),
+            stepping: self.options.stepping,
+            drive: self.options.drive.map(|p| p.drive().name().to_owned()),
+        }
+    }
+
     fn describe(&self) -> String {
         let g = self.geometry;
         let drive = match self.options.drive {

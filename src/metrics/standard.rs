@@ -224,8 +224,7 @@ mod tests {
             odo,
             gt,
             error: PoseError::between(odo, gt),
-            omega_l: 0.0,
-            omega_r: 0.0,
+            sample: crate::sim::Sample::default(),
             experiments: Experiments::new(0.0, 0.0, 0.0).apply(odo.position()),
         }
     }
@@ -246,7 +245,10 @@ mod tests {
         let m = acc.metrics();
         assert_eq!(m.ape_poses, 9);
         let ape = m.ape_trans.unwrap();
-        assert_eq!((ape.rmse, ape.mean, ape.median, ape.std), (1.25, 1.25, 1.25, 0.0));
+        assert_eq!(
+            (ape.rmse, ape.mean, ape.median, ape.std),
+            (1.25, 1.25, 1.25, 0.0)
+        );
         assert_eq!(ape.sse, 9.0 * 1.5625);
         assert_eq!(m.rpe_pairs, 8);
         assert_eq!(m.rpe_trans.unwrap().max, 0.0);

@@ -352,8 +352,7 @@ mod tests {
             odo,
             gt,
             error: PoseError::between(odo, gt),
-            omega_l: 0.0,
-            omega_r: 0.0,
+            sample: crate::sim::Sample::default(),
             experiments: ex.apply(odo.position()),
         }
     }

@@ -88,6 +88,8 @@ pub trait Simulator: Send {
     fn name(&self) -> String;
     /// A one-line description of the source for the experiment text ("built-in: arena", …).
     fn describe(&self) -> String;
+    /// What a report records about the source (`--summary` JSON's `source`).
+    fn provenance(&self) -> SourceProvenance;
     /// The arena in the robot's initial frame, when the simulator knows it.
     fn arena(&self) -> Option<Arena> {
         None
@@ -110,6 +112,25 @@ pub trait Simulator: Send {
     fn finish(&mut self) -> anyhow::Result<()> {
         Ok(())
     }
+}
+
+/// Where a run's samples came from, as reports record it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SourceProvenance {
+    /// The built-in simulator: the scene's name, its drive program and the noise seed used.
+    Builtin {
+        scene: String,
+        drive: String,
+        seed: u64,
+    },
+    /// CoppeliaSim (or `odolab serve-sim`) at this ZMQ Remote API URL; `drive`: odolab's
+    /// program, or null when the scene's own script drove.
+    Coppelia {
+        url: String,
+        stepping: bool,
+        drive: Option<String>,
+    },
 }
 
 /// Which simulator a run reads, with what only that simulator needs.

@@ -216,6 +216,21 @@ pub fn four_windows(active_tab: usize) -> Node {
                 "e_yaw = wrap(yaw_odo − yaw_gt) [deg]",
                 &[paths::ERROR_YAW],
             ),
+            // The standard metrics, live: the summary's APE pose by pose, and its RPE rmse.
+            container(
+                24,
+                Horizontal,
+                "standard metrics (evo's definitions)",
+                &[],
+                vec![
+                    series(25, "APE now: ‖p_odo − p_gt‖ [m]", &[paths::APE_NOW]),
+                    series(
+                        26,
+                        "RPE rmse so far, delta 1 frame [m]",
+                        &[paths::RPE_RUNNING],
+                    ),
+                ],
+            ),
         ],
     );
     let experiments = container(

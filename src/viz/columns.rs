@@ -3,7 +3,10 @@
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::paths::{
+    APE_NOW, OFFSET, OFFSET_ARROW, PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series,
+    TIMELINE_SIM_TIME, TIMELINE_STEP,
+};
 use rerun::{Arrows2D, LineStrips2D, RecordingStream, Scalars, TimeColumn};
 
 /// Buffered frames, column by column.
@@ -16,6 +19,10 @@ pub struct ColumnBuffer {
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
     offset_arrows: Vec<([f32; 2], [f32; 2])>,
+    ape: Vec<f64>,
+    rpe: Vec<f64>,
+    raw: Vec<f64>,
+    run: Vec<f64>,
 }
 
 impl ColumnBuffer {
@@ -48,6 +55,10 @@ impl ColumnBuffer {
             arrows.push(f.arrows[track]);
         }
         self.offset_arrows.push(f.offset_arrow);
+        self.ape.push(f.ape);
+        self.rpe.push(f.rpe);
+        self.raw.extend(f.raw);
+        self.run.extend(f.run);
     }
 
     /// Sends everything buffered as one chunk per entity and empties the buffer.
@@ -74,6 +85,20 @@ impl ColumnBuffer {
             times(),
             Scalars::new(self.offset.iter().copied()).columns(std::iter::repeat_n(2, n))?,
         )?;
+        for (path, values) in [(APE_NOW, &self.ape), (RPE_RUNNING, &self.rpe)] {
+            rec.send_columns(
+                path,
+                times(),
+                Scalars::new(values.iter().copied()).columns_of_unit_batches()?,
+            )?;
+        }
+        for (path, values, width) in [(RAW_SAMPLE, &self.raw, 8), (RAW_RUN, &self.run, 4)] {
+            rec.send_columns(
+                path,
+                times(),
+                Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?,
+            )?;
+        }
         for (track, segments) in self.segments.iter() {
             rec.send_columns(
                 track.path(),

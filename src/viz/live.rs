@@ -1,7 +1,10 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::paths::{
+    APE_NOW, OFFSET, OFFSET_ARROW, PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series,
+    TIMELINE_SIM_TIME, TIMELINE_STEP,
+};
 use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
 
 /// Logs frames one row at a time, with entity paths parsed once.
@@ -9,6 +12,8 @@ pub struct RowWriter {
     series: Vec<EntityPath>,
     offset: EntityPath,
     offset_arrow: EntityPath,
+    /// APE now, RPE running, raw sample, raw run.
+    extra: [EntityPath; 4],
     paths: PerTrack<EntityPath>,
     poses: PerTrack<EntityPath>,
 }
@@ -22,6 +27,7 @@ impl Default for RowWriter {
                 .collect(),
             offset: EntityPath::from(OFFSET),
             offset_arrow: EntityPath::from(OFFSET_ARROW),
+            extra: [APE_NOW, RPE_RUNNING, RAW_SAMPLE, RAW_RUN].map(EntityPath::from),
             paths: PerTrack::from_fn(|t| EntityPath::from(t.path())),
             poses: PerTrack::from_fn(|t| EntityPath::from(t.pose())),
         }
@@ -36,6 +42,11 @@ impl RowWriter {
             rec.log(path.clone(), &Scalars::single(v))?;
         }
         rec.log(self.offset.clone(), &Scalars::new(f.offset))?;
+        let [ape, rpe, raw, run] = &self.extra;
+        rec.log(ape.clone(), &Scalars::single(f.ape))?;
+        rec.log(rpe.clone(), &Scalars::single(f.rpe))?;
+        rec.log(raw.clone(), &Scalars::new(f.raw))?;
+        rec.log(run.clone(), &Scalars::new(f.run))?;
         for (track, path) in self.paths.iter() {
             rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
             let (origin, vector) = f.arrows[track];

@@ -26,6 +26,25 @@ pub const OFFSET: &str = "plots/offset";
 /// length and direction all run long, (R − I)·t.
 pub const OFFSET_ARROW: &str = "world/e3_minus_e2";
 
+/// The current APE (translation), ‖p_odo − p_gt‖ in metres, every step (`ape_trans` of the
+/// summary, pose by pose).
+pub const APE_NOW: &str = "plots/ape";
+/// The RPE translation rmse (delta = 1 frame) over the run so far, metres, every step: at the
+/// last step it is the summary's `rpe_trans_rmse_m`.
+pub const RPE_RUNNING: &str = "plots/rpe";
+
+/// The raw measurement of every step, eight scalars: sim time t (s), ω_l, ω_r (rad/s), wheel
+/// joint angles θ_l, θ_r (rad), the world GT pose x, y (m), yaw (rad) — what the simulator gave
+/// (`sim::Sample`). Replay and export compute the run again from these.
+pub const RAW_SAMPLE: &str = "raw/sample";
+/// Per step, four scalars: the segment (0, then +1 at each restart), and the ROT_DEG (deg),
+/// TX, TY (m) the step's E1–E3 were computed with.
+pub const RAW_RUN: &str = "raw/run";
+/// Static, three scalars: the geometry odometry used, R (m), L_half (m), dt (s).
+pub const RAW_GEOMETRY: &str = "raw/geometry";
+/// Static text, JSON: `{"format": 1, "odolab_version", "integrator", "input"}`.
+pub const RAW_SETTINGS: &str = "raw/settings";
+
 /// The static experiment description (markdown).
 pub const EXPERIMENT_DOC: &str = "experiment/description";
 /// Live changes of ROT_DEG, TX, TY: one text log entry each, at the moment of the change.
@@ -176,7 +195,7 @@ pub fn per_step_entities() -> Vec<&'static str> {
     Series::ALL
         .iter()
         .map(|s| s.path())
-        .chain(std::iter::once(OFFSET))
+        .chain([OFFSET, APE_NOW, RPE_RUNNING, RAW_SAMPLE, RAW_RUN])
         .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
         .chain(std::iter::once(OFFSET_ARROW))
         .collect()

@@ -176,6 +176,7 @@ impl RerunSink {
                 style::log_arena(rec, &scenery.outlines)?;
             }
             rec.log_static(EXPERIMENT_DOC, &doc)?;
+            style::log_raw_settings(rec, run)?;
         }
         let mut file = outputs.file.map(|(rec, path)| FileOutput {
             rec,
@@ -193,7 +194,7 @@ impl RerunSink {
             extents: scenery.is_none().then(PerTrack::default),
             bounds: scenery.map(|s| (s.bounds, s.floor)),
             transforms_logged: false,
-            framer: Framer::default(),
+            framer: Framer::new(run.estimator.experiments.params),
             rows: RowWriter::default(),
             live: outputs.live,
             file,
@@ -287,6 +288,7 @@ impl Sink for RerunSink {
     fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
         let experiments = params.transforms();
         self.run.estimator.experiments = experiments;
+        self.framer.set_params(params);
         // E1–E3 of the whole run so far: one new transform per track, from this moment on.
         self.log_transforms(at.t, at.step)?;
         let note = format!(

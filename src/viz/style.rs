@@ -155,8 +155,8 @@ impl Series {
             Series::ErrorX => rec.error.x,
             Series::ErrorY => rec.error.y,
             Series::ErrorYaw => rec.error.yaw.to_degrees(),
-            Series::WheelLeft => rec.omega_l,
-            Series::WheelRight => rec.omega_r,
+            Series::WheelLeft => rec.sample.omega_l,
+            Series::WheelRight => rec.sample.omega_r,
         }
     }
 }
@@ -214,6 +214,26 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
             .with_colors([rgb(OFFSET_ARROW_COLOR), rgb(OFFSET_Y_COLOR)])
             .with_widths([SERIES_WIDTH, SERIES_WIDTH]),
     )?;
+    for (path, name, color) in [
+        (
+            super::paths::APE_NOW,
+            "APE now: ‖p_odo − p_gt‖ [m]",
+            ERROR_COLOR,
+        ),
+        (
+            super::paths::RPE_RUNNING,
+            "RPE rmse so far, delta 1 frame [m]",
+            ODO_COLOR,
+        ),
+    ] {
+        rec.log_static(
+            path,
+            &SeriesLines::new()
+                .with_names([name])
+                .with_colors([rgb(color)])
+                .with_widths([SERIES_WIDTH]),
+        )?;
+    }
     for t in Track::ALL {
         rec.log_static(
             t.path(),
@@ -241,3 +261,29 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
     )?;
     Ok(())
 }
+
+/// The settings a replay needs besides the raw samples (see `paths::RAW_GEOMETRY`,
+/// `paths::RAW_SETTINGS`), static.
+pub fn log_raw_settings(
+    rec: &rerun::RecordingStream,
+    run: &super::experiment_doc::RunDescription,
+) -> rerun::RecordingStreamResult<()> {
+    let g = run.geometry;
+    rec.log_static(
+        super::paths::RAW_GEOMETRY,
+        &rerun::Scalars::new([g.wheel_radius, g.half_track, g.dt]),
+    )?;
+    let settings = serde_json::json!({
+        "format": RAW_FORMAT,
+        "odolab_version": env!("CARGO_PKG_VERSION"),
+        "integrator": run.estimator.integrator.name(),
+        "input": run.estimator.input.name(),
+    });
+    rec.log_static(
+        super::paths::RAW_SETTINGS,
+        &rerun::TextDocument::new(settings.to_string()),
+    )
+}
+
+/// The version of what `raw/` holds; a reader refuses other versions.
+pub const RAW_FORMAT: u64 = 1;

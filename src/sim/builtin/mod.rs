@@ -186,6 +186,14 @@ impl Simulator for BuiltinSim {
         })
     }
 
+    fn provenance(&self) -> crate::sim::SourceProvenance {
+        crate::sim::SourceProvenance::Builtin {
+            scene: self.scene.name.clone(),
+            drive: self.scene.drive.name().to_owned(),
+            seed: self.seed,
+        }
+    }
+
     fn describe(&self) -> String {
         format!(
             "built-in P3DX simulator, scene `{}` (drive: {}, seed {})",
