@@ -41,6 +41,25 @@ pub enum Command {
     ServeSim(ServeSimArgs),
     /// Write the four-window layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
+    /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
+    /// spreadsheet.
+    Export(ExportArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ExportArgs {
+    /// The recording (an .rrd written by `odolab run`)
+    #[arg(value_name = "RUN.rrd")]
+    pub recording: PathBuf,
+
+    /// What to write: tum (gt.tum, odo.tum, e1–e3.tum), csv (steps.csv), kitti (gt.txt, …,
+    /// times.txt); several comma-separated
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["tum", "csv"])]
+    pub format: Vec<crate::export::Format>,
+
+    /// The directory to write into (created if needed; files of the same names are replaced)
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -106,6 +125,11 @@ pub struct RunArgs {
     /// Also write the summary as JSON to this file
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
+
+    /// Also write the trajectories as TUM files (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and
+    /// every step as steps.csv into this directory, as `odolab export` does
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
 
     /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the four windows
     /// [default when no other output is chosen: odolab.rrd]

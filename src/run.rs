@@ -6,6 +6,7 @@ use crate::config::RunSettings;
 use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
+use crate::export::{Both, ExportSink, ExportWriter, RUN_FORMATS};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::progress::Progress;
 use crate::report::{Provenance, Report};
@@ -84,7 +85,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         stop: stop.clone(),
         controls: keyboard.as_ref().map(|k| k.controls.clone()),
     };
-    let sink = Progress::new(sink, settings.duration, keyboard.is_some());
+    let export = match &settings.export {
+        Some(dir) => Some(ExportSink::new(
+            ExportWriter::create(dir, &RUN_FORMATS)?,
+            settings.experiment,
+        )),
+        None => None,
+    };
+    let sink = Progress::new(Both(sink, export), settings.duration, keyboard.is_some());
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);
     drop(keyboard);
     let outcome = outcome?;
@@ -100,7 +108,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
-    if let Some(file) = outcome.sink.inner().saved_file() {
+    if let Some(export) = &outcome.sink.inner().1 {
+        println!(
+            "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
+            export.writer().dir().display()
+        );
+    }
+    if let Some(file) = outcome.sink.inner().0.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
         println!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \

@@ -51,6 +51,8 @@ pub struct RunSettings {
     pub outputs: OutputOptions,
     /// Also write the summary as JSON here.
     pub summary: Option<PathBuf>,
+    /// Also export TUM files and steps.csv into this directory.
+    pub export: Option<PathBuf>,
     /// With `--web`, keep serving after the run until Ctrl-C.
     pub linger: bool,
 }
@@ -85,6 +87,7 @@ impl RunSettings {
             pacing,
             outputs,
             summary: args.summary,
+            export: args.export,
             linger: !args.no_linger,
         })
     }

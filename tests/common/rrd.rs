@@ -1,6 +1,5 @@
 //! Reads `.rrd` / `.rbl` files back with rerun's own decoder, for the tests.
 
-use re_log_encoding::DecoderApp;
 use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg, StoreKind};
 use rerun::external::re_types_core::{Component, ComponentIdentifier};
 use rerun::log::Chunk;
@@ -14,12 +13,14 @@ pub struct Contents {
     pub messages: Vec<LogMsg>,
 }
 
+/// Everything in a file, read with odolab's own reader; panics unless every message decodes.
 pub fn read(path: &std::path::Path) -> Contents {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let messages: Vec<LogMsg> = DecoderApp::decode_lazy(std::io::BufReader::new(file))
-        .map(|m| m.unwrap_or_else(|e| panic!("{}: {e}", path.display())))
-        .collect();
-    from_messages(messages)
+    let m = odolab::recording::read_messages(path)
+        .unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+    if let Some(e) = m.cut_short {
+        panic!("{}: {e}", path.display());
+    }
+    from_messages(m.messages)
 }
 
 pub fn from_messages(messages: Vec<LogMsg>) -> Contents {
