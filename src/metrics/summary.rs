@@ -274,7 +274,7 @@ impl RunSummary {
                         named(stats)
                             .iter()
                             .filter(|(name, _)| *name != "sse")
-                            .map(|(name, v)| format!("{name} {:.6}", v.unwrap_or(f64::NAN)))
+                            .map(|(name, v)| format!("{name} {}", figure(v.unwrap_or(f64::NAN))))
                             .collect::<Vec<_>>()
                             .join(", ")
                             + " "
@@ -305,6 +305,16 @@ impl RunSummary {
             s.push_str(&format!("| {k} | {v} |\n"));
         }
         s
+    }
+}
+
+/// A statistic for the table: six decimals, or four significant digits when smaller than a
+/// thousandth (a per-frame RPE is some 1e-5 m).
+fn figure(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-3 {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.6}")
     }
 }
 
