@@ -6,8 +6,10 @@ use crate::config::RunSettings;
 use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
+use crate::export::{Both, ExportSink, ExportWriter, RUN_FORMATS};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::progress::Progress;
+use crate::report::{Provenance, Report};
 use crate::terminal;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
@@ -29,6 +31,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         experiments: settings.experiment.transforms(),
     };
     let ex = settings.experiment;
+    let provenance = Provenance::new(sim.provenance(), geometry, &estimator, settings.duration);
     let description = RunDescription {
         source: sim.describe(),
         geometry,
@@ -85,19 +88,36 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         stop: stop.clone(),
         controls: keyboard.as_ref().map(|k| k.controls.clone()),
     };
-    let sink = Progress::new(sink, settings.duration, keyboard.is_some());
+    let export = match &settings.export {
+        Some(dir) => Some(ExportSink::new(
+            ExportWriter::create(dir, &RUN_FORMATS)?,
+            settings.experiment,
+        )),
+        None => None,
+    };
+    let sink = Progress::new(Both(sink, export), settings.duration, keyboard.is_some());
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);
     drop(keyboard);
     let outcome = outcome?;
 
     println!("\nsummary:\n{}", outcome.summary);
     if let Some(path) = &settings.summary {
-        let json = serde_json::to_string_pretty(&outcome.summary)?;
-        std::fs::write(path, json + "\n")
+        let json = Report {
+            provenance: &provenance,
+            summary: &outcome.summary,
+        }
+        .to_json()?;
+        std::fs::write(path, json)
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
-    if let Some(file) = outcome.sink.inner().saved_file() {
+    if let Some(export) = &outcome.sink.inner().1 {
+        println!(
+            "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
+            export.writer().dir().display()
+        );
+    }
+    if let Some(file) = outcome.sink.inner().0.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
         println!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \
