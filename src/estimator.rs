@@ -24,6 +24,9 @@ pub struct StepRecord {
     pub odo: Pose2,
     /// Ground truth in the initial frame.
     pub gt: Pose2,
+    /// The initial frame {0} as a pose in the world frame (ground truth's first world pose):
+    /// what the viewer needs to draw the world frame next to {0}.
+    pub initial_world: Pose2,
     /// odo − gt.
     pub error: PoseError,
     /// Measured wheel angular velocities, rad/s.
@@ -126,6 +129,7 @@ impl Estimator {
             dt,
             odo,
             gt,
+            initial_world: self.initial_gt,
             error: PoseError::between(odo, gt),
             omega_l: sample.omega_l,
             omega_r: sample.omega_r,

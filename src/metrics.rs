@@ -285,6 +285,7 @@ mod tests {
             dt: if step == 0 { 0.0 } else { 0.5 },
             odo,
             gt,
+            initial_world: Pose2::ORIGIN,
             error: PoseError::between(odo, gt),
             omega_l: 0.0,
             omega_r: 0.0,

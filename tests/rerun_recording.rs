@@ -58,16 +58,22 @@ fn every_entity_has_one_row_per_step() {
             "{entity}: {rows:?}"
         );
     }
-    // Besides, only the experiment tracks' transforms are temporal (one row: no live change),
-    // so that a live change of ROT_DEG, TX, TY can replace them; the rest is static.
-    for track in [Track::E1, Track::E2, Track::E3] {
-        assert_eq!(
-            rows.get(&format!("/{}", track.root())),
-            Some(&1),
-            "{rows:?}"
-        );
+    // Besides, only the experiment tracks' transforms and the lesson's vectors are temporal
+    // (one row: no live change), so that a live change of ROT_DEG, TX, TY can replace them;
+    // the rest is static.
+    let once: Vec<&str> = [Track::E1, Track::E2, Track::E3]
+        .map(|t| t.root())
+        .into_iter()
+        .chain([paths::VECTOR_T, paths::VECTOR_RT, paths::VECTOR_R_MINUS_I_T])
+        .collect();
+    for entity in &once {
+        assert_eq!(rows.get(&format!("/{entity}")), Some(&1), "{rows:?}");
     }
-    assert_eq!(rows.len(), paths::per_step_entities().len() + 3, "{rows:?}");
+    assert_eq!(
+        rows.len(),
+        paths::per_step_entities().len() + once.len(),
+        "{rows:?}"
+    );
 }
 
 #[test]
@@ -275,7 +281,13 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         (
             "XY path",
             "2D",
-            vec!["+ /world/arena/**", "+ /world/gt/**", "+ /world/odo/**"],
+            vec![
+                "+ /world/arena/**",
+                "+ /world/reference/**",
+                "+ /world/grid/near/**",
+                "+ /world/gt/**",
+                "+ /world/odo/**",
+            ],
         ),
         ("e_x", "TimeSeries", vec!["+ /plots/error/x/**"]),
         ("e_y", "TimeSeries", vec!["+ /plots/error/y/**"]),
@@ -283,23 +295,47 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
         (
             "E1 = R·p",
             "2D",
-            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e1/**"],
+            vec![
+                "+ /world/arena/**",
+                "+ /world/reference/**",
+                "+ /world/grid/far/**",
+                "+ /world/odo/**",
+                "+ /world/e1/**",
+            ],
         ),
         (
             "E2 = T·R·p",
             "2D",
-            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e2/**"],
+            vec![
+                "+ /world/arena/**",
+                "+ /world/reference/**",
+                "+ /world/grid/far/**",
+                "+ /world/odo/**",
+                "+ /world/e2/**",
+                "+ /world/vectors/t/**",
+            ],
         ),
         (
             "E3 = R·T·p",
             "2D",
-            vec!["+ /world/arena/**", "+ /world/odo/**", "+ /world/e3/**"],
+            vec![
+                "+ /world/arena/**",
+                "+ /world/reference/**",
+                "+ /world/grid/far/**",
+                "+ /world/odo/**",
+                "+ /world/e3/**",
+                "+ /world/vectors/t/**",
+                "+ /world/vectors/rt/**",
+                "+ /world/vectors/r_minus_i_t/**",
+            ],
         ),
         (
             "Overlay",
             "2D",
             vec![
                 "+ /world/arena/**",
+                "+ /world/reference/**",
+                "+ /world/grid/far/**",
                 "+ /world/gt/**",
                 "+ /world/odo/**",
                 "+ /world/e1/**",
@@ -345,14 +381,15 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             .filter_map(|p| p.strip_suffix("/visualizers"))
             .map(str::to_owned)
             .collect();
-        // The view's contents are the arena and track roots (plus the E2 → E3 arrow): each
-        // track's path is overridden, nothing else.
-        let mut tracks: Vec<String> = v.3[1..]
-            .iter()
-            .map(|q| q.trim_start_matches("+ /").trim_end_matches("/**"))
-            .filter(|root| *root != paths::OFFSET_ARROW)
-            .map(|root| format!("{root}/path"))
-            .collect();
+        // The view's contents are the arena, the reference frames, a grid and track roots
+        // (plus arrows and vectors): each track's path is overridden, nothing else.
+        let roots: Vec<&str> = Track::ALL.iter().map(|t| t.root()).collect();
+        let mut tracks: Vec<String> =
+            v.3.iter()
+                .map(|q| q.trim_start_matches("+ /").trim_end_matches("/**"))
+                .filter(|root| roots.contains(root))
+                .map(|root| format!("{root}/path"))
+                .collect();
         tracks.sort();
         overridden.sort();
         assert_eq!(
@@ -403,4 +440,79 @@ fn the_committed_rbl_is_what_the_code_generates() {
         new.len()
     );
     assert_eq!(committed.activations, vec![activation]);
+}
+
+/// The visual bounds of each 2D view in a recording's blueprint, by view name.
+fn visual_bounds(c: &rrd::Contents) -> Vec<(String, rerun::datatypes::Range2D)> {
+    use rerun::external::re_sdk_types::blueprint::archetypes::VisualBounds2D;
+    let entities = rrd::blueprint_entities(&c.blueprint);
+    let mut out = Vec::new();
+    for (path, chunks) in &entities {
+        let names: Vec<Name> =
+            rrd::values(chunks, ViewBlueprint::descriptor_display_name().component);
+        let Some(name) = names.first() else { continue };
+        if let Some(bounds) = entities.get(&format!("{path}/VisualBounds2D")) {
+            let b: Vec<rerun::blueprint::components::VisualBounds2D> =
+                rrd::values(bounds, VisualBounds2D::descriptor_range().component);
+            out.push((name.to_string(), b[0].0));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_three_experiment_panels_share_one_framing_that_holds_every_path_and_vector() {
+    let (_dir, c) = record(&[
+        "--scene",
+        "circle",
+        "--rot-deg",
+        "45",
+        "--tx",
+        "20",
+        "--ty",
+        "-15",
+    ]);
+    let bounds = visual_bounds(&c);
+    let panel = |prefix: &str| {
+        bounds
+            .iter()
+            .find(|(n, _)| n.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no bounds for {prefix}: {bounds:?}"))
+            .1
+    };
+    let (e1, e2, e3) = (panel("E1 = R·p"), panel("E2 = T·R·p"), panel("E3 = R·T·p"));
+    assert_eq!(e1, e2, "E1 and E2 panels framed alike");
+    assert_eq!(e2, e3, "E2 and E3 panels framed alike");
+    // Every drawn E2 and E3 point, the origin, t and R·t lie inside (the view's y is mirrored).
+    let ex = odolab::frames::Experiments::new(45.0, 20.0, -15.0);
+    let odo = rrd::by_step::<LineStrip2D>(
+        &c.recording,
+        Track::Odo.path(),
+        LineStrips2D::descriptor_strips().component,
+    );
+    let inside = |p: glam::DVec2| {
+        let [x0, x1] = e2.x_range.0;
+        let [y0, y1] = e2.y_range.0;
+        x0 <= p.x && p.x <= x1 && y0 <= -p.y && -p.y <= y1
+    };
+    let mut checked = 0;
+    for (step, s) in &odo {
+        let p = glam::DVec2::new(f64::from(s[0].0[1].x()), f64::from(s[0].0[1].y()));
+        let e = ex.apply(p);
+        for q in [e.e2, e.e3] {
+            assert!(
+                inside(glam::DVec2::from(q)),
+                "step {step}: {q:?} outside {e2:?}"
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 2 * STEPS);
+    for v in [glam::DVec2::ZERO, ex.offset_t, ex.rotated_t()] {
+        assert!(inside(v), "{v} outside {e2:?}");
+    }
+    // The GT/ODO view of tab 1 frames only those two: it is much smaller than the panels'.
+    let near = panel("XY path");
+    let width = |r: rerun::datatypes::Range2D| r.x_range.0[1] - r.x_range.0[0];
+    assert!(width(near) < width(e2) / 2.0, "{near:?} vs {e2:?}");
 }

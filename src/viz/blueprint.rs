@@ -64,8 +64,12 @@ fn offset_axis(offsets: &[glam::DVec2]) -> Option<[f64; 2]> {
 pub enum ViewKind {
     /// Scalars over time; `offset_axis`: the E3 − E2 plot, framed around (R − I)·t.
     TimeSeries { offset_axis: bool },
-    /// A top view of these tracks' paths (and their markers).
-    Spatial2D { tracks: Vec<Track> },
+    /// A top view of these tracks' paths (and their markers), framed to hold the tracks in
+    /// `frame`.
+    Spatial2D {
+        tracks: Vec<Track>,
+        frame: Vec<Track>,
+    },
     /// Markdown text.
     Text,
 }
@@ -136,25 +140,39 @@ fn series(n: u128, name: &'static str, paths: &[&str]) -> Node {
     })
 }
 
-/// A 2D view of some tracks, over the arena's outlines.
-fn xy(n: u128, name: &'static str, tracks: &[Track]) -> Node {
-    let roots: Vec<&str> = std::iter::once(paths::ARENA)
+/// A 2D view of some tracks over the arena's outlines, {0}'s and the world's axes and the grid,
+/// framed to hold the tracks in `frame`.
+fn xy(n: u128, name: &'static str, tracks: &[Track], frame: &[Track]) -> Node {
+    let grid = grid_of(frame);
+    let roots: Vec<&str> = [paths::ARENA, paths::REFERENCE, grid]
+        .into_iter()
         .chain(tracks.iter().map(|t| t.root()))
         .collect();
     Node::View(ViewSpec {
         id: id(n),
         kind: ViewKind::Spatial2D {
             tracks: tracks.to_vec(),
+            frame: frame.to_vec(),
         },
         name,
         contents: include(&roots),
     })
 }
 
-/// Adds the current E2 → E3 arrow (the constant (R − I)·t) to a 2D view.
-fn with_offset_arrow(mut node: Node) -> Node {
+/// The grid a view framing these tracks shows: the fine one around GT and ODO, the one of the
+/// whole scene once E1–E3 are in view.
+fn grid_of(frame: &[Track]) -> &'static str {
+    if frame.iter().all(|t| matches!(t, Track::Gt | Track::Odo)) {
+        paths::GRID_NEAR
+    } else {
+        paths::GRID_FAR
+    }
+}
+
+/// Adds more entities (an arrow, the lesson's vectors) to a 2D view.
+fn with(mut node: Node, extra: &[&str]) -> Node {
     if let Node::View(v) = &mut node {
-        v.contents.extend(include(&[paths::OFFSET_ARROW]));
+        v.contents.extend(include(extra));
     }
     node
 }
@@ -176,10 +194,10 @@ fn container(
     }
 }
 
-/// The four windows: the root Tabs container, opening on tab `active_tab` (0-based).
-pub fn four_windows(active_tab: usize) -> Node {
-    use ContainerKind::{Horizontal, Tabs, Vertical};
-    let odo_vs_gt = container(
+/// Tab 1: x, y, yaw over time next to the XY paths of GT and ODO.
+fn tab_odo_vs_gt() -> Node {
+    use ContainerKind::{Horizontal, Vertical};
+    container(
         10,
         Horizontal,
         TAB_NAMES[0],
@@ -198,14 +216,19 @@ pub fn four_windows(active_tab: usize) -> Node {
             ),
             xy(
                 15,
-                "XY path: ODO vs GT (initial frame)",
+                "XY path: ODO vs GT, in the initial frame {0} [m]",
+                &[Track::Gt, Track::Odo],
                 &[Track::Gt, Track::Odo],
             ),
         ],
-    );
-    let error = container(
+    )
+}
+
+/// Tab 2: the three error series.
+fn tab_error() -> Node {
+    container(
         20,
-        Vertical,
+        ContainerKind::Vertical,
         TAB_NAMES[1],
         &[],
         vec![
@@ -217,8 +240,17 @@ pub fn four_windows(active_tab: usize) -> Node {
                 &[paths::ERROR_YAW],
             ),
         ],
-    );
-    let experiments = container(
+    )
+}
+
+/// What the three panels of tab 3 frame: all of them the same, so E2 and E3 sit where they are
+/// relative to each other and to the origin.
+const EXPERIMENT_FRAME: [Track; 4] = [Track::Odo, Track::E1, Track::E2, Track::E3];
+
+/// Tab 3: E1, E2, E3 over ODO at one common scale, with t, R·t and (R − I)·t; the E3 − E2 plot.
+fn tab_experiments() -> Node {
+    use ContainerKind::{Horizontal, Vertical};
+    container(
         30,
         Vertical,
         TAB_NAMES[2],
@@ -230,9 +262,30 @@ pub fn four_windows(active_tab: usize) -> Node {
                 "E1, E2, E3 over ODO",
                 &[],
                 vec![
-                    xy(32, "E1 = R·p over ODO", &[Track::Odo, Track::E1]),
-                    xy(33, "E2 = T·R·p over ODO", &[Track::Odo, Track::E2]),
-                    xy(34, "E3 = R·T·p over ODO", &[Track::Odo, Track::E3]),
+                    xy(
+                        32,
+                        "E1 = R·p over ODO, frame {0} [m]",
+                        &[Track::Odo, Track::E1],
+                        &EXPERIMENT_FRAME,
+                    ),
+                    with(
+                        xy(
+                            33,
+                            "E2 = T·R·p over ODO, frame {0} [m]",
+                            &[Track::Odo, Track::E2],
+                            &EXPERIMENT_FRAME,
+                        ),
+                        &[paths::VECTOR_T],
+                    ),
+                    with(
+                        xy(
+                            34,
+                            "E3 = R·T·p over ODO, frame {0} [m]",
+                            &[Track::Odo, Track::E3],
+                            &EXPERIMENT_FRAME,
+                        ),
+                        &[paths::VECTOR_T, paths::VECTOR_RT, paths::VECTOR_R_MINUS_I_T],
+                    ),
                 ],
             ),
             Node::View(ViewSpec {
@@ -242,14 +295,27 @@ pub fn four_windows(active_tab: usize) -> Node {
                 contents: include(&[paths::OFFSET]),
             }),
         ],
-    );
-    let overlay = container(
+    )
+}
+
+/// Tab 4: every path together, the experiment text and the wheel speeds.
+fn tab_overlay() -> Node {
+    use ContainerKind::{Horizontal, Vertical};
+    container(
         40,
         Horizontal,
         TAB_NAMES[3],
         &[2.0, 1.0],
         vec![
-            with_offset_arrow(xy(41, "Overlay: GT, ODO, E1, E2, E3", &Track::ALL)),
+            with(
+                xy(
+                    41,
+                    "Overlay: GT, ODO, E1, E2, E3, in the initial frame {0} [m]",
+                    &Track::ALL,
+                    &Track::ALL,
+                ),
+                &[paths::OFFSET_ARROW],
+            ),
             container(
                 42,
                 Vertical,
@@ -266,13 +332,22 @@ pub fn four_windows(active_tab: usize) -> Node {
                 ],
             ),
         ],
-    );
+    )
+}
+
+/// The windows: the root Tabs container, opening on tab `active_tab` (0-based).
+pub fn four_windows(active_tab: usize) -> Node {
     let mut root = container(
         1,
-        Tabs,
+        ContainerKind::Tabs,
         "odolab",
         &[],
-        vec![odo_vs_gt, error, experiments, overlay],
+        vec![
+            tab_odo_vs_gt(),
+            tab_error(),
+            tab_experiments(),
+            tab_overlay(),
+        ],
     );
     if let Node::Container { active, .. } = &mut root {
         *active = active_tab.min(TAB_NAMES.len() - 1);
@@ -381,7 +456,7 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         log_framing(rec, v, framing)?;
                     }
                 }
-                ViewKind::Spatial2D { tracks } => {
+                ViewKind::Spatial2D { tracks, .. } => {
                     log_framing(rec, v, framing)?;
                     // The paths show their whole history; everything else keeps the view's
                     // default, "latest at the cursor": exactly one pose marker per track (and
@@ -416,8 +491,8 @@ fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> any
                 )?;
             }
         }
-        ViewKind::Spatial2D { tracks } => {
-            if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(tracks, b)) {
+        ViewKind::Spatial2D { frame, .. } => {
+            if let Some(vb) = framing.tracks.and_then(|b| visual_bounds(frame, b)) {
                 rec.log(format!("{base}/VisualBounds2D"), &vb)?;
             }
         }

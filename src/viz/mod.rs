@@ -9,6 +9,7 @@ pub mod frame;
 pub mod live;
 pub mod outputs;
 pub mod paths;
+pub mod reference;
 pub mod scenery;
 pub mod sink;
 pub mod style;

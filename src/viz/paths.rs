@@ -39,6 +39,23 @@ pub const WORLD: &str = "world";
 /// The arena's walls and obstacles in the initial frame (static; built-in simulator only).
 pub const ARENA: &str = "world/arena";
 
+/// Drawn in every top view (static, initial frame): where the robot started.
+pub const REFERENCE: &str = "world/reference";
+pub const START: &str = "world/reference/start";
+
+/// The metric grids (static, replaced when the framing grows): `near` for the views of GT and
+/// ODO, `far` for the views that hold E1–E3 too. Each has `lines`, `x_labels`, `y_labels`, and
+/// the axes one grid spacing long of {0} at the origin (`initial_axes`: x red, y green) and of
+/// the world frame (`world_axes`).
+pub const GRID_NEAR: &str = "world/grid/near";
+pub const GRID_FAR: &str = "world/grid/far";
+
+/// The vectors of the composition lesson, logged at the start and at every parameter change:
+/// t from the origin, R·t from the origin, and (R − I)·t from the tip of t to the tip of R·t.
+pub const VECTOR_T: &str = "world/vectors/t";
+pub const VECTOR_RT: &str = "world/vectors/rt";
+pub const VECTOR_R_MINUS_I_T: &str = "world/vectors/r_minus_i_t";
+
 /// The five planar paths, in drawing order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Track {

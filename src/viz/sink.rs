@@ -11,7 +11,7 @@ use super::paths::{
     TIMELINE_STEP, Track,
 };
 use super::scenery::{Rect, Scenery, track_bounds};
-use super::{blueprint, style};
+use super::{blueprint, reference, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
@@ -141,6 +141,8 @@ pub struct RerunSink {
     offsets: Vec<glam::DVec2>,
     /// Whether the experiment tracks' transforms are logged yet (at the first record).
     transforms_logged: bool,
+    /// Where the initial frame {0} is in the world (known from the first record).
+    initial_world: Option<crate::frames::Pose2>,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
@@ -175,6 +177,8 @@ impl RerunSink {
             if let Some(scenery) = scenery {
                 style::log_arena(rec, &scenery.outlines)?;
             }
+            // The grids and axes come with the first record, which tells where the world is.
+            reference::log_start(rec)?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
         let mut file = outputs.file.map(|(rec, path)| FileOutput {
@@ -193,6 +197,7 @@ impl RerunSink {
             extents: scenery.is_none().then(PerTrack::default),
             bounds: scenery.map(|s| (s.bounds, s.floor)),
             transforms_logged: false,
+            initial_world: None,
             framer: Framer::default(),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -207,19 +212,23 @@ impl RerunSink {
         self.live.iter().chain(self.file.as_ref().map(|f| &f.rec))
     }
 
-    /// Logs the experiment tracks' transforms at sim time `t`, step `step`, on every stream.
+    /// Logs the experiment tracks' transforms and the lesson's vectors (t, R·t, (R − I)·t) at
+    /// sim time `t`, step `step`, on every stream.
     fn log_transforms(&self, t: f64, step: u64) -> anyhow::Result<()> {
         for rec in self.streams() {
             rec.set_duration_secs(TIMELINE_SIM_TIME, t);
             rec.set_time_sequence(TIMELINE_STEP, step as i64);
             style::log_experiment_transforms(rec, &self.run.estimator.experiments)?;
+            reference::log_vectors(rec, &self.run.estimator.experiments)?;
         }
         Ok(())
     }
 
-    /// The layout's framing again, for every path and offset seen or possible so far.
+    /// The layout's framing again, for every path and offset seen or possible so far, and the
+    /// grids to go with it.
     fn send_layout(&self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
         for rec in self.streams() {
+            reference::log_grids(rec, tracks, self.initial_world)?;
             blueprint::send_framing(
                 rec,
                 blueprint::Framing {
@@ -254,6 +263,11 @@ impl Sink for RerunSink {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
         if !self.transforms_logged {
             self.log_transforms(rec.t, rec.step)?;
+            self.initial_world = Some(rec.initial_world);
+            let bounds = self.bounds.map(|(b, _)| b);
+            for stream in self.streams() {
+                reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
+            }
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);

@@ -5,6 +5,7 @@ use super::paths::{Series, Track};
 use crate::estimator::StepRecord;
 use crate::frames::Experiments;
 use glam::DMat4;
+use rerun::components::Radius;
 
 /// RGB colours chosen to stay distinct and readable on the native viewer's dark background and on
 /// the light one a browser in light mode gives the web viewer (and for the common colour-vision
@@ -23,13 +24,16 @@ pub const OFFSET_Y_COLOR: [u8; 3] = [141, 110, 99];
 
 /// Line width of the time series, UI points.
 pub const SERIES_WIDTH: f32 = 2.0;
-/// Path line radius in scene units (metres): thin but visible at arena scale.
-pub const PATH_RADIUS: f32 = 0.012;
-/// Pose arrow length in metres and line radius.
+/// Line radii are in UI points, not metres, so lines and arrows keep their width on screen
+/// however far the framing grows (TX = 20 m frames tens of metres).
+/// Path line radius.
+pub const PATH_RADIUS_UI: f32 = 1.0;
+/// Pose arrow length in metres (at least; see `frame::arrow_length`) and line radius: the arrow
+/// head is drawn in proportion to the radius, so it has the same size on screen at any zoom.
 pub const POSE_ARROW_LENGTH: f64 = 0.35;
-pub const POSE_RADIUS: f32 = 0.025;
+pub const POSE_RADIUS_UI: f32 = 2.5;
 /// The E2 → E3 arrow: thinner than a pose marker, drawn above the paths.
-pub const OFFSET_ARROW_RADIUS: f32 = 0.018;
+pub const OFFSET_ARROW_RADIUS_UI: f32 = 1.75;
 pub const OFFSET_ARROW_LABEL: &str = "E3 − E2 = (R − I)·t";
 
 impl Track {
@@ -163,7 +167,7 @@ impl Series {
 
 /// Walls and obstacles: a quiet grey, so the paths stay in front.
 pub const ARENA_COLOR: [u8; 3] = [110, 110, 110];
-pub const ARENA_RADIUS: f32 = 0.01;
+pub const ARENA_RADIUS_UI: f32 = 0.75;
 
 /// Logs the arena's outlines (initial frame), once, statically.
 pub fn log_arena(
@@ -180,7 +184,7 @@ pub fn log_arena(
         super::paths::ARENA,
         &rerun::LineStrips2D::new(strips)
             .with_colors([rerun::Color::from_rgb(r, g, b)])
-            .with_radii([ARENA_RADIUS])
+            .with_radii([Radius::new_ui_points(ARENA_RADIUS_UI)])
             .with_draw_order(-1.0),
     )
 }
@@ -219,13 +223,13 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
             t.path(),
             &LineStrips2D::update_fields()
                 .with_colors([rgb(t.color())])
-                .with_radii([PATH_RADIUS]),
+                .with_radii([Radius::new_ui_points(PATH_RADIUS_UI)]),
         )?;
         rec.log_static(
             t.pose(),
             &Arrows2D::update_fields()
                 .with_colors([rgb(t.color())])
-                .with_radii([POSE_RADIUS])
+                .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)])
                 .with_labels([t.label()])
                 .with_show_labels(true),
         )?;
@@ -234,7 +238,7 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
         super::paths::OFFSET_ARROW,
         &Arrows2D::update_fields()
             .with_colors([rgb(OFFSET_ARROW_COLOR)])
-            .with_radii([OFFSET_ARROW_RADIUS])
+            .with_radii([Radius::new_ui_points(OFFSET_ARROW_RADIUS_UI)])
             .with_labels([OFFSET_ARROW_LABEL])
             .with_show_labels(true)
             .with_draw_order(10.0),
