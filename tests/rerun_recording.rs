@@ -69,9 +69,16 @@ fn every_entity_has_one_row_per_step() {
     for entity in &once {
         assert_eq!(rows.get(&format!("/{entity}")), Some(&1), "{rows:?}");
     }
+    // The ±180° lines of the yaw plots: a point every 100 steps (0, 100, …, 600) and one at the
+    // end (step 600 again).
+    assert_eq!(
+        rows.get(&format!("/{}", paths::YAW_LIMITS)),
+        Some(&8),
+        "{rows:?}"
+    );
     assert_eq!(
         rows.len(),
-        paths::per_step_entities().len() + once.len(),
+        paths::per_step_entities().len() + once.len() + 1,
         "{rows:?}"
     );
 }
@@ -277,7 +284,12 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
     for (name, class, contents) in [
         ("x(t)", "TimeSeries", vec!["+ /plots/x/**"]),
         ("y(t)", "TimeSeries", vec!["+ /plots/y/**"]),
-        ("yaw(t)", "TimeSeries", vec!["+ /plots/yaw/**"]),
+        (
+            "yaw(t): ODO vs GT, continuous",
+            "TimeSeries",
+            vec!["+ /plots/yaw_unwrapped/**"],
+        ),
+        ("yaw(t) wrapped", "TimeSeries", vec!["+ /plots/yaw/**"]),
         (
             "XY path",
             "2D",
@@ -515,4 +527,57 @@ fn the_three_experiment_panels_share_one_framing_that_holds_every_path_and_vecto
     let near = panel("XY path");
     let width = |r: rerun::datatypes::Range2D| r.x_range.0[1] - r.x_range.0[0];
     assert!(width(near) < width(e2) / 2.0, "{near:?} vs {e2:?}");
+}
+
+#[test]
+fn the_continuous_yaw_never_jumps_and_wraps_to_the_plotted_yaw() {
+    // square-cw turns clockwise through −180° within half a minute.
+    let (_dir, c) = record(&["--scene", "square-cw"]);
+    let series = |entity: &str| -> Vec<f64> {
+        rrd::by_step::<Scalar>(
+            &c.recording,
+            entity,
+            Scalars::descriptor_scalars().component,
+        )
+        .into_iter()
+        .map(|(_, v)| v[0].0.0)
+        .collect()
+    };
+    let mut wrapped_series = 0;
+    for (wrapped, unwrapped) in [
+        (paths::YAW_ODO, paths::YAW_UNWRAPPED_ODO),
+        (paths::YAW_GT, paths::YAW_UNWRAPPED_GT),
+    ] {
+        let (w, u) = (series(wrapped), series(unwrapped));
+        assert_eq!((w.len(), u.len()), (STEPS, STEPS));
+        let mut jumps_of_the_wrapped = 0;
+        for k in 0..STEPS {
+            // Same heading: they differ by a whole number of turns.
+            let turns = (u[k] - w[k]) / 360.0;
+            assert!(
+                (turns - turns.round()).abs() < 1e-9,
+                "{unwrapped} step {k}: {} vs {}",
+                u[k],
+                w[k]
+            );
+            if k > 0 {
+                assert!(
+                    (u[k] - u[k - 1]).abs() < 20.0,
+                    "{unwrapped} jumps at step {k}"
+                );
+                if (w[k] - w[k - 1]).abs() > 300.0 {
+                    jumps_of_the_wrapped += 1;
+                }
+            }
+        }
+        if jumps_of_the_wrapped > 0 {
+            wrapped_series += 1;
+            let min = u.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(
+                min < -180.0,
+                "{unwrapped} goes on past −180° clockwise: {min}"
+            );
+        }
+    }
+    assert!(wrapped_series > 0, "no yaw wrapped: the test shows nothing");
 }

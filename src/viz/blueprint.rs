@@ -211,7 +211,16 @@ fn tab_odo_vs_gt() -> Node {
                 vec![
                     series(12, "x(t): ODO vs GT [m]", &["plots/x"]),
                     series(13, "y(t): ODO vs GT [m]", &["plots/y"]),
-                    series(14, "yaw(t): ODO vs GT [deg]", &["plots/yaw"]),
+                    series(
+                        14,
+                        "yaw(t): ODO vs GT, continuous (no jump at ±180°) [deg]",
+                        &["plots/yaw_unwrapped"],
+                    ),
+                    series(
+                        16,
+                        "yaw(t) wrapped to [−180°, 180°), as the reference prints it [deg]",
+                        &["plots/yaw"],
+                    ),
                 ],
             ),
             xy(

@@ -3,7 +3,10 @@
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::live::YAW_LIMIT_VALUES;
+use super::paths::{
+    OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
+};
 use rerun::{Arrows2D, LineStrips2D, RecordingStream, Scalars, TimeColumn};
 
 /// Buffered frames, column by column.
@@ -16,6 +19,9 @@ pub struct ColumnBuffer {
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
     offset_arrows: Vec<([f32; 2], [f32; 2])>,
+    /// Times and steps of the few rows of the ±180° lines.
+    limit_times: Vec<f64>,
+    limit_steps: Vec<i64>,
 }
 
 impl ColumnBuffer {
@@ -48,6 +54,10 @@ impl ColumnBuffer {
             arrows.push(f.arrows[track]);
         }
         self.offset_arrows.push(f.offset_arrow);
+        if f.yaw_limits {
+            self.limit_times.push(f.t);
+            self.limit_steps.push(f.step);
+        }
     }
 
     /// Sends everything buffered as one chunk per entity and empties the buffer.
@@ -96,6 +106,22 @@ impl ColumnBuffer {
                 .with_origins(self.offset_arrows.iter().map(|a| a.0))
                 .columns_of_unit_batches()?,
         )?;
+        if !self.limit_times.is_empty() {
+            rec.send_columns(
+                YAW_LIMITS,
+                [
+                    TimeColumn::new_duration_secs(
+                        TIMELINE_SIM_TIME,
+                        self.limit_times.iter().copied(),
+                    ),
+                    TimeColumn::new_sequence(TIMELINE_STEP, self.limit_steps.iter().copied()),
+                ],
+                Scalars::new(
+                    std::iter::repeat_n(YAW_LIMIT_VALUES, self.limit_times.len()).flatten(),
+                )
+                .columns(std::iter::repeat_n(2, self.limit_times.len()))?,
+            )?;
+        }
         *self = Self::new();
         Ok(())
     }

@@ -2,9 +2,10 @@
 //! and its pose arrow. Computed once per step and shared by the live (row) and file (column)
 //! writers, so both always log the same thing.
 
-use super::paths::{PerTrack, Series, Track};
-use super::style::POSE_ARROW_LENGTH;
+use super::paths::{PerTrack, Series, Track, YAW_LIMITS_EVERY};
+use super::style::{ContinuousYaw, POSE_ARROW_LENGTH};
 use crate::estimator::StepRecord;
+use crate::frames::wrap_pi;
 
 /// One step, ready to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,18 +22,46 @@ pub struct Frame {
     pub arrows: PerTrack<([f32; 2], [f32; 2])>,
     /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
     pub offset_arrow: ([f32; 2], [f32; 2]),
+    /// Whether the ±180° lines of the yaw plots get a point at this step.
+    pub yaw_limits: bool,
 }
 
-/// Turns records into frames, remembering where each path was at the previous step.
+/// Turns records into frames, remembering where each path was at the previous step and the
+/// continuous yaw so far.
 #[derive(Debug, Clone, Default)]
 pub struct Framer {
     previous: Option<PerTrack<[f32; 2]>>,
+    yaw: Option<ContinuousYaw>,
+}
+
+/// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
+/// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.
+pub fn unwrap_after(previous: f64, wrapped: f64) -> f64 {
+    previous + wrap_pi(wrapped - previous)
 }
 
 impl Framer {
-    /// The next path segment starts afresh (after a simulator restart).
+    /// The next path segment starts afresh (after a simulator restart), and so does the
+    /// continuous yaw (odometry starts again at 0).
     pub fn break_paths(&mut self) {
         self.previous = None;
+        self.yaw = None;
+    }
+
+    /// The continuous yaw at this record (the wrapped yaw itself at the start of a segment).
+    fn continuous_yaw(&mut self, rec: &StepRecord) -> ContinuousYaw {
+        let yaw = match self.yaw {
+            None => ContinuousYaw {
+                odo: rec.odo.yaw,
+                gt: rec.gt.yaw,
+            },
+            Some(prev) => ContinuousYaw {
+                odo: unwrap_after(prev.odo, rec.odo.yaw),
+                gt: unwrap_after(prev.gt, rec.gt.yaw),
+            },
+        };
+        self.yaw = Some(yaw);
+        yaw
     }
 
     pub fn frame(&mut self, rec: &StepRecord) -> Frame {
@@ -50,17 +79,46 @@ impl Framer {
         let segments = PerTrack::from_fn(|track| [previous[track], points[track]]);
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
+        let yaw = self.continuous_yaw(rec);
         Frame {
             t: rec.t,
             step: rec.step as i64,
-            series: Series::ALL.map(|s| s.value(rec)),
+            series: Series::ALL.map(|s| s.value(rec, yaw)),
             offset: [offset.x, offset.y],
             segments,
             arrows,
+            yaw_limits: rec.step % YAW_LIMITS_EVERY == 0,
             offset_arrow: (
                 Track::E2.drawn_point(rec).map(|v| v as f32),
                 [offset.x as f32, offset.y as f32],
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unwrapping_goes_on_through_180_degrees() {
+        // 179° then −179° (wrapped): 2° further, at 181°, not 358° back.
+        let a = 179f64.to_radians();
+        let b = unwrap_after(a, (-179f64).to_radians());
+        assert!((b.to_degrees() - 181.0).abs() < 1e-9, "{}", b.to_degrees());
+        // Two whole turns counter-clockwise in 10° steps end at 720°.
+        let mut yaw = 0.0;
+        for k in 1..=72 {
+            yaw = unwrap_after(yaw, wrap_pi((10.0 * k as f64).to_radians()));
+        }
+        assert!(
+            (yaw.to_degrees() - 720.0).abs() < 1e-9,
+            "{}",
+            yaw.to_degrees()
+        );
+        // And back the other way.
+        assert!((unwrap_after(yaw, 0.0) - yaw).abs() < 1e-9);
+        // Clockwise through −180°: from −179° to 179° (wrapped) is −181°.
+        assert!((unwrap_after(-a, a).to_degrees() + 181.0).abs() < 1e-9);
     }
 }

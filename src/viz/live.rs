@@ -1,7 +1,9 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
 use super::frame::Frame;
-use super::paths::{OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::paths::{
+    OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
+};
 use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
 
 /// Logs frames one row at a time, with entity paths parsed once.
@@ -49,6 +51,17 @@ impl RowWriter {
             self.offset_arrow.clone(),
             &Arrows2D::from_vectors([vector]).with_origins([origin]),
         )?;
+        if f.yaw_limits {
+            log_yaw_limits(rec)?;
+        }
         Ok(())
     }
 }
+
+/// The ±180° lines' values, at the stream's current time.
+pub fn log_yaw_limits(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
+    rec.log(YAW_LIMITS, &Scalars::new(YAW_LIMIT_VALUES))
+}
+
+/// +180° and −180°.
+pub const YAW_LIMIT_VALUES: [f64; 2] = [180.0, -180.0];

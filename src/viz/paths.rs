@@ -13,6 +13,14 @@ pub const Y_ODO: &str = "plots/y/odo";
 pub const Y_GT: &str = "plots/y/gt";
 pub const YAW_ODO: &str = "plots/yaw/odo";
 pub const YAW_GT: &str = "plots/yaw/gt";
+/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees: a
+/// robot that turns past 180° keeps climbing instead of jumping by 360°.
+pub const YAW_UNWRAPPED_ODO: &str = "plots/yaw_unwrapped/odo";
+pub const YAW_UNWRAPPED_GT: &str = "plots/yaw_unwrapped/gt";
+/// Two flat lines at +180° and −180°, where the wrapped yaw jumps (the plots' own ticks are at
+/// multiples of 50 or 100): logged every [`YAW_LIMITS_EVERY`] steps and at the end.
+pub const YAW_LIMITS: &str = "plots/yaw/wrap_limits";
+pub const YAW_LIMITS_EVERY: u64 = 100;
 pub const ERROR_X: &str = "plots/error/x";
 pub const ERROR_Y: &str = "plots/error/y";
 pub const ERROR_YAW: &str = "plots/error/yaw";
@@ -149,6 +157,8 @@ pub enum Series {
     YGt,
     YawOdo,
     YawGt,
+    YawUnwrappedOdo,
+    YawUnwrappedGt,
     ErrorX,
     ErrorY,
     ErrorYaw,
@@ -157,13 +167,15 @@ pub enum Series {
 }
 
 impl Series {
-    pub const ALL: [Series; 11] = [
+    pub const ALL: [Series; 13] = [
         Series::XOdo,
         Series::XGt,
         Series::YOdo,
         Series::YGt,
         Series::YawOdo,
         Series::YawGt,
+        Series::YawUnwrappedOdo,
+        Series::YawUnwrappedGt,
         Series::ErrorX,
         Series::ErrorY,
         Series::ErrorYaw,
@@ -179,6 +191,8 @@ impl Series {
             Series::YGt => Y_GT,
             Series::YawOdo => YAW_ODO,
             Series::YawGt => YAW_GT,
+            Series::YawUnwrappedOdo => YAW_UNWRAPPED_ODO,
+            Series::YawUnwrappedGt => YAW_UNWRAPPED_GT,
             Series::ErrorX => ERROR_X,
             Series::ErrorY => ERROR_Y,
             Series::ErrorYaw => ERROR_YAW,

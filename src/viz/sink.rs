@@ -141,6 +141,8 @@ pub struct RerunSink {
     offsets: Vec<glam::DVec2>,
     /// Whether the experiment tracks' transforms are logged yet (at the first record).
     transforms_logged: bool,
+    /// Sim time and step of the latest record (the ±180° lines end there).
+    last: Option<(f64, u64)>,
     /// Where the initial frame {0} is in the world (known from the first record).
     initial_world: Option<crate::frames::Pose2>,
     live: Option<RecordingStream>,
@@ -198,6 +200,7 @@ impl RerunSink {
             bounds: scenery.map(|s| (s.bounds, s.floor)),
             transforms_logged: false,
             initial_world: None,
+            last: None,
             framer: Framer::default(),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -271,6 +274,7 @@ impl Sink for RerunSink {
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
+        self.last = Some((rec.t, rec.step));
         if let Some(extents) = &mut self.extents {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));
@@ -350,6 +354,14 @@ impl Sink for RerunSink {
             && let Some(bounds) = framing(extents)
         {
             self.send_layout(Some(&bounds))?;
+        }
+        // The ±180° lines reach the end of the run.
+        if let Some((t, step)) = self.last {
+            for rec in self.streams() {
+                rec.set_duration_secs(TIMELINE_SIM_TIME, t);
+                rec.set_time_sequence(TIMELINE_STEP, step as i64);
+                super::live::log_yaw_limits(rec)?;
+            }
         }
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
         let table = TextDocument::from_markdown(table_md.clone());

@@ -119,6 +119,16 @@ pub fn log_experiment_transforms(
     Ok(())
 }
 
+/// Yaw of ODO and GT without wraps, radians.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContinuousYaw {
+    pub odo: f64,
+    pub gt: f64,
+}
+
+/// The ±180° lines of the yaw plots: grey, thin, named.
+pub const YAW_LIMITS_COLOR: [u8; 3] = [140, 140, 140];
+
 impl Series {
     /// The legend name.
     pub fn name(self) -> &'static str {
@@ -129,6 +139,8 @@ impl Series {
             Series::YGt => "GT y [m]",
             Series::YawOdo => "ODO yaw [deg]",
             Series::YawGt => "GT yaw [deg]",
+            Series::YawUnwrappedOdo => "ODO yaw, continuous [deg]",
+            Series::YawUnwrappedGt => "GT yaw, continuous [deg]",
             Series::ErrorX => "e_x = x_odo − x_gt [m]",
             Series::ErrorY => "e_y = y_odo − y_gt [m]",
             Series::ErrorYaw => "e_yaw [deg]",
@@ -139,16 +151,17 @@ impl Series {
 
     pub fn color(self) -> [u8; 3] {
         match self {
-            Series::XOdo | Series::YOdo | Series::YawOdo => ODO_COLOR,
-            Series::XGt | Series::YGt | Series::YawGt => GT_COLOR,
+            Series::XOdo | Series::YOdo | Series::YawOdo | Series::YawUnwrappedOdo => ODO_COLOR,
+            Series::XGt | Series::YGt | Series::YawGt | Series::YawUnwrappedGt => GT_COLOR,
             Series::ErrorX | Series::ErrorY | Series::ErrorYaw => ERROR_COLOR,
             Series::WheelLeft => WHEEL_LEFT_COLOR,
             Series::WheelRight => WHEEL_RIGHT_COLOR,
         }
     }
 
-    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment).
-    pub fn value(self, rec: &StepRecord) -> f64 {
+    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment);
+    /// `yaw`: the continuous yaw of ODO and GT at this step (see `frame::YawUnwrapper`).
+    pub fn value(self, rec: &StepRecord, yaw: ContinuousYaw) -> f64 {
         match self {
             Series::XOdo => rec.odo.x,
             Series::XGt => rec.gt.x,
@@ -156,6 +169,8 @@ impl Series {
             Series::YGt => rec.gt.y,
             Series::YawOdo => rec.odo.yaw.to_degrees(),
             Series::YawGt => rec.gt.yaw.to_degrees(),
+            Series::YawUnwrappedOdo => yaw.odo.to_degrees(),
+            Series::YawUnwrappedGt => yaw.gt.to_degrees(),
             Series::ErrorX => rec.error.x,
             Series::ErrorY => rec.error.y,
             Series::ErrorYaw => rec.error.yaw.to_degrees(),
@@ -209,6 +224,13 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
                 .with_widths([SERIES_WIDTH]),
         )?;
     }
+    rec.log_static(
+        super::paths::YAW_LIMITS,
+        &SeriesLines::new()
+            .with_names(["+180°", "−180°"])
+            .with_colors([rgb(YAW_LIMITS_COLOR); 2])
+            .with_widths([1.0, 1.0]),
+    )?;
     rec.log_static(
         super::paths::OFFSET,
         &SeriesLines::new()
