@@ -87,7 +87,7 @@ impl Framer {
             offset: [offset.x, offset.y],
             segments,
             arrows,
-            yaw_limits: rec.step % YAW_LIMITS_EVERY == 0,
+            yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
             offset_arrow: (
                 Track::E2.drawn_point(rec).map(|v| v as f32),
                 [offset.x as f32, offset.y as f32],
