@@ -10,11 +10,11 @@
 use odolab::estimator::{Estimator, EstimatorConfig, StepRecord};
 use odolab::frames::Experiments;
 use odolab::metrics::standard::{LiveMetrics, StandardAccumulator};
-use odolab::odometry::{InputMode, Integrator};
+use odolab::odometry::{InputMode, Integrator, WheelGeometry};
 use odolab::pipeline::{self, LoopOptions, Pacing};
-use odolab::sim::Simulator;
 use odolab::sim::builtin::BuiltinSim;
 use odolab::sim::builtin::scene::Scene;
+use odolab::sim::{Geometry, Simulator};
 use odolab::viz::experiment_doc::RunDescription;
 use odolab::viz::outputs::{self, OutputOptions};
 use odolab::viz::sink::RerunSink;
@@ -26,8 +26,10 @@ use std::time::{Duration, Instant};
 const SECONDS: f64 = 3600.0;
 const ROUNDS: usize = 5;
 
-fn config() -> EstimatorConfig {
+/// The estimator as `odolab run` sets it up by default: the geometry the simulator reports.
+fn config(g: Geometry) -> EstimatorConfig {
     EstimatorConfig {
+        wheels: WheelGeometry::symmetric(g.wheel_radius, g.half_track),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),
@@ -41,7 +43,8 @@ fn headless_run(path: &std::path::Path) -> Duration {
     let description = RunDescription {
         source: sim.describe(),
         geometry: sim.geometry(),
-        estimator: config(),
+        odometry_geometry: "as read".into(),
+        estimator: config(sim.geometry()),
     };
     let options = OutputOptions {
         save: Some(path.to_owned()),
@@ -55,7 +58,8 @@ fn headless_run(path: &std::path::Path) -> Duration {
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
     };
-    let outcome = pipeline::run(&mut sim, config(), &loop_options, sink).unwrap();
+    let config = config(sim.geometry());
+    let outcome = pipeline::run(&mut sim, config, &loop_options, sink).unwrap();
     assert_eq!(outcome.summary.steps, 72_000);
     drop(outcome.sink);
     t.elapsed()
@@ -65,7 +69,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
 fn records() -> Vec<StepRecord> {
     let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
     let first = sim.initial().unwrap();
-    let (mut est, rec0) = Estimator::start(config(), sim.geometry(), &first);
+    let (mut est, rec0) = Estimator::start(config(sim.geometry()), &first);
     std::iter::once(rec0)
         .chain((0..72_000).map(|_| est.update(&sim.advance())))
         .collect()

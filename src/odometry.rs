@@ -13,7 +13,7 @@ pub const EXACT_ARC_MIN_DTHETA: f64 = 1e-6;
 
 /// The wheel geometry odometry believes in: one radius per wheel (a calibrated robot's wheels
 /// differ, see `calibrate`) and the half-track.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WheelGeometry {
     /// Left wheel radius R_l in metres.
     pub wheel_radius_left: f64,

@@ -22,11 +22,12 @@ pub fn records(run: &RawRun) -> Vec<Replayed> {
         return out;
     };
     let config = EstimatorConfig {
+        wheels: run.wheels,
         integrator: run.integrator,
         input: run.input,
         experiments: first.params.transforms(),
     };
-    let (mut est, rec0) = Estimator::start(config, run.geometry, &first.sample);
+    let (mut est, rec0) = Estimator::start(config, &first.sample);
     let (mut segment, mut params) = (first.segment, first.params);
     out.push(Replayed {
         record: rec0,

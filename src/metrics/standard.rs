@@ -223,6 +223,7 @@ mod tests {
             dt: 0.05,
             odo,
             gt,
+            initial_world: Pose2::ORIGIN,
             error: PoseError::between(odo, gt),
             sample: crate::sim::Sample::default(),
             experiments: Experiments::new(0.0, 0.0, 0.0).apply(odo.position()),

@@ -361,6 +361,7 @@ mod tests {
             dt: if step == 0 { 0.0 } else { 0.5 },
             odo,
             gt,
+            initial_world: Pose2::ORIGIN,
             error: PoseError::between(odo, gt),
             sample: crate::sim::Sample::default(),
             experiments: ex.apply(odo.position()),

@@ -2,10 +2,11 @@
 //! and its pose arrow. Computed once per step and shared by the live (row) and file (column)
 //! writers, so both always log the same thing.
 
-use super::paths::{PerTrack, Series, Track};
-use super::style::POSE_ARROW_LENGTH;
+use super::paths::{PerTrack, Series, Track, YAW_LIMITS_EVERY};
+use super::style::{ContinuousYaw, POSE_ARROW_LENGTH};
 use crate::estimator::StepRecord;
 use crate::frames::ExperimentParams;
+use crate::frames::wrap_pi;
 use crate::metrics::standard::LiveMetrics;
 
 /// One step, ready to log.
@@ -29,16 +30,25 @@ pub struct Frame {
     /// The raw measurement (see `paths::RAW_SAMPLE`) and the run's state (`paths::RAW_RUN`).
     pub raw: [f64; 8],
     pub run: [f64; 4],
+    /// Whether the ±180° lines of the yaw plots get a point at this step.
+    pub yaw_limits: bool,
 }
 
 /// Turns records into frames, remembering where each path was at the previous step, the
-/// segment, the parameters in force and the live metrics.
+/// segment, the parameters in force, the live metrics and the continuous yaw so far.
 #[derive(Debug, Clone)]
 pub struct Framer {
     previous: Option<PerTrack<[f32; 2]>>,
     segment: u64,
     params: ExperimentParams,
     metrics: LiveMetrics,
+    yaw: Option<ContinuousYaw>,
+}
+
+/// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
+/// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.
+pub fn unwrap_after(previous: f64, wrapped: f64) -> f64 {
+    previous + wrap_pi(wrapped - previous)
 }
 
 impl Framer {
@@ -48,14 +58,33 @@ impl Framer {
             segment: 0,
             params,
             metrics: LiveMetrics::default(),
+            yaw: None,
         }
     }
 
-    /// The next path segment starts afresh (after a simulator restart).
+    /// The next path segment starts afresh (after a simulator restart), and so do the live
+    /// metrics and the continuous yaw (odometry starts again at 0).
     pub fn break_paths(&mut self) {
         self.previous = None;
         self.segment += 1;
         self.metrics.restart();
+        self.yaw = None;
+    }
+
+    /// The continuous yaw at this record (the wrapped yaw itself at the start of a segment).
+    fn continuous_yaw(&mut self, rec: &StepRecord) -> ContinuousYaw {
+        let yaw = match self.yaw {
+            None => ContinuousYaw {
+                odo: rec.odo.yaw,
+                gt: rec.gt.yaw,
+            },
+            Some(prev) => ContinuousYaw {
+                odo: unwrap_after(prev.odo, rec.odo.yaw),
+                gt: unwrap_after(prev.gt, rec.gt.yaw),
+            },
+        };
+        self.yaw = Some(yaw);
+        yaw
     }
 
     /// The records from the next one on are computed with these parameters.
@@ -80,6 +109,7 @@ impl Framer {
         let offset = rec.experiments.e3_minus_e2();
         let (ape, rpe) = self.metrics.add(rec);
         let s = &rec.sample;
+        let yaw = self.continuous_yaw(rec);
         Frame {
             ape,
             rpe,
@@ -101,14 +131,42 @@ impl Framer {
             ],
             t: rec.t,
             step: rec.step as i64,
-            series: Series::ALL.map(|s| s.value(rec)),
+            series: Series::ALL.map(|s| s.value(rec, yaw)),
             offset: [offset.x, offset.y],
             segments,
             arrows,
+            yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
             offset_arrow: (
                 Track::E2.drawn_point(rec).map(|v| v as f32),
                 [offset.x as f32, offset.y as f32],
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unwrapping_goes_on_through_180_degrees() {
+        // 179° then −179° (wrapped): 2° further, at 181°, not 358° back.
+        let a = 179f64.to_radians();
+        let b = unwrap_after(a, (-179f64).to_radians());
+        assert!((b.to_degrees() - 181.0).abs() < 1e-9, "{}", b.to_degrees());
+        // Two whole turns counter-clockwise in 10° steps end at 720°.
+        let mut yaw = 0.0;
+        for k in 1..=72 {
+            yaw = unwrap_after(yaw, wrap_pi((10.0 * k as f64).to_radians()));
+        }
+        assert!(
+            (yaw.to_degrees() - 720.0).abs() < 1e-9,
+            "{}",
+            yaw.to_degrees()
+        );
+        // And back the other way.
+        assert!((unwrap_after(yaw, 0.0) - yaw).abs() < 1e-9);
+        // Clockwise through −180°: from −179° to 179° (wrapped) is −181°.
+        assert!((unwrap_after(-a, a).to_degrees() + 181.0).abs() < 1e-9);
     }
 }

@@ -3,7 +3,7 @@
 use super::frame::Frame;
 use super::paths::{
     APE_NOW, OFFSET, OFFSET_ARROW, PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series,
-    TIMELINE_SIM_TIME, TIMELINE_STEP,
+    TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
 };
 use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
 
@@ -60,6 +60,17 @@ impl RowWriter {
             self.offset_arrow.clone(),
             &Arrows2D::from_vectors([vector]).with_origins([origin]),
         )?;
+        if f.yaw_limits {
+            log_yaw_limits(rec)?;
+        }
         Ok(())
     }
 }
+
+/// The ±180° lines' values, at the stream's current time.
+pub fn log_yaw_limits(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
+    rec.log(YAW_LIMITS, &Scalars::new(YAW_LIMIT_VALUES))
+}
+
+/// +180° and −180°.
+pub const YAW_LIMIT_VALUES: [f64; 2] = [180.0, -180.0];

@@ -13,6 +13,14 @@ pub const Y_ODO: &str = "plots/y/odo";
 pub const Y_GT: &str = "plots/y/gt";
 pub const YAW_ODO: &str = "plots/yaw/odo";
 pub const YAW_GT: &str = "plots/yaw/gt";
+/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees: a
+/// robot that turns past 180° keeps climbing instead of jumping by 360°.
+pub const YAW_UNWRAPPED_ODO: &str = "plots/yaw_unwrapped/odo";
+pub const YAW_UNWRAPPED_GT: &str = "plots/yaw_unwrapped/gt";
+/// Two flat lines at +180° and −180°, where the wrapped yaw jumps (the plots' own ticks are at
+/// multiples of 50 or 100): logged every [`YAW_LIMITS_EVERY`] steps and at the end.
+pub const YAW_LIMITS: &str = "plots/yaw/wrap_limits";
+pub const YAW_LIMITS_EVERY: u64 = 100;
 pub const ERROR_X: &str = "plots/error/x";
 pub const ERROR_Y: &str = "plots/error/y";
 pub const ERROR_YAW: &str = "plots/error/yaw";
@@ -57,6 +65,23 @@ pub const WORLD: &str = "world";
 
 /// The arena's walls and obstacles in the initial frame (static; built-in simulator only).
 pub const ARENA: &str = "world/arena";
+
+/// Drawn in every top view (static, initial frame): where the robot started.
+pub const REFERENCE: &str = "world/reference";
+pub const START: &str = "world/reference/start";
+
+/// The metric grids (static, replaced when the framing grows): `near` for the views of GT and
+/// ODO, `far` for the views that hold E1–E3 too. Each has `lines`, `x_labels`, `y_labels`, and
+/// the axes one grid spacing long of {0} at the origin (`initial_axes`: x red, y green) and of
+/// the world frame (`world_axes`).
+pub const GRID_NEAR: &str = "world/grid/near";
+pub const GRID_FAR: &str = "world/grid/far";
+
+/// The vectors of the composition lesson, logged at the start and at every parameter change:
+/// t from the origin, R·t from the origin, and (R − I)·t from the tip of t to the tip of R·t.
+pub const VECTOR_T: &str = "world/vectors/t";
+pub const VECTOR_RT: &str = "world/vectors/rt";
+pub const VECTOR_R_MINUS_I_T: &str = "world/vectors/r_minus_i_t";
 
 /// The five planar paths, in drawing order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -151,6 +176,8 @@ pub enum Series {
     YGt,
     YawOdo,
     YawGt,
+    YawUnwrappedOdo,
+    YawUnwrappedGt,
     ErrorX,
     ErrorY,
     ErrorYaw,
@@ -159,13 +186,15 @@ pub enum Series {
 }
 
 impl Series {
-    pub const ALL: [Series; 11] = [
+    pub const ALL: [Series; 13] = [
         Series::XOdo,
         Series::XGt,
         Series::YOdo,
         Series::YGt,
         Series::YawOdo,
         Series::YawGt,
+        Series::YawUnwrappedOdo,
+        Series::YawUnwrappedGt,
         Series::ErrorX,
         Series::ErrorY,
         Series::ErrorYaw,
@@ -181,6 +210,8 @@ impl Series {
             Series::YGt => Y_GT,
             Series::YawOdo => YAW_ODO,
             Series::YawGt => YAW_GT,
+            Series::YawUnwrappedOdo => YAW_UNWRAPPED_ODO,
+            Series::YawUnwrappedGt => YAW_UNWRAPPED_GT,
             Series::ErrorX => ERROR_X,
             Series::ErrorY => ERROR_Y,
             Series::ErrorYaw => ERROR_YAW,

@@ -11,7 +11,7 @@ use super::paths::{
     TIMELINE_STEP, Track,
 };
 use super::scenery::{Rect, Scenery, track_bounds};
-use super::{blueprint, style};
+use super::{blueprint, reference, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
@@ -141,6 +141,10 @@ pub struct RerunSink {
     offsets: Vec<glam::DVec2>,
     /// Whether the experiment tracks' transforms are logged yet (at the first record).
     transforms_logged: bool,
+    /// Sim time and step of the latest record (the ±180° lines end there).
+    last: Option<(f64, u64)>,
+    /// Where the initial frame {0} is in the world (known from the first record).
+    initial_world: Option<crate::frames::Pose2>,
     live: Option<RecordingStream>,
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
@@ -176,6 +180,8 @@ impl RerunSink {
             if let Some(scenery) = scenery {
                 style::log_arena(rec, &scenery.outlines)?;
             }
+            // The grids and axes come with the first record, which tells where the world is.
+            reference::log_start(rec)?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
             style::log_raw_settings(rec, run)?;
         }
@@ -195,6 +201,8 @@ impl RerunSink {
             extents: scenery.is_none().then(PerTrack::default),
             bounds: scenery.map(|s| (s.bounds, s.floor)),
             transforms_logged: false,
+            initial_world: None,
+            last: None,
             framer: Framer::new(run.estimator.experiments.params),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -209,19 +217,23 @@ impl RerunSink {
         self.live.iter().chain(self.file.as_ref().map(|f| &f.rec))
     }
 
-    /// Logs the experiment tracks' transforms at sim time `t`, step `step`, on every stream.
+    /// Logs the experiment tracks' transforms and the lesson's vectors (t, R·t, (R − I)·t) at
+    /// sim time `t`, step `step`, on every stream.
     fn log_transforms(&self, t: f64, step: u64) -> anyhow::Result<()> {
         for rec in self.streams() {
             rec.set_duration_secs(TIMELINE_SIM_TIME, t);
             rec.set_time_sequence(TIMELINE_STEP, step as i64);
             style::log_experiment_transforms(rec, &self.run.estimator.experiments)?;
+            reference::log_vectors(rec, &self.run.estimator.experiments)?;
         }
         Ok(())
     }
 
-    /// The layout's framing again, for every path and offset seen or possible so far.
+    /// The layout's framing again, for every path and offset seen or possible so far, and the
+    /// grids to go with it.
     fn send_layout(&self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
         for rec in self.streams() {
+            reference::log_grids(rec, tracks, self.initial_world)?;
             blueprint::send_framing(
                 rec,
                 blueprint::Framing {
@@ -256,9 +268,15 @@ impl Sink for RerunSink {
     fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
         if !self.transforms_logged {
             self.log_transforms(rec.t, rec.step)?;
+            self.initial_world = Some(rec.initial_world);
+            let bounds = self.bounds.map(|(b, _)| b);
+            for stream in self.streams() {
+                reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
+            }
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
+        self.last = Some((rec.t, rec.step));
         if let Some(extents) = &mut self.extents {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));
@@ -339,6 +357,14 @@ impl Sink for RerunSink {
             && let Some(bounds) = framing(extents)
         {
             self.send_layout(Some(&bounds))?;
+        }
+        // The ±180° lines reach the end of the run.
+        if let Some((t, step)) = self.last {
+            for rec in self.streams() {
+                rec.set_duration_secs(TIMELINE_SIM_TIME, t);
+                rec.set_time_sequence(TIMELINE_STEP, step as i64);
+                super::live::log_yaw_limits(rec)?;
+            }
         }
         let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
         let table = TextDocument::from_markdown(table_md.clone());

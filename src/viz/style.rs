@@ -5,6 +5,7 @@ use super::paths::{Series, Track};
 use crate::estimator::StepRecord;
 use crate::frames::Experiments;
 use glam::DMat4;
+use rerun::components::Radius;
 
 /// RGB colours chosen to stay distinct and readable on the native viewer's dark background and on
 /// the light one a browser in light mode gives the web viewer (and for the common colour-vision
@@ -23,13 +24,16 @@ pub const OFFSET_Y_COLOR: [u8; 3] = [141, 110, 99];
 
 /// Line width of the time series, UI points.
 pub const SERIES_WIDTH: f32 = 2.0;
-/// Path line radius in scene units (metres): thin but visible at arena scale.
-pub const PATH_RADIUS: f32 = 0.012;
-/// Pose arrow length in metres and line radius.
+/// Line radii are in UI points, not metres, so lines and arrows keep their width on screen
+/// however far the framing grows (TX = 20 m frames tens of metres).
+/// Path line radius.
+pub const PATH_RADIUS_UI: f32 = 1.0;
+/// Pose arrow length in metres (at least; see `frame::arrow_length`) and line radius: the arrow
+/// head is drawn in proportion to the radius, so it has the same size on screen at any zoom.
 pub const POSE_ARROW_LENGTH: f64 = 0.35;
-pub const POSE_RADIUS: f32 = 0.025;
+pub const POSE_RADIUS_UI: f32 = 2.5;
 /// The E2 → E3 arrow: thinner than a pose marker, drawn above the paths.
-pub const OFFSET_ARROW_RADIUS: f32 = 0.018;
+pub const OFFSET_ARROW_RADIUS_UI: f32 = 1.75;
 pub const OFFSET_ARROW_LABEL: &str = "E3 − E2 = (R − I)·t";
 
 impl Track {
@@ -115,6 +119,16 @@ pub fn log_experiment_transforms(
     Ok(())
 }
 
+/// Yaw of ODO and GT without wraps, radians.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContinuousYaw {
+    pub odo: f64,
+    pub gt: f64,
+}
+
+/// The ±180° lines of the yaw plots: grey, thin, named.
+pub const YAW_LIMITS_COLOR: [u8; 3] = [140, 140, 140];
+
 impl Series {
     /// The legend name.
     pub fn name(self) -> &'static str {
@@ -125,6 +139,8 @@ impl Series {
             Series::YGt => "GT y [m]",
             Series::YawOdo => "ODO yaw [deg]",
             Series::YawGt => "GT yaw [deg]",
+            Series::YawUnwrappedOdo => "ODO yaw, continuous [deg]",
+            Series::YawUnwrappedGt => "GT yaw, continuous [deg]",
             Series::ErrorX => "e_x = x_odo − x_gt [m]",
             Series::ErrorY => "e_y = y_odo − y_gt [m]",
             Series::ErrorYaw => "e_yaw [deg]",
@@ -135,16 +151,17 @@ impl Series {
 
     pub fn color(self) -> [u8; 3] {
         match self {
-            Series::XOdo | Series::YOdo | Series::YawOdo => ODO_COLOR,
-            Series::XGt | Series::YGt | Series::YawGt => GT_COLOR,
+            Series::XOdo | Series::YOdo | Series::YawOdo | Series::YawUnwrappedOdo => ODO_COLOR,
+            Series::XGt | Series::YGt | Series::YawGt | Series::YawUnwrappedGt => GT_COLOR,
             Series::ErrorX | Series::ErrorY | Series::ErrorYaw => ERROR_COLOR,
             Series::WheelLeft => WHEEL_LEFT_COLOR,
             Series::WheelRight => WHEEL_RIGHT_COLOR,
         }
     }
 
-    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment).
-    pub fn value(self, rec: &StepRecord) -> f64 {
+    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment);
+    /// `yaw`: the continuous yaw of ODO and GT at this step (see `frame::YawUnwrapper`).
+    pub fn value(self, rec: &StepRecord, yaw: ContinuousYaw) -> f64 {
         match self {
             Series::XOdo => rec.odo.x,
             Series::XGt => rec.gt.x,
@@ -152,6 +169,8 @@ impl Series {
             Series::YGt => rec.gt.y,
             Series::YawOdo => rec.odo.yaw.to_degrees(),
             Series::YawGt => rec.gt.yaw.to_degrees(),
+            Series::YawUnwrappedOdo => yaw.odo.to_degrees(),
+            Series::YawUnwrappedGt => yaw.gt.to_degrees(),
             Series::ErrorX => rec.error.x,
             Series::ErrorY => rec.error.y,
             Series::ErrorYaw => rec.error.yaw.to_degrees(),
@@ -163,7 +182,7 @@ impl Series {
 
 /// Walls and obstacles: a quiet grey, so the paths stay in front.
 pub const ARENA_COLOR: [u8; 3] = [110, 110, 110];
-pub const ARENA_RADIUS: f32 = 0.01;
+pub const ARENA_RADIUS_UI: f32 = 0.75;
 
 /// Logs the arena's outlines (initial frame), once, statically.
 pub fn log_arena(
@@ -180,7 +199,7 @@ pub fn log_arena(
         super::paths::ARENA,
         &rerun::LineStrips2D::new(strips)
             .with_colors([rerun::Color::from_rgb(r, g, b)])
-            .with_radii([ARENA_RADIUS])
+            .with_radii([Radius::new_ui_points(ARENA_RADIUS_UI)])
             .with_draw_order(-1.0),
     )
 }
@@ -205,6 +224,13 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
                 .with_widths([SERIES_WIDTH]),
         )?;
     }
+    rec.log_static(
+        super::paths::YAW_LIMITS,
+        &SeriesLines::new()
+            .with_names(["+180°", "−180°"])
+            .with_colors([rgb(YAW_LIMITS_COLOR); 2])
+            .with_widths([1.0, 1.0]),
+    )?;
     rec.log_static(
         super::paths::OFFSET,
         &SeriesLines::new()
@@ -239,13 +265,13 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
             t.path(),
             &LineStrips2D::update_fields()
                 .with_colors([rgb(t.color())])
-                .with_radii([PATH_RADIUS]),
+                .with_radii([Radius::new_ui_points(PATH_RADIUS_UI)]),
         )?;
         rec.log_static(
             t.pose(),
             &Arrows2D::update_fields()
                 .with_colors([rgb(t.color())])
-                .with_radii([POSE_RADIUS])
+                .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)])
                 .with_labels([t.label()])
                 .with_show_labels(true),
         )?;
@@ -254,7 +280,7 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
         super::paths::OFFSET_ARROW,
         &Arrows2D::update_fields()
             .with_colors([rgb(OFFSET_ARROW_COLOR)])
-            .with_radii([OFFSET_ARROW_RADIUS])
+            .with_radii([Radius::new_ui_points(OFFSET_ARROW_RADIUS_UI)])
             .with_labels([OFFSET_ARROW_LABEL])
             .with_show_labels(true)
             .with_draw_order(10.0),
@@ -278,6 +304,9 @@ pub fn log_raw_settings(
         "odolab_version": env!("CARGO_PKG_VERSION"),
         "integrator": run.estimator.integrator.name(),
         "input": run.estimator.input.name(),
+        // What odometry used, which may differ from what the simulator reported (flags,
+        // `--geometry`): a replay must integrate with the same.
+        "wheels": run.estimator.wheels,
     });
     rec.log_static(
         super::paths::RAW_SETTINGS,
