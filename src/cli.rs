@@ -6,7 +6,8 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, Metres, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, value_enum,
+    Checked, Finite, Metres, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, WheelSpeed,
+    value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -41,6 +42,78 @@ pub enum Command {
     ServeSim(ServeSimArgs),
     /// Write the four-window layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
+    /// Calibrate odometry with UMBmark (Borenstein & Feng 1996) on the built-in simulator:
+    /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
+    /// the squares again with them (before/after).
+    Calibrate(Box<CalibrateArgs>),
+}
+
+#[derive(Debug, Clone, Default, Args)]
+pub struct CalibrateArgs {
+    /// Laps of each square (clockwise and counter-clockwise) [default: 5]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub runs: Option<u32>,
+
+    /// Side of the squares, metres; it must fit the scenes' arenas [default: 4]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true)]
+    pub side: Option<Metres>,
+
+    /// Wheel speed on the squares' legs, rad/s [default: 4]
+    #[arg(long, value_name = "RAD/S", value_parser = WheelSpeed::parse, allow_negative_numbers = true)]
+    pub drive_speed: Option<WheelSpeed>,
+
+    /// Wheel speed turning in place at the corners, rad/s; slow turns slip less [default: 0.25]
+    #[arg(long, value_name = "RAD/S", value_parser = WheelSpeed::parse, allow_negative_numbers = true)]
+    pub turn_speed: Option<WheelSpeed>,
+
+    /// The clockwise square's scene (its start, arena and true robot) [default: square-cw]
+    #[arg(long, value_name = "SCENE")]
+    pub scene_cw: Option<String>,
+
+    /// The counter-clockwise square's scene [default: square-ccw]
+    #[arg(long, value_name = "SCENE")]
+    pub scene_ccw: Option<String>,
+
+    /// Noise seed of the first lap; lap i uses SEED + i [default: the scenes' `seed`]
+    #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
+    pub seed: Option<Seed>,
+
+    /// Where to write the corrected geometry (for `odolab run --geometry FILE`)
+    /// [default: geometry.toml]
+    #[arg(long, value_name = "FILE.toml")]
+    pub out: Option<PathBuf>,
+
+    /// Also write the results as JSON to this file
+    #[arg(long, value_name = "FILE.json")]
+    pub summary: Option<PathBuf>,
+
+    /// Save the lesson (return points before/after, the squares, the numbers) to this .rrd
+    /// [default when no other output is chosen: calibration.rrd]
+    #[arg(
+        long,
+        value_name = "FILE.rrd",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub save: Option<PathBuf>,
+
+    /// Start the native Rerun viewer (`rerun` on PATH) and stream the lesson to it
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub spawn: bool,
+
+    /// Stream the lesson to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_CONNECT_URL,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub connect: Option<String>,
+
+    /// The geometry odometry starts from (a previous calibration's file, say) [default: what
+    /// the simulator reports]
+    #[command(flatten)]
+    pub geometry: GeometryArgs,
 }
 
 #[derive(Debug, Clone, Args)]

@@ -5,6 +5,7 @@
 //! Data flows one way (see `DESIGN.md`): a [`sim::Simulator`] yields [`sim::Sample`]s, the
 //! [`estimator`] turns each into a [`estimator::StepRecord`], and [`pipeline`] feeds the sinks.
 
+pub mod calibration;
 pub mod cli;
 pub mod config;
 pub mod controls;
@@ -20,5 +21,6 @@ pub mod run;
 pub mod sim;
 pub mod steering;
 pub mod terminal;
+pub mod umbmark;
 pub mod untrusted;
 pub mod viz;

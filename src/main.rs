@@ -23,6 +23,7 @@ fn main() -> ExitCode {
                 0
             })
         }
+        Command::Calibrate(args) => odolab::calibration::command::calibrate(&args),
         Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
     };
     match result {

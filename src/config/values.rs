@@ -103,6 +103,16 @@ checked_number!(
     |v| not_positive(v)
 );
 
+/// The fastest wheel speed a drive accepts, rad/s (the P3DX's wheels top out near 12).
+pub const MAX_WHEEL_SPEED: f64 = 20.0;
+
+checked_number!(
+    /// A commanded wheel speed, rad/s: > 0, at most 20.
+    WheelSpeed,
+    "a wheel speed in rad/s > 0 and at most 20",
+    |v| not_positive(v).or((v > MAX_WHEEL_SPEED).then_some("is too fast"))
+);
+
 /// The slowest and fastest pace a run accepts (× real time): from a step every few minutes
 /// to far beyond what any simulator here steps.
 pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e4);

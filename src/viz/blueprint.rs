@@ -429,8 +429,14 @@ fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> any
 /// A blueprint stream for the layout's store: the same id, so what is logged into it goes into
 /// the layout a viewer already shows.
 fn layout_stream() -> anyhow::Result<(RecordingStream, rerun::sink::MemorySinkStorage)> {
+    layout_stream_of(BLUEPRINT_ID)
+}
+
+fn layout_stream_of(
+    blueprint_id: &str,
+) -> anyhow::Result<(RecordingStream, rerun::sink::MemorySinkStorage)> {
     let (rec, storage) = RecordingStreamBuilder::new(APP_ID)
-        .recording_id(BLUEPRINT_ID)
+        .recording_id(blueprint_id)
         .blueprint()
         .memory()?;
     // The viewer identifies blueprint data by this timeline; no wall-clock timelines, so the
@@ -480,10 +486,38 @@ pub fn messages(
     active_tab: usize,
     framing: Framing<'_>,
 ) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
-    let (rec, storage) = layout_stream()?;
+    layout_messages(
+        BLUEPRINT_ID,
+        &four_windows(active_tab),
+        TIMELINE_SIM_TIME,
+        framing,
+    )
+}
+
+/// Sends another layout than the four windows (`calibrate`'s lesson) into a recording stream,
+/// under its own blueprint id, with the time panel on `timeline`.
+pub fn send_layout(
+    rec: &RecordingStream,
+    blueprint_id: &str,
+    root: &Node,
+    timeline: &str,
+) -> anyhow::Result<()> {
+    let (msgs, activation) = layout_messages(blueprint_id, root, timeline, Framing::default())?;
+    rec.send_blueprint(msgs, activation);
+    Ok(())
+}
+
+/// A layout with `root` (a container) as the viewport's root, as blueprint messages and the
+/// command that activates it.
+fn layout_messages(
+    blueprint_id: &str,
+    root: &Node,
+    timeline: &str,
+    framing: Framing<'_>,
+) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
+    let (rec, storage) = layout_stream_of(blueprint_id)?;
     rec.set_time_sequence("blueprint", 0);
-    let root = four_windows(active_tab);
-    log_node(&rec, &root, framing)?;
+    log_node(&rec, root, framing)?;
     // Room for the plots: the side panels start collapsed (one click opens them).
     for panel in ["blueprint_panel", "selection_panel"] {
         rec.log(
@@ -495,16 +529,16 @@ pub fn messages(
         "time_panel",
         &TimePanelBlueprint::new()
             .with_state(PanelState::Collapsed)
-            .with_timeline(TimelineName(TIMELINE_SIM_TIME.into()))
+            .with_timeline(TimelineName(timeline.into()))
             .with_play_state(PlayState::Following),
     )?;
     let Node::Container { id: root_id, .. } = root else {
-        unreachable!("the root is the Tabs container")
+        anyhow::bail!("a layout's root is a container")
     };
     rec.log(
         "viewport",
         &ViewportBlueprint::new()
-            .with_root_container(RootContainer(root_id.into()))
+            .with_root_container(RootContainer((*root_id).into()))
             .with_auto_layout(false)
             .with_auto_views(false),
     )?;

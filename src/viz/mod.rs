@@ -2,6 +2,7 @@
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
+pub mod calibration;
 pub mod columns;
 pub mod diagnostics;
 pub mod experiment_doc;

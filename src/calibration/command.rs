@@ -1,0 +1,296 @@
+//! `odolab calibrate`: settings, the experiment, the report (terminal, JSON, geometry file) and
+//! the recording of the lesson.
+
+use super::{Calibration, DEFAULT_SIDE, SquareDrive, calibrate as run_calibration, square_scene};
+use crate::cli::CalibrateArgs;
+use crate::config::geometry::{GeometryChoice, GeometryFile};
+use crate::error::bad_input;
+use crate::odometry::WheelGeometry;
+use crate::sim::Simulator;
+use crate::sim::builtin::BuiltinSim;
+use crate::sim::builtin::scene::{Scene, Truth};
+use crate::sim::drive::Turn;
+use crate::viz::outputs::{self, OutputOptions, RERUN_VERSION, VIEWER_INSTALL};
+use serde::Serialize;
+use std::path::PathBuf;
+
+pub const DEFAULT_RUNS: u32 = 5;
+pub const DEFAULT_DRIVE_SPEED: f64 = 4.0;
+pub const DEFAULT_TURN_SPEED: f64 = 0.25;
+pub const DEFAULT_OUT: &str = "geometry.toml";
+pub const DEFAULT_SAVE: &str = "calibration.rrd";
+
+/// What the JSON summary holds (the issue's keys first).
+#[derive(Debug, Serialize)]
+pub struct CalibrationReport<'a> {
+    pub e_max_syst_before_m: f64,
+    pub e_max_syst_after_m: f64,
+    /// E_max,syst before / after.
+    pub improvement_factor: f64,
+    pub e_d: f64,
+    pub e_b: f64,
+    /// The corrected geometry.
+    pub wheel_radius_left_m: f64,
+    pub wheel_radius_right_m: f64,
+    pub half_track_m: f64,
+    pub alpha_deg: f64,
+    pub beta_deg: f64,
+    pub runs: u32,
+    pub side_m: f64,
+    pub drive_speed_rad_s: f64,
+    pub turn_speed_rad_s: f64,
+    /// The geometry odometry used before.
+    pub geometry_before: WheelGeometry,
+    /// The scene's true robot (built-in simulator: `[truth]` of the clockwise scene).
+    pub truth: TrueGeometry,
+    /// Corrected minus true, relative to true.
+    pub corrected_vs_truth_rel: [f64; 3],
+    pub before: &'a super::Phase,
+    pub after: &'a super::Phase,
+}
+
+/// The scene's true wheel radii and half-track.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrueGeometry {
+    pub wheel_radius_left_m: f64,
+    pub wheel_radius_right_m: f64,
+    pub half_track_m: f64,
+}
+
+impl TrueGeometry {
+    pub fn of(truth: &Truth) -> Self {
+        Self {
+            wheel_radius_left_m: truth.wheel_radius_left,
+            wheel_radius_right_m: truth.wheel_radius_right,
+            half_track_m: truth.half_track,
+        }
+    }
+}
+
+impl<'a> CalibrationReport<'a> {
+    pub fn new(c: &'a Calibration, settings: &Settings) -> Self {
+        let (b, a) = (&c.before.umbmark, &c.after.umbmark);
+        let truth = TrueGeometry::of(&settings.cw.truth);
+        let rel = |got: f64, want: f64| (got - want) / want;
+        Self {
+            e_max_syst_before_m: b.e_max_syst_m,
+            e_max_syst_after_m: a.e_max_syst_m,
+            improvement_factor: b.e_max_syst_m / a.e_max_syst_m,
+            e_d: b.e_d,
+            e_b: b.e_b,
+            wheel_radius_left_m: c.corrected.wheel_radius_left,
+            wheel_radius_right_m: c.corrected.wheel_radius_right,
+            half_track_m: c.corrected.half_track,
+            alpha_deg: b.alpha_rad.to_degrees(),
+            beta_deg: b.beta_rad.to_degrees(),
+            runs: settings.runs,
+            side_m: settings.drive.side,
+            drive_speed_rad_s: settings.drive.speed,
+            turn_speed_rad_s: settings.drive.turn_speed,
+            geometry_before: c.before.wheels,
+            truth,
+            corrected_vs_truth_rel: [
+                rel(c.corrected.wheel_radius_left, truth.wheel_radius_left_m),
+                rel(c.corrected.wheel_radius_right, truth.wheel_radius_right_m),
+                rel(c.corrected.half_track, truth.half_track_m),
+            ],
+            before: &c.before,
+            after: &c.after,
+        }
+    }
+}
+
+/// `calibrate`'s resolved settings.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    pub cw: Scene,
+    pub ccw: Scene,
+    pub drive: SquareDrive,
+    pub runs: u32,
+    pub first_seed: u64,
+    pub geometry: GeometryChoice,
+    pub out: PathBuf,
+    pub summary: Option<PathBuf>,
+    pub outputs: OutputOptions,
+}
+
+impl Settings {
+    pub fn resolve(args: &CalibrateArgs) -> anyhow::Result<Settings> {
+        let drive = SquareDrive {
+            side: args.side.map_or(DEFAULT_SIDE, |v| v.0),
+            speed: args.drive_speed.map_or(DEFAULT_DRIVE_SPEED, |v| v.0),
+            turn_speed: args.turn_speed.map_or(DEFAULT_TURN_SPEED, |v| v.0),
+        };
+        let load = |flag: &str, spec: &Option<String>, default: &str, turn: Turn| {
+            let scene = Scene::load(spec.as_deref().unwrap_or(default)).map_err(bad_input)?;
+            square_scene(&scene, turn, drive)
+                .map_err(|e| bad_input(format!("--side {} ({flag}): {e}", drive.side)))
+        };
+        let cw = load("--scene-cw", &args.scene_cw, "square-cw", Turn::Cw)?;
+        let ccw = load("--scene-ccw", &args.scene_ccw, "square-ccw", Turn::Ccw)?;
+        let mut outputs = OutputOptions {
+            save: args.save.clone(),
+            spawn: args.spawn,
+            connect: args.connect.clone(),
+            ..OutputOptions::default()
+        };
+        if !outputs.has_live_sink() && outputs.save.is_none() {
+            outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
+        }
+        Ok(Settings {
+            first_seed: args.seed.map_or(cw.seed, |s| s.0),
+            cw,
+            ccw,
+            drive,
+            runs: args.runs.unwrap_or(DEFAULT_RUNS),
+            geometry: GeometryChoice::resolve(&args.geometry)?,
+            out: args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(DEFAULT_OUT)),
+            summary: args.summary.clone(),
+            outputs,
+        })
+    }
+
+    /// Runs the experiment: before, correction, after.
+    pub fn run(&self) -> Calibration {
+        let read = BuiltinSim::new(self.cw.clone(), None).geometry();
+        run_calibration(
+            &self.cw,
+            &self.ccw,
+            self.drive.side,
+            self.runs,
+            self.first_seed,
+            self.geometry.apply(&read),
+        )
+    }
+}
+
+/// `odolab calibrate`; returns the exit code.
+pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
+    let settings = Settings::resolve(args)?;
+    let outputs = outputs::open(&settings.outputs, "odolab · calibration (UMBmark)")?;
+    let read = BuiltinSim::new(settings.cw.clone(), None).geometry();
+    println!(
+        "odolab {} — UMBmark calibration on the built-in simulator: {} laps each of a {} m \
+         square, clockwise (`{}`) and counter-clockwise (`{}`), legs at {} rad/s, turns at {} \
+         rad/s",
+        env!("CARGO_PKG_VERSION"),
+        settings.runs,
+        settings.drive.side,
+        settings.cw.name,
+        settings.ccw.name,
+        settings.drive.speed,
+        settings.drive.turn_speed
+    );
+    println!("odometry geometry: {}", settings.geometry.describe(&read));
+    let c = settings.run();
+    let report = CalibrationReport::new(&c, &settings);
+    println!("\n{}", terminal_report(&report));
+    let toml = GeometryFile::to_toml(
+        &c.corrected,
+        &format!(
+            "Odometry geometry from `odolab calibrate` (UMBmark, {} laps of each {} m square):\n\
+             E_d = {:.6}, E_b = {:.6}; E_max,syst {:.4} m before, {:.4} m after.\n\
+             Use it with `odolab run --geometry FILE`.",
+            settings.runs,
+            settings.drive.side,
+            report.e_d,
+            report.e_b,
+            report.e_max_syst_before_m,
+            report.e_max_syst_after_m
+        ),
+    );
+    std::fs::write(&settings.out, toml).map_err(|e| {
+        bad_input(format!(
+            "--out {}: cannot write it ({e})",
+            settings.out.display()
+        ))
+    })?;
+    println!(
+        "wrote the corrected geometry to {}; use it with `odolab run --geometry {}`",
+        settings.out.display(),
+        settings.out.display()
+    );
+    if let Some(path) = &settings.summary {
+        let json = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, json + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
+        println!("summary written to {}", path.display());
+    }
+    for notice in &outputs.notices {
+        println!("{notice}");
+    }
+    let streams = outputs
+        .live
+        .iter()
+        .chain(outputs.file.as_ref().map(|(rec, _)| rec));
+    for rec in streams {
+        crate::viz::calibration::log_lesson(rec, &c, &report)?;
+    }
+    if let Some(live) = &outputs.live {
+        live.flush_blocking()?;
+    }
+    if let Some((rec, path)) = outputs.file {
+        rec.flush_blocking()?;
+        drop(rec);
+        println!(
+            "saved the lesson to {}; open it with `rerun {}` (Rerun viewer {RERUN_VERSION}: \
+             `{VIEWER_INSTALL}`)",
+            path.display(),
+            path.display()
+        );
+    }
+    Ok(0)
+}
+
+/// The table the terminal shows.
+pub fn terminal_report(r: &CalibrationReport) -> String {
+    let (b, a) = (&r.before.umbmark, &r.after.umbmark);
+    let pt = |p: [f64; 2]| format!("({:+.4}, {:+.4}) m", p[0], p[1]);
+    let geom = |g: (f64, f64, f64)| format!("{:.6} / {:.6} / {:.6}", g.0, g.1, g.2);
+    let g0 = &r.geometry_before;
+    let (e_before, e_after) = (
+        format!("{:.4} m", b.e_max_syst_m),
+        format!("{:.4} m", a.e_max_syst_m),
+    );
+    format!(
+        "UMBmark                          before                 after\n\
+         \x20 c.g. of CW returns (x, y)      {:<22} {}\n\
+         \x20 c.g. of CCW returns (x, y)     {:<22} {}\n\
+         \x20 E_max,syst                     {:<22} {}   ({:.1}x smaller)\n\
+         \x20 alpha (turn error), beta (leg curve): {:+.4} deg, {:+.4} deg\n\
+         \x20 E_d (D_R/D_L) = {:.6}, E_b (wheelbase factor) = {:.6}\n\
+         geometry                       R_l / R_r / L_half [m]\n\
+         \x20 used before                  {}\n\
+         \x20 corrected                    {}\n\
+         \x20 scene's [truth]              {}\n\
+         \x20 corrected vs truth           {:+.3} % / {:+.3} % / {:+.3} %",
+        pt(b.cg_cw_m),
+        pt(a.cg_cw_m),
+        pt(b.cg_ccw_m),
+        pt(a.cg_ccw_m),
+        e_before,
+        e_after,
+        r.improvement_factor,
+        r.alpha_deg,
+        r.beta_deg,
+        r.e_d,
+        r.e_b,
+        geom((g0.wheel_radius_left, g0.wheel_radius_right, g0.half_track)),
+        geom((
+            r.wheel_radius_left_m,
+            r.wheel_radius_right_m,
+            r.half_track_m
+        )),
+        geom((
+            r.truth.wheel_radius_left_m,
+            r.truth.wheel_radius_right_m,
+            r.truth.half_track_m
+        )),
+        100.0 * r.corrected_vs_truth_rel[0],
+        100.0 * r.corrected_vs_truth_rel[1],
+        100.0 * r.corrected_vs_truth_rel[2],
+    )
+}

@@ -1,0 +1,246 @@
+//! `odolab calibrate`: UMBmark recovers known systematic errors of a simulated robot, and the
+//! command's outputs (terminal, JSON, geometry file, recording) say what it found.
+
+mod common;
+
+use common::{assert_bad_input, odolab, rrd, stderr};
+use odolab::calibration::{self, SquareDrive};
+use odolab::odometry::WheelGeometry;
+use odolab::sim::builtin::scene::Scene;
+use odolab::sim::drive::Turn;
+use rerun::components::Position2D;
+
+const NOMINAL: WheelGeometry = WheelGeometry::symmetric(0.0975, 0.1655);
+
+/// A square scene whose robot differs from the nominal one only in its wheels and track: no
+/// slip, no noise, no motor lag.
+fn scene(direction: &str, left: f64, right: f64, half_track: f64) -> Scene {
+    let text = format!(
+        "[truth]\nwheel_radius_left = {left}\nwheel_radius_right = {right}\n\
+         half_track = {half_track}\nmotor_time_constant = 0.0\nslip_accel = 0.0\n\
+         slip_turn = 0.0\nvelocity_noise = 0.0\n\
+         [start]\nx = -2.0\ny = 0.0\nyaw_deg = 0.0\n[arena]\nwidth = 10.0\nheight = 10.0\n\
+         [drive]\nprogram = \"square\"\nside = 4.0\ndirection = \"{direction}\"\n"
+    );
+    Scene::parse(&text, "test", "test").unwrap()
+}
+
+/// UMBmark on the ideal robot with these true wheels and track; asserts the corrected geometry
+/// is the true one to 1e-3 relative, and returns (corrected, E_max,syst before, after).
+fn recovers(left: f64, right: f64, half_track: f64) -> (WheelGeometry, f64, f64) {
+    let drive = SquareDrive {
+        side: 4.0,
+        speed: 4.0,
+        turn_speed: 0.25,
+    };
+    let cw =
+        calibration::square_scene(&scene("cw", left, right, half_track), Turn::Cw, drive).unwrap();
+    let ccw = calibration::square_scene(&scene("ccw", left, right, half_track), Turn::Ccw, drive)
+        .unwrap();
+    let c = calibration::calibrate(&cw, &ccw, 4.0, 1, 1, NOMINAL);
+    let g = c.corrected;
+    for (got, want, what) in [
+        (g.wheel_radius_left, left, "R_l"),
+        (g.wheel_radius_right, right, "R_r"),
+        (g.half_track, half_track, "L_half"),
+    ] {
+        assert!(
+            ((got - want) / want).abs() < 1e-3,
+            "{what}: corrected {got} vs true {want} ({:?})",
+            c.before.umbmark
+        );
+    }
+    eprintln!(
+        "true {left:.7} / {right:.7} / {half_track:.7}, corrected {:.7} / {:.7} / {:.7}; \
+         E_max,syst {:.4} m → {:.5} m",
+        g.wheel_radius_left,
+        g.wheel_radius_right,
+        g.half_track,
+        c.before.umbmark.e_max_syst_m,
+        c.after.umbmark.e_max_syst_m
+    );
+    (
+        g,
+        c.before.umbmark.e_max_syst_m,
+        c.after.umbmark.e_max_syst_m,
+    )
+}
+
+#[test]
+fn a_wheel_diameter_error_alone_is_recovered() {
+    // Right wheel 0.3 % larger than the left (E_d = 1.003), the mean radius nominal: each 4 m
+    // leg curves by 4.2°.
+    let (left, right) = (0.0975 * 2.0 / 2.003, 0.0975 * 2.0 * 1.003 / 2.003);
+    let (g, before, after) = recovers(left, right, 0.1655);
+    // The ratio itself, not only the radii: E_d − 1 = 0.003 recovered to within 2 % (UMBmark
+    // is a first-order method).
+    let e_d = g.wheel_radius_right / g.wheel_radius_left;
+    assert!(((e_d - 1.0) / 0.003 - 1.0).abs() < 0.02, "E_d {e_d}");
+    assert!((g.half_track / 0.1655 - 1.0).abs() < 1e-3, "{g:?}");
+    assert!(before > 0.3 && after < before / 20.0, "{before} → {after}");
+}
+
+#[test]
+fn a_wheelbase_error_alone_is_recovered() {
+    // The true track 2 % wider: every turn falls 1.76° short.
+    let (g, before, after) = recovers(0.0975, 0.0975, 0.1655 * 1.02);
+    assert!(
+        ((g.half_track / 0.1655 - 1.0) / 0.02 - 1.0).abs() < 0.02,
+        "E_b {}",
+        g.half_track / 0.1655
+    );
+    assert!(
+        (g.wheel_radius_right / g.wheel_radius_left - 1.0).abs() < 1e-4,
+        "{g:?}"
+    );
+    assert!(before > 0.3 && after < before / 20.0, "{before} → {after}");
+}
+
+#[test]
+fn both_errors_together_are_recovered() {
+    let (left, right) = (0.0975 * 2.0 / 1.998, 0.0975 * 2.0 * 0.998 / 1.998);
+    let (_, before, after) = recovers(left, right, 0.1655 * 0.985);
+    assert!(after < before / 10.0, "{before} → {after}");
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let negative = dir.path().join("negative.toml");
+    std::fs::write(&negative, "wheel_radius_left = -0.1\n").unwrap();
+    assert_bad_input(&[
+        &["calibrate", "--side", "10"],
+        &["calibrate", "--side", "-1"],
+        &["calibrate", "--runs", "0"],
+        &["calibrate", "--geometry", negative.to_str().unwrap()],
+        &["calibrate", "--turn-speed", "0"],
+        &["calibrate", "--drive-speed", "50"],
+        &["calibrate", "--scene-cw", "no-such-scene"],
+    ]);
+    let err = stderr(&odolab(&["calibrate", "--side", "10"]));
+    assert!(
+        err.contains("--side 10") && err.contains("leaves its arena"),
+        "{err}"
+    );
+    let err = stderr(&odolab(&[
+        "calibrate",
+        "--geometry",
+        negative.to_str().unwrap(),
+    ]));
+    assert!(
+        err.contains("wheel-radius-left") && err.contains("not positive"),
+        "{err}"
+    );
+}
+
+/// The points logged at each lap of one entity, by `calibration_run`.
+fn points_by_run(chunks: &[rerun::log::Chunk], entity: &str) -> Vec<(i64, Vec<Position2D>)> {
+    let component = rerun::Points2D::descriptor_positions().component;
+    let mut out = vec![];
+    for c in chunks
+        .iter()
+        .filter(|c| !c.is_static() && c.entity_path().to_string() == format!("/{entity}"))
+    {
+        let runs = c
+            .iter_component_indices("calibration_run".into(), component)
+            .map(|(t, _)| t.as_i64());
+        let values = c
+            .iter_component::<Position2D>(component)
+            .map(|v| v.to_vec());
+        out.extend(runs.zip(values));
+    }
+    out.sort_by_key(|(r, _)| *r);
+    out
+}
+
+#[test]
+fn the_default_calibration_writes_its_geometry_json_and_lesson() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, json, rrd_path) = (
+        dir.path().join("geometry.toml"),
+        dir.path().join("calibration.json"),
+        dir.path().join("calibration.rrd"),
+    );
+    let o = odolab(&[
+        "calibrate",
+        "--runs",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        json.to_str().unwrap(),
+        "--save",
+        rrd_path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("E_max,syst") && stdout.contains("x smaller"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let num = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+    let (before, after) = (num("e_max_syst_before_m"), num("e_max_syst_after_m"));
+    assert!(after * 5.0 < before, "{before} → {after}");
+    // The scene's truth: R_l 0.09748, R_r 0.09752, L_half 0.1690 (slip widens the effective
+    // track a little, see the README).
+    assert!(
+        (num("wheel_radius_left_m") / 0.09748 - 1.0).abs() < 2e-4,
+        "{v}"
+    );
+    assert!(
+        (num("wheel_radius_right_m") / 0.09752 - 1.0).abs() < 2e-4,
+        "{v}"
+    );
+    assert!((num("half_track_m") / 0.1690 - 1.0).abs() < 0.01, "{v}");
+    assert!(num("e_d") > 1.0 && num("e_b") > 1.0, "{v}");
+    assert_eq!(v["before"]["cw"].as_array().unwrap().len(), 3);
+
+    // The geometry file is what `run --geometry` reads.
+    let run = odolab(&[
+        "run",
+        "--scene",
+        "square-cw",
+        "--duration",
+        "1",
+        "--save",
+        dir.path().join("run.rrd").to_str().unwrap(),
+        "--geometry",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let written: toml::Table = std::fs::read_to_string(&out).unwrap().parse().unwrap();
+    let line = format!(
+        "R_l = {} m (--geometry {})",
+        written["wheel_radius_left"].as_float().unwrap(),
+        out.display()
+    );
+    assert!(
+        String::from_utf8_lossy(&run.stdout).contains(&line),
+        "{line}"
+    );
+
+    // The lesson: every lap's return point, before (laps 1–3) and after (4–6), cumulative.
+    let contents = rrd::read(&rrd_path);
+    let before_cw = points_by_run(&contents.recording, "calibration/returns/before/cw");
+    assert_eq!(
+        before_cw
+            .iter()
+            .map(|(r, p)| (*r, p.len()))
+            .collect::<Vec<_>>(),
+        [(1, 1), (2, 2), (3, 3)]
+    );
+    let logged = before_cw[2].1[2];
+    let want = &v["before"]["cw"][2]["return_error_m"];
+    assert!((f64::from(logged.x()) - want[0].as_f64().unwrap()).abs() < 1e-6);
+    assert!((f64::from(logged.y()) - want[1].as_f64().unwrap()).abs() < 1e-6);
+    let after_ccw = points_by_run(&contents.recording, "calibration/returns/after/ccw");
+    assert_eq!(
+        after_ccw.iter().map(|(r, _)| *r).collect::<Vec<_>>(),
+        [4, 5, 6]
+    );
+    // It opens on its own layout.
+    assert_eq!(contents.activations.len(), 1);
+    assert!(contents.activations[0].make_active);
+}
