@@ -24,6 +24,7 @@ fn main() -> ExitCode {
             })
         }
         Command::Export(args) => odolab::export::command(&args),
+        Command::Calibrate(args) => odolab::calibration::command::calibrate(&args),
         Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
     };
     match result {
