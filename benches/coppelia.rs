@@ -119,6 +119,7 @@ fn main() {
         &mut backend,
         EstimatorConfig {
             wheels,
+            noise: odolab::uncertainty::WheelNoise::default(),
             integrator: Integrator::Euler,
             input: InputMode::Velocity,
             experiments: Experiments::new(90.0, 2.0, 3.0),

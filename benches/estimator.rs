@@ -13,6 +13,7 @@ use std::time::Instant;
 fn config(integrator: Integrator, wheels: WheelGeometry) -> EstimatorConfig {
     EstimatorConfig {
         wheels,
+        noise: odolab::uncertainty::WheelNoise::default(),
         integrator,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates docs/tab{1..4}-*.png: a 120 s run of the default arena, shown by the real Rerun
-# viewer (headless, software Vulkan), one screenshot per tab.
+# viewer (headless, software Vulkan), one screenshot per tab; and docs/calibration-lesson.png,
+# docs/uncertainty-ellipses.png.
 # Needs: apt-get install -y mesa-vulkan-drivers libvulkan1 (done here if missing, as root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,4 +22,9 @@ for tab in 1 2 3 4; do
     SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
         "$work/run.rrd" "docs/tab$tab-${names[$((tab - 1))]}.png" "$work/tab$tab.rbl"
 done
+# The calibration lesson (its own layout) and odometry's uncertainty (tab 1 of the run above).
+"$odolab" calibrate --out "$work/geometry.toml" --save "$work/calibration.rrd" > /dev/null
+SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
+    "$work/calibration.rrd" docs/calibration-lesson.png
+cp docs/tab1-odo-vs-gt.png docs/uncertainty-ellipses.png
 rm -f docs/*.png.log

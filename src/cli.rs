@@ -6,8 +6,8 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, Metres, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout, WheelSpeed,
-    value_enum,
+    Checked, Finite, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Timeout,
+    WheelSpeed, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -333,9 +333,23 @@ pub struct GeometryArgs {
     pub half_track: Option<Metres>,
 
     /// Odometry geometry from a TOML file with the keys wheel_radius_left, wheel_radius_right,
-    /// half_track (any of them; `odolab calibrate` writes one); the flags above override it
+    /// half_track, noise_k_left, noise_k_right (any of them; `odolab calibrate` writes one);
+    /// the flags override it
     #[arg(long, value_name = "FILE.toml", help_heading = "Odometry geometry")]
     pub geometry: Option<PathBuf>,
+
+    /// k_l = k_r of the covariance's per-wheel error model: the variance of a wheel's travel
+    /// per metre travelled, metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k: Option<NoiseK>,
+
+    /// k_l of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_left: Option<NoiseK>,
+
+    /// k_r of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_right: Option<NoiseK>,
 }
 
 #[derive(Debug, Clone, Default, Args)]

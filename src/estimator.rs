@@ -6,6 +6,8 @@
 use crate::frames::{ExperimentPoints, Experiments, Pose2, PoseError, to_initial_frame};
 use crate::odometry::{InputMode, Integrator, Odometry, WheelGeometry};
 use crate::sim::Sample;
+use crate::uncertainty::{self, PoseCovariance, WheelNoise};
+use glam::DMat3;
 use serde::Serialize;
 
 /// Everything known about one step, ready for the sinks.
@@ -31,6 +33,8 @@ pub struct StepRecord {
     pub omega_r: f64,
     /// E1, E2, E3 applied to the odometry position.
     pub experiments: ExperimentPoints,
+    /// Odometry's pose covariance (x, y, yaw), propagated with the per-wheel error model.
+    pub covariance: PoseCovariance,
 }
 
 /// The estimator's settings.
@@ -39,6 +43,8 @@ pub struct EstimatorConfig {
     /// The geometry odometry uses (by default what the simulator reports; `calibrate` corrects
     /// it).
     pub wheels: WheelGeometry,
+    /// The per-wheel error model's k_l, k_r (the covariance).
+    pub noise: WheelNoise,
     pub integrator: Integrator,
     pub input: InputMode,
     pub experiments: Experiments,
@@ -50,6 +56,8 @@ pub struct Estimator {
     config: EstimatorConfig,
     initial_gt: Pose2,
     odometry: Odometry,
+    /// The pose covariance, zero at the start (the initial frame is exact by definition).
+    covariance: DMat3,
     /// Sim time of the last record.
     last_t: f64,
     step: u64,
@@ -72,6 +80,7 @@ impl Estimator {
             config,
             initial_gt: first.gt_world,
             odometry,
+            covariance: DMat3::ZERO,
             last_t: first.t,
             step: 0,
             segment_start: first.t,
@@ -108,9 +117,17 @@ impl Estimator {
     /// Integrates one step ending at `sample`.
     pub fn update(&mut self, sample: &Sample) -> StepRecord {
         self.step += 1;
-        let (_, dt) = self.odometry.update(sample.wheel_reading());
+        let motion = self.odometry.advance(sample.wheel_reading());
+        self.covariance = uncertainty::propagate(
+            self.covariance,
+            motion.from,
+            (motion.travel_l, motion.travel_r),
+            self.config.wheels.half_track,
+            self.config.integrator,
+            self.config.noise,
+        );
         self.last_t = sample.t;
-        self.record(sample, dt)
+        self.record(sample, motion.dt)
     }
 
     fn record(&self, sample: &Sample, dt: f64) -> StepRecord {
@@ -127,6 +144,7 @@ impl Estimator {
             omega_l: sample.omega_l,
             omega_r: sample.omega_r,
             experiments: self.config.experiments.apply(odo.position()),
+            covariance: PoseCovariance::from_mat(self.covariance),
         }
     }
 }
@@ -138,6 +156,7 @@ mod tests {
     fn config() -> EstimatorConfig {
         EstimatorConfig {
             wheels: WheelGeometry::symmetric(0.0975, 0.1655),
+            noise: crate::uncertainty::WheelNoise::default(),
             integrator: Integrator::Euler,
             input: InputMode::Velocity,
             experiments: Experiments::new(90.0, 2.0, 3.0),

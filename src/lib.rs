@@ -22,5 +22,6 @@ pub mod sim;
 pub mod steering;
 pub mod terminal;
 pub mod umbmark;
+pub mod uncertainty;
 pub mod untrusted;
 pub mod viz;

@@ -4,6 +4,7 @@
 
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, PoseError};
+use crate::uncertainty::{Consistency, ConsistencyAccumulator};
 use glam::DVec2;
 use serde::Serialize;
 use std::fmt;
@@ -26,6 +27,9 @@ pub struct SummaryAccumulator {
     offset_sum: DVec2,
     offset_count: u64,
     offset_max_dev: f64,
+    /// GT against ODO's covariance, and the k the covariance was computed with.
+    consistency: ConsistencyAccumulator,
+    noise_k: f64,
 }
 
 /// A live change of the experiment's parameters.
@@ -69,6 +73,9 @@ pub struct RunSummary {
     pub ty: f64,
     /// Every live change of them, in order.
     pub parameter_changes: Vec<ParameterChange>,
+    /// How well ODO's covariance describes its error (fraction within 3σ, NEES).
+    #[serde(flatten)]
+    pub consistency: Consistency,
 }
 
 impl SummaryAccumulator {
@@ -89,7 +96,14 @@ impl SummaryAccumulator {
             offset_sum: DVec2::ZERO,
             offset_count: 0,
             offset_max_dev: 0.0,
+            consistency: ConsistencyAccumulator::default(),
+            noise_k: crate::uncertainty::DEFAULT_K,
         }
+    }
+
+    /// The k (mean of k_l, k_r) the records' covariance was computed with (for the fit).
+    pub fn set_noise_k(&mut self, k: f64) {
+        self.noise_k = k;
     }
 
     /// Adds one record. The first record of a run (step 0, error 0 by construction) counts for
@@ -102,6 +116,7 @@ impl SummaryAccumulator {
             self.sum_sq += e * e;
             self.sum += e;
             self.max = self.max.max(e);
+            self.consistency.add(&rec.error, &rec.covariance);
         }
         self.started = true;
         self.sim_time = rec.elapsed;
@@ -168,6 +183,7 @@ impl SummaryAccumulator {
             tx: self.parameters.tx,
             ty: self.parameters.ty,
             parameter_changes: self.parameter_changes.clone(),
+            consistency: self.consistency.figures(self.noise_k),
         }
     }
 }
@@ -229,6 +245,21 @@ impl RunSummary {
                 "measured E3 - E2, max deviation",
                 deviation(self.measured_offset_max_deviation_m),
             ),
+            (
+                "GT within ODO's 3 sigma ellipse",
+                format!(
+                    "{:.1} % of {} steps (consistent: 98.9 %)",
+                    100.0 * self.consistency.fraction_within_3sigma,
+                    self.consistency.consistency_steps
+                ),
+            ),
+            (
+                "NEES (position, mean)",
+                format!(
+                    "{:.2} (consistent: 2; k for 2: {:.3e} m)",
+                    self.consistency.nees_mean, self.consistency.k_for_consistent_nees
+                ),
+            ),
         ]
     }
 
@@ -289,6 +320,7 @@ mod tests {
             omega_l: 0.0,
             omega_r: 0.0,
             experiments: ex.apply(odo.position()),
+            covariance: Default::default(),
         }
     }
 

@@ -136,6 +136,18 @@ pub struct WheelReading {
     pub angle_r: f64,
 }
 
+/// One integrated step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// The step's own Δt.
+    pub dt: f64,
+    /// The pose the step started from.
+    pub from: Pose2,
+    /// How far each wheel's contact point travelled, metres (signed).
+    pub travel_l: f64,
+    pub travel_r: f64,
+}
+
 /// The odometry estimator state: pose in the initial frame plus the previous reading.
 #[derive(Debug, Clone)]
 pub struct Odometry {
@@ -169,24 +181,35 @@ impl Odometry {
 
     /// Integrates one step ending at `reading`; returns the new pose and the step's Δt.
     pub fn update(&mut self, reading: WheelReading) -> (Pose2, f64) {
+        let motion = self.advance(reading);
+        (self.pose, motion.dt)
+    }
+
+    /// Integrates one step ending at `reading`; returns what moved (the covariance needs the
+    /// wheels' travel and the pose the step started from).
+    pub fn advance(&mut self, reading: WheelReading) -> Motion {
         let dt = reading.t - self.previous.t;
-        let (ds, dtheta) = match self.input {
-            InputMode::Velocity => {
-                let (v, w) = self.geometry.body_twist(reading.omega_l, reading.omega_r);
-                (v * dt, w * dt)
-            }
-            InputMode::Encoder => {
-                // Joint angles may wrap at ±π between readings: the increment is the short way
-                // round, valid while a wheel turns less than half a revolution per step.
-                // The twist formula is linear, so wheel angle increments give (Δs, Δθ).
-                let dl = wrap_pi(reading.angle_l - self.previous.angle_l);
-                let dr = wrap_pi(reading.angle_r - self.previous.angle_r);
-                self.geometry.body_twist(dl, dr)
-            }
+        // Wheel rotation over the step, radians.
+        let (rot_l, rot_r) = match self.input {
+            InputMode::Velocity => (reading.omega_l * dt, reading.omega_r * dt),
+            // Joint angles may wrap at ±π between readings: the increment is the short way
+            // round, valid while a wheel turns less than half a revolution per step.
+            InputMode::Encoder => (
+                wrap_pi(reading.angle_l - self.previous.angle_l),
+                wrap_pi(reading.angle_r - self.previous.angle_r),
+            ),
         };
+        // The twist formula is linear, so wheel rotations give (Δs, Δθ) directly.
+        let (ds, dtheta) = self.geometry.body_twist(rot_l, rot_r);
+        let from = self.pose;
         self.pose = integrate(self.pose, ds, dtheta, self.integrator);
         self.previous = reading;
-        (self.pose, dt)
+        Motion {
+            dt,
+            from,
+            travel_l: self.geometry.wheel_radius_left * rot_l,
+            travel_r: self.geometry.wheel_radius_right * rot_r,
+        }
     }
 }
 

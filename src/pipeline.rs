@@ -101,6 +101,7 @@ pub fn run<S: Sink + 'static>(
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, &first);
     let mut acc = SummaryAccumulator::new(config.experiments.params);
+    acc.set_noise_k((config.noise.k_l + config.noise.k_r) / 2.0);
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
     // Set by the logger when the sink fails: acquiring more would only be thrown away.

@@ -24,6 +24,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let geometry = sim.geometry();
     let estimator = EstimatorConfig {
         wheels: settings.geometry.apply(&geometry),
+        noise: settings.geometry.noise(),
         integrator: settings.integrator,
         input: settings.input,
         experiments: settings.experiment.transforms(),
@@ -42,6 +43,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         description.source
     );
     println!("odometry geometry: {}", description.odometry_geometry);
+    println!(
+        "odometry uncertainty: {}",
+        settings.geometry.describe_noise()
+    );
     println!(
         "geometry read: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,

@@ -21,6 +21,7 @@ fn records(
     let mut sim = BuiltinSim::new(scene, None);
     let config = EstimatorConfig {
         wheels: sim.geometry().wheels(),
+        noise: odolab::uncertainty::WheelNoise::default(),
         integrator,
         input,
         experiments: Experiments::new(90.0, 2.0, 3.0),
@@ -94,6 +95,7 @@ fn default_arena_for_120_s_stays_inside_keeps_moving_and_drifts_plausibly() {
     let world = sim.world().clone();
     let config = EstimatorConfig {
         wheels: sim.geometry().wheels(),
+        noise: odolab::uncertainty::WheelNoise::default(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),

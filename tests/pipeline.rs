@@ -35,6 +35,7 @@ fn config() -> EstimatorConfig {
     EstimatorConfig {
         // The built-in scenes' nominal P3DX.
         wheels: WheelGeometry::symmetric(0.0975, 0.1655),
+        noise: odolab::uncertainty::WheelNoise::default(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),

@@ -35,6 +35,11 @@ pub struct CalibrationReport<'a> {
     pub half_track_m: f64,
     pub alpha_deg: f64,
     pub beta_deg: f64,
+    /// The error model's k (= k_l = k_r) fitted on the corrected laps (mean NEES 2), metres.
+    pub noise_k_fitted_m: f64,
+    /// NEES and fraction within 3σ of the corrected laps with the default k.
+    pub nees_after_default_k: f64,
+    pub fraction_within_3sigma_after_default_k: f64,
     pub runs: u32,
     pub side_m: f64,
     pub drive_speed_rad_s: f64,
@@ -83,6 +88,9 @@ impl<'a> CalibrationReport<'a> {
             half_track_m: c.corrected.half_track,
             alpha_deg: b.alpha_rad.to_degrees(),
             beta_deg: b.beta_rad.to_degrees(),
+            noise_k_fitted_m: c.fitted_noise.k_l,
+            nees_after_default_k: c.after.consistency.nees_mean,
+            fraction_within_3sigma_after_default_k: c.after.consistency.fraction_within_3sigma,
             runs: settings.runs,
             side_m: settings.drive.side,
             drive_speed_rad_s: settings.drive.speed,
@@ -190,6 +198,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     println!("\n{}", terminal_report(&report));
     let toml = GeometryFile::to_toml(
         &c.corrected,
+        Some(&c.fitted_noise),
         &format!(
             "Odometry geometry from `odolab calibrate` (UMBmark, {} laps of each {} m square):\n\
              E_d = {:.6}, E_b = {:.6}; E_max,syst {:.4} m before, {:.4} m after.\n\
@@ -266,7 +275,9 @@ pub fn terminal_report(r: &CalibrationReport) -> String {
          \x20 used before                  {}\n\
          \x20 corrected                    {}\n\
          \x20 scene's [truth]              {}\n\
-         \x20 corrected vs truth           {:+.3} % / {:+.3} % / {:+.3} %",
+         \x20 corrected vs truth           {:+.3} % / {:+.3} % / {:+.3} %\n\
+         error model: with k = {:e} m the corrected laps' NEES is {:.2}, GT within 3 sigma \
+         {:.1} % of the steps; fitted k_l = k_r = {:.3e} m (NEES 2)",
         pt(b.cg_cw_m),
         pt(a.cg_cw_m),
         pt(b.cg_ccw_m),
@@ -292,5 +303,9 @@ pub fn terminal_report(r: &CalibrationReport) -> String {
         100.0 * r.corrected_vs_truth_rel[0],
         100.0 * r.corrected_vs_truth_rel[1],
         100.0 * r.corrected_vs_truth_rel[2],
+        crate::uncertainty::DEFAULT_K,
+        r.nees_after_default_k,
+        100.0 * r.fraction_within_3sigma_after_default_k,
+        r.noise_k_fitted_m,
     )
 }

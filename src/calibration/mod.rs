@@ -19,6 +19,7 @@ use crate::sim::builtin::scene::Scene;
 use crate::sim::builtin::world::World;
 use crate::sim::drive::{Drive, Program, Turn};
 use crate::umbmark::Umbmark;
+use crate::uncertainty::{Consistency, ConsistencyAccumulator, DEFAULT_K, WheelNoise};
 use glam::DVec2;
 use serde::Serialize;
 
@@ -96,6 +97,9 @@ pub struct SquareRun {
     pub gt_path: Vec<[f64; 2]>,
     #[serde(skip)]
     pub odo_path: Vec<[f64; 2]>,
+    /// GT against ODO's covariance over the lap.
+    #[serde(skip)]
+    pub consistency: ConsistencyAccumulator,
 }
 
 impl SquareRun {
@@ -109,6 +113,7 @@ impl SquareRun {
 fn estimator_config(wheels: WheelGeometry) -> EstimatorConfig {
     EstimatorConfig {
         wheels,
+        noise: WheelNoise::default(),
         integrator: Integrator::Exact,
         input: InputMode::Velocity,
         experiments: Experiments::new(0.0, 0.0, 0.0),
@@ -123,8 +128,10 @@ pub fn run_square(scene: &Scene, seed: u64, wheels: WheelGeometry) -> SquareRun 
     let point = |p: Pose2| [p.x, p.y];
     let (mut gt_path, mut odo_path) = (vec![point(rec0.gt)], vec![point(rec0.odo)]);
     let mut last = rec0;
+    let mut consistency = ConsistencyAccumulator::default();
     for _ in 0..lap_steps(scene) {
         last = est.update(&sim.advance());
+        consistency.add(&last.error, &last.covariance);
         gt_path.push(point(last.gt));
         odo_path.push(point(last.odo));
     }
@@ -141,6 +148,7 @@ pub fn run_square(scene: &Scene, seed: u64, wheels: WheelGeometry) -> SquareRun 
         return_error_m: (last.gt.position() - last.odo.position()).to_array(),
         gt_path,
         odo_path,
+        consistency,
     }
 }
 
@@ -152,6 +160,8 @@ pub struct Phase {
     pub cw: Vec<SquareRun>,
     pub ccw: Vec<SquareRun>,
     pub umbmark: Umbmark,
+    /// GT against ODO's covariance (k = the default) over every lap.
+    pub consistency: Consistency,
 }
 
 /// Runs `runs` laps of each square (seeds `first_seed`, `first_seed + 1`, …) with odometry's
@@ -173,11 +183,16 @@ pub fn measure(
     let errors = |runs: &[SquareRun]| runs.iter().map(SquareRun::error).collect::<Vec<_>>();
     let umbmark = Umbmark::from_errors(side, &errors(&cw), &errors(&ccw), &wheels)
         .expect("at least one run of each square");
+    let mut all = ConsistencyAccumulator::default();
+    for run in cw.iter().chain(&ccw) {
+        all.merge(&run.consistency);
+    }
     Phase {
         wheels,
         cw,
         ccw,
         umbmark,
+        consistency: all.figures(DEFAULT_K),
     }
 }
 
@@ -187,6 +202,9 @@ pub struct Calibration {
     pub before: Phase,
     pub corrected: WheelGeometry,
     pub after: Phase,
+    /// k_l = k_r that makes the corrected laps' mean NEES 2 (what is left after calibration is
+    /// what the error model should describe).
+    pub fitted_noise: WheelNoise,
 }
 
 /// Measures with `wheels`, corrects, and measures again with the corrected geometry (the same
@@ -202,9 +220,11 @@ pub fn calibrate(
     let before = measure(cw, ccw, side, runs, first_seed, wheels);
     let corrected = before.umbmark.corrected(&wheels);
     let after = measure(cw, ccw, side, runs, first_seed, corrected);
+    let k = after.consistency.k_for_consistent_nees;
     Calibration {
         before,
         corrected,
         after,
+        fitted_noise: WheelNoise { k_l: k, k_r: k },
     }
 }

@@ -5,9 +5,10 @@
 //! chosen from the geometry read from the simulator once it is open.
 
 use crate::cli::GeometryArgs;
-use crate::config::values::Metres;
+use crate::config::values::{Metres, NoiseK};
 use crate::odometry::WheelGeometry;
 use crate::sim::Geometry;
+use crate::uncertainty::WheelNoise;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,8 @@ pub struct GeometryFile {
     pub wheel_radius_left: Option<Metres>,
     pub wheel_radius_right: Option<Metres>,
     pub half_track: Option<Metres>,
+    pub noise_k_left: Option<NoiseK>,
+    pub noise_k_right: Option<NoiseK>,
 }
 
 impl GeometryFile {
@@ -25,15 +28,19 @@ impl GeometryFile {
         super::file::read_keys(
             path,
             "geometry",
-            "wheel-radius-left, wheel-radius-right, half-track",
+            "wheel-radius-left, wheel-radius-right, half-track, noise-k-left, noise-k-right",
         )
     }
 
-    /// The file `calibrate` writes: the three values, with a comment saying where they came from.
-    pub fn to_toml(wheels: &WheelGeometry, comment: &str) -> String {
+    /// The file `calibrate` writes: the geometry (and the error model, when fitted), with a
+    /// comment saying where they came from.
+    pub fn to_toml(wheels: &WheelGeometry, noise: Option<&WheelNoise>, comment: &str) -> String {
         let comment: String = comment.lines().map(|l| format!("# {l}\n")).collect();
+        let noise = noise.map_or(String::new(), |n| {
+            format!("noise_k_left = {:e}\nnoise_k_right = {:e}\n", n.k_l, n.k_r)
+        });
         format!(
-            "{comment}wheel_radius_left = {}\nwheel_radius_right = {}\nhalf_track = {}\n",
+            "{comment}wheel_radius_left = {}\nwheel_radius_right = {}\nhalf_track = {}\n{noise}",
             wheels.wheel_radius_left, wheels.wheel_radius_right, wheels.half_track
         )
     }
@@ -66,6 +73,8 @@ pub struct GeometryChoice {
     pub wheel_radius_left: Option<(f64, Origin)>,
     pub wheel_radius_right: Option<(f64, Origin)>,
     pub half_track: Option<(f64, Origin)>,
+    pub noise_k_left: Option<(f64, Origin)>,
+    pub noise_k_right: Option<(f64, Origin)>,
 }
 
 impl GeometryChoice {
@@ -82,6 +91,13 @@ impl GeometryChoice {
         };
         let flag = |v: Option<Metres>, name: &'static str| v.map(|v| (v.0, Origin::Setting(name)));
         let both = flag(args.wheel_radius, "--wheel-radius");
+        let k_file = |get: fn(&GeometryFile) -> Option<NoiseK>| {
+            file.as_ref()
+                .and_then(|(f, path)| get(f).map(|v| (v.0, Origin::File(path.clone()))))
+        };
+        let k_flag =
+            |v: Option<NoiseK>, name: &'static str| v.map(|v| (v.0, Origin::Setting(name)));
+        let k_both = k_flag(args.noise_k, "--noise-k");
         Ok(GeometryChoice {
             wheel_radius_left: flag(args.wheel_radius_left, "--wheel-radius-left")
                 .or_else(|| both.clone())
@@ -91,6 +107,12 @@ impl GeometryChoice {
                 .or_else(|| from_file(|f| f.wheel_radius_right)),
             half_track: flag(args.half_track, "--half-track")
                 .or_else(|| from_file(|f| f.half_track)),
+            noise_k_left: k_flag(args.noise_k_left, "--noise-k-left")
+                .or_else(|| k_both.clone())
+                .or_else(|| k_file(|f| f.noise_k_left)),
+            noise_k_right: k_flag(args.noise_k_right, "--noise-k-right")
+                .or_else(|| k_both.clone())
+                .or_else(|| k_file(|f| f.noise_k_right)),
         })
     }
 
@@ -100,7 +122,35 @@ impl GeometryChoice {
             wheel_radius_left: Some((wheels.wheel_radius_left, origin.clone())),
             wheel_radius_right: Some((wheels.wheel_radius_right, origin.clone())),
             half_track: Some((wheels.half_track, origin)),
+            noise_k_left: None,
+            noise_k_right: None,
         }
+    }
+
+    /// The error model's constants, the defaults where nothing was chosen.
+    pub fn noise(&self) -> WheelNoise {
+        let d = WheelNoise::default();
+        let value = |v: &Option<(f64, Origin)>, default: f64| v.as_ref().map_or(default, |v| v.0);
+        WheelNoise {
+            k_l: value(&self.noise_k_left, d.k_l),
+            k_r: value(&self.noise_k_right, d.k_r),
+        }
+    }
+
+    /// One line: the error model's constants and where they come from.
+    pub fn describe_noise(&self) -> String {
+        let n = self.noise();
+        let origin = |v: &Option<(f64, Origin)>| {
+            v.as_ref()
+                .map_or_else(|| "default".to_owned(), |v| v.1.describe())
+        };
+        format!(
+            "k_l = {:e} m ({}), k_r = {:e} m ({})",
+            n.k_l,
+            origin(&self.noise_k_left),
+            n.k_r,
+            origin(&self.noise_k_right)
+        )
     }
 
     /// Whether anything differs from what the simulator reports.
@@ -212,12 +262,24 @@ mod tests {
             wheel_radius_right: 0.097_518_765_5,
             half_track: 0.168_912_3,
         };
-        let f = file(&GeometryFile::to_toml(&wheels, "from a test\nsecond line"));
+        let noise = WheelNoise {
+            k_l: 3.5e-6,
+            k_r: 4e-6,
+        };
+        let f = file(&GeometryFile::to_toml(
+            &wheels,
+            Some(&noise),
+            "from a test\nsecond line",
+        ));
         let args = GeometryArgs {
             geometry: Some(f.path().to_path_buf()),
             ..Default::default()
         };
-        assert_eq!(GeometryChoice::resolve(&args).unwrap().apply(&READ), wheels);
+        let choice = GeometryChoice::resolve(&args).unwrap();
+        assert_eq!(choice.apply(&READ), wheels);
+        assert_eq!(choice.noise(), noise);
+        // Without a fit, the defaults.
+        assert_eq!(GeometryChoice::default().noise(), WheelNoise::default());
     }
 
     #[test]

@@ -103,6 +103,13 @@ checked_number!(
     |v| not_positive(v)
 );
 
+checked_number!(
+    /// k of the per-wheel error model: variance of a wheel's travel per metre, metres, 0 to 1.
+    NoiseK,
+    "a variance per metre travelled, in metres, from 0 to 1",
+    |v| not_finite(v).or((!(0.0..=1.0).contains(&v)).then_some("is out of range"))
+);
+
 /// The fastest wheel speed a drive accepts, rad/s (the P3DX's wheels top out near 12).
 pub const MAX_WHEEL_SPEED: f64 = 20.0;
 

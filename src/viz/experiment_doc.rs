@@ -107,6 +107,7 @@ mod tests {
             odometry_geometry: "R_l = 0.0974 m (--wheel-radius-left)".into(),
             estimator: EstimatorConfig {
                 wheels: crate::odometry::WheelGeometry::symmetric(0.0975, 0.1655),
+                noise: crate::uncertainty::WheelNoise::default(),
                 integrator: Integrator::Euler,
                 input: InputMode::Velocity,
                 experiments: Experiments::new(90.0, 2.0, 3.0),

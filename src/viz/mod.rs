@@ -13,3 +13,4 @@ pub mod paths;
 pub mod scenery;
 pub mod sink;
 pub mod style;
+pub mod uncertainty;

@@ -11,6 +11,7 @@ use super::paths::{
     TIMELINE_STEP, Track,
 };
 use super::scenery::{Rect, Scenery, track_bounds};
+use super::uncertainty::{self, UncertaintyColumns, UncertaintyLayer};
 use super::{blueprint, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
@@ -31,6 +32,7 @@ struct FileOutput {
     chunk_steps: usize,
     path: PathBuf,
     buffer: ColumnBuffer,
+    uncertainty: UncertaintyColumns,
     oldest: Option<Instant>,
     steps: u64,
 }
@@ -49,6 +51,7 @@ impl FileOutput {
     /// is an error here, not silence until the end of the run.
     fn write_chunk(&mut self, wait: Wait) -> anyhow::Result<()> {
         self.buffer.flush(&self.rec)?;
+        self.uncertainty.flush(&self.rec)?;
         self.oldest = None;
         let checked = match wait {
             Wait::No => self.writer_error().map_or(Ok(()), Err),
@@ -127,6 +130,8 @@ pub struct SavedFile {
 
 pub struct RerunSink {
     framer: Framer,
+    /// ODO's ellipses and yaw band (`viz::uncertainty`).
+    uncertainty: UncertaintyLayer,
     rows: RowWriter,
     /// What the experiment document describes (its parameters change with live keys; the
     /// summary is appended to the document at the end of the run).
@@ -172,6 +177,7 @@ impl RerunSink {
                 },
             )?;
             style::log_styling(rec)?;
+            uncertainty::log_styling(rec)?;
             if let Some(scenery) = scenery {
                 style::log_arena(rec, &scenery.outlines)?;
             }
@@ -182,6 +188,7 @@ impl RerunSink {
             chunk_steps: outputs.file_chunk_steps,
             path,
             buffer: ColumnBuffer::new(),
+            uncertainty: UncertaintyColumns::default(),
             oldest: None,
             steps: 0,
         });
@@ -194,6 +201,7 @@ impl RerunSink {
             bounds: scenery.map(|s| (s.bounds, s.floor)),
             transforms_logged: false,
             framer: Framer::default(),
+            uncertainty: UncertaintyLayer::default(),
             rows: RowWriter::default(),
             live: outputs.live,
             file,
@@ -257,6 +265,7 @@ impl Sink for RerunSink {
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
+        let uncertain = self.uncertainty.frame(rec);
         if let Some(extents) = &mut self.extents {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));
@@ -265,9 +274,11 @@ impl Sink for RerunSink {
         }
         if let Some(live) = &self.live {
             self.rows.write(live, &frame)?;
+            uncertainty::write_row(live, &uncertain)?;
         }
         if let Some(file) = &mut self.file {
             file.buffer.push(&frame);
+            file.uncertainty.push(&file.rec, &uncertain)?;
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
             if file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {
@@ -281,6 +292,7 @@ impl Sink for RerunSink {
 
     fn segment_break(&mut self) -> anyhow::Result<()> {
         self.framer.break_paths();
+        self.uncertainty.break_paths();
         Ok(())
     }
 
