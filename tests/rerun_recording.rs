@@ -67,7 +67,17 @@ fn every_entity_has_one_row_per_step() {
             "{rows:?}"
         );
     }
-    assert_eq!(rows.len(), paths::per_step_entities().len() + 3, "{rows:?}");
+    // And odometry's ellipses: every ELLIPSE_EVERY steps, and the trail as it grows (a 2 m
+    // spacing: a few times in 30 s).
+    let every = odolab::viz::uncertainty::ELLIPSE_EVERY as usize;
+    assert_eq!(
+        rows.get(&format!("/{}", paths::UNCERTAINTY_ELLIPSE)),
+        Some(&((STEPS - 1) / every + 1)),
+        "{rows:?}"
+    );
+    let trail = rows[&format!("/{}", paths::UNCERTAINTY_TRAIL)];
+    assert!((1..10).contains(&trail), "{rows:?}");
+    assert_eq!(rows.len(), paths::per_step_entities().len() + 5, "{rows:?}");
 }
 
 #[test]

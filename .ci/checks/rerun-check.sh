@@ -26,6 +26,10 @@ echo "--- 1. a 30 s run (601 steps), verified and read back"
 "$rerun" rrd verify blueprints/four_windows.rbl
 "$venv/bin/python" tests/python/check_rrd.py "$work/run.rrd" 601 blueprints/four_windows.rbl
 
+echo "--- 1b. the calibration lesson, verified"
+"$odolab" calibrate --runs 2 --out "$work/geometry.toml" --save "$work/calibration.rrd" > "$work/calibrate.log"
+"$rerun" rrd verify "$work/calibration.rrd"
+
 echo "--- 2. the viewer goes away mid-run"
 port=$("$venv/bin/python" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
 "$rerun" --serve-grpc --bind 127.0.0.1 --port "$port" > "$work/viewer.log" 2>&1 &

@@ -33,6 +33,13 @@ pub const EXPERIMENT_CHANGES: &str = "experiment/changes";
 /// The run summary table, logged at the end of the run (markdown).
 pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
 
+/// Odometry's uncertainty (`viz::uncertainty`): its 1σ and 3σ position ellipses at the current
+/// pose (two strips, every few steps), the faint 3σ ellipses left along the path, and the
+/// ODO yaw ± 3σ_yaw band (two scalars per step, degrees).
+pub const UNCERTAINTY_ELLIPSE: &str = "world/odo/uncertainty/ellipse";
+pub const UNCERTAINTY_TRAIL: &str = "world/odo/uncertainty/trail";
+pub const YAW_BAND: &str = "plots/yaw/odo_3sigma";
+
 /// The root of the planar paths (carries the y-up transform for 2D views).
 pub const WORLD: &str = "world";
 
@@ -178,6 +185,6 @@ pub fn per_step_entities() -> Vec<&'static str> {
         .map(|s| s.path())
         .chain(std::iter::once(OFFSET))
         .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
-        .chain(std::iter::once(OFFSET_ARROW))
+        .chain([OFFSET_ARROW, YAW_BAND])
         .collect()
 }

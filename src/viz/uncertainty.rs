@@ -15,12 +15,7 @@ use glam::DVec2;
 use rerun::{Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TimeColumn};
 use std::collections::VecDeque;
 
-/// ODO's 1σ and 3σ position ellipses at the current pose (two strips).
-pub const ELLIPSE: &str = "world/odo/uncertainty/ellipse";
-/// 3σ ellipses left along the ODO path every [`TRAIL_SPACING_M`] metres.
-pub const TRAIL: &str = "world/odo/uncertainty/trail";
-/// ODO yaw ± 3σ_yaw, degrees (two scalars).
-pub const YAW_BAND: &str = "plots/yaw/odo_3sigma";
+pub use super::paths::{UNCERTAINTY_ELLIPSE as ELLIPSE, UNCERTAINTY_TRAIL as TRAIL, YAW_BAND};
 
 /// The current ellipses are redrawn every this many steps (0.5 s at the stock 50 ms).
 pub const ELLIPSE_EVERY: u64 = 10;
