@@ -110,6 +110,20 @@ pub struct CalibrateArgs {
     )]
     pub connect: Option<String>,
 
+    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API (odolab
+    /// drives its `square` program there; the scene's start and arena are CoppeliaSim's)
+    /// [default: builtin]
+    #[arg(long, value_enum, help_heading = "Simulator")]
+    pub sim: Option<SimKind>,
+
+    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia) [default: tcp://127.0.0.1:23000]
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
+    pub sim_url: Option<SimUrl>,
+
+    /// Seconds to wait for CoppeliaSim to answer (--sim coppelia) [default: 5]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_timeout: Option<Timeout>,
+
     /// The geometry odometry starts from (a previous calibration's file, say) [default: what
     /// the simulator reports]
     #[command(flatten)]

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{assert_bad_input, odolab, rrd, stderr};
+use common::{ServeSim, assert_bad_input, odolab, rrd, stderr};
 use odolab::calibration::{self, SquareDrive};
 use odolab::odometry::WheelGeometry;
 use odolab::sim::builtin::scene::Scene;
@@ -37,7 +37,12 @@ fn recovers(left: f64, right: f64, half_track: f64) -> (WheelGeometry, f64, f64)
         calibration::square_scene(&scene("cw", left, right, half_track), Turn::Cw, drive).unwrap();
     let ccw = calibration::square_scene(&scene("ccw", left, right, half_track), Turn::Ccw, drive)
         .unwrap();
-    let c = calibration::calibrate(&cw, &ccw, 4.0, 1, 1, NOMINAL);
+    let mut laps = calibration::BuiltinLaps {
+        cw: &cw,
+        ccw: &ccw,
+        first_seed: 1,
+    };
+    let c = calibration::calibrate(&mut laps, 4.0, 1, NOMINAL).unwrap();
     let g = c.corrected;
     for (got, want, what) in [
         (g.wheel_radius_left, left, "R_l"),
@@ -243,4 +248,65 @@ fn the_default_calibration_writes_its_geometry_json_and_lesson() {
     // It opens on its own layout.
     assert_eq!(contents.activations.len(), 1);
     assert!(contents.activations[0].make_active);
+}
+
+#[test]
+fn calibrate_drives_coppeliasim_too() {
+    // `odolab serve-sim` speaks CoppeliaSim's protocol over the built-in simulator: an open
+    // floor (both squares fit from its start) with the square scenes' true robot.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("floor.toml");
+    std::fs::write(
+        &scene,
+        "[truth]\nwheel_radius_left = 0.09748\nwheel_radius_right = 0.09752\n\
+         half_track = 0.1690\nmotor_time_constant = 0.08\nvelocity_noise = 0.0\n\
+         [arena]\nwalls = false\n[drive]\nprogram = \"straight\"\n",
+    )
+    .unwrap();
+    let twin = ServeSim::start(&["--scene", scene.to_str().unwrap(), "--no-queue-window"]);
+    let json = dir.path().join("c.json");
+    let o = odolab(&[
+        "calibrate",
+        "--sim",
+        "coppelia",
+        "--sim-url",
+        &twin.endpoint,
+        "--runs",
+        "1",
+        "--out",
+        dir.path().join("g.toml").to_str().unwrap(),
+        "--summary",
+        json.to_str().unwrap(),
+        "--save",
+        dir.path().join("c.rrd").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("CoppeliaSim at"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let num = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} in {v}"));
+    assert!(
+        num("e_max_syst_after_m") * 5.0 < num("e_max_syst_before_m"),
+        "{v}"
+    );
+    // The twin's true robot, recovered over the ZMQ API as on the built-in simulator (no slip
+    // here: the half-track too).
+    assert!(
+        (num("wheel_radius_left_m") / 0.09748 - 1.0).abs() < 1e-3,
+        "{v}"
+    );
+    assert!(
+        (num("wheel_radius_right_m") / 0.09752 - 1.0).abs() < 1e-3,
+        "{v}"
+    );
+    assert!((num("half_track_m") / 0.1690 - 1.0).abs() < 1e-3, "{v}");
+    assert!(
+        v["truth"].is_null(),
+        "CoppeliaSim's truth is not known: {v}"
+    );
+    // Settings of the other simulator are refused.
+    assert_bad_input(&[
+        &["calibrate", "--sim", "coppelia", "--scene-cw", "square-cw"],
+        &["calibrate", "--sim-url", "tcp://127.0.0.1:1"],
+    ]);
 }

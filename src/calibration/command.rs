@@ -1,11 +1,17 @@
 //! `odolab calibrate`: settings, the experiment, the report (terminal, JSON, geometry file) and
 //! the recording of the lesson.
 
-use super::{Calibration, DEFAULT_SIDE, SquareDrive, calibrate as run_calibration, square_scene};
+use super::{
+    BuiltinLaps, Calibration, CoppeliaLaps, DEFAULT_SIDE, SquareDrive,
+    calibrate as run_calibration, square_scene,
+};
 use crate::cli::CalibrateArgs;
+use crate::config::SimKind;
 use crate::config::geometry::{GeometryChoice, GeometryFile};
+use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S};
 use crate::error::bad_input;
 use crate::odometry::WheelGeometry;
+use crate::sim::Geometry;
 use crate::sim::Simulator;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::{Scene, Truth};
@@ -13,6 +19,8 @@ use crate::sim::drive::Turn;
 use crate::viz::outputs::{self, OutputOptions, RERUN_VERSION, VIEWER_INSTALL};
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 pub const DEFAULT_RUNS: u32 = 5;
 pub const DEFAULT_DRIVE_SPEED: f64 = 4.0;
@@ -46,10 +54,11 @@ pub struct CalibrationReport<'a> {
     pub turn_speed_rad_s: f64,
     /// The geometry odometry used before.
     pub geometry_before: WheelGeometry,
-    /// The scene's true robot (built-in simulator: `[truth]` of the clockwise scene).
-    pub truth: TrueGeometry,
+    /// The scene's true robot (built-in simulator: `[truth]` of the clockwise scene; unknown
+    /// for CoppeliaSim).
+    pub truth: Option<TrueGeometry>,
     /// Corrected minus true, relative to true.
-    pub corrected_vs_truth_rel: [f64; 3],
+    pub corrected_vs_truth_rel: Option<[f64; 3]>,
     pub before: &'a super::Phase,
     pub after: &'a super::Phase,
 }
@@ -75,7 +84,7 @@ impl TrueGeometry {
 impl<'a> CalibrationReport<'a> {
     pub fn new(c: &'a Calibration, settings: &Settings) -> Self {
         let (b, a) = (&c.before.umbmark, &c.after.umbmark);
-        let truth = TrueGeometry::of(&settings.cw.truth);
+        let truth = settings.truth();
         let rel = |got: f64, want: f64| (got - want) / want;
         Self {
             e_max_syst_before_m: b.e_max_syst_m,
@@ -97,11 +106,13 @@ impl<'a> CalibrationReport<'a> {
             turn_speed_rad_s: settings.drive.turn_speed,
             geometry_before: c.before.wheels,
             truth,
-            corrected_vs_truth_rel: [
-                rel(c.corrected.wheel_radius_left, truth.wheel_radius_left_m),
-                rel(c.corrected.wheel_radius_right, truth.wheel_radius_right_m),
-                rel(c.corrected.half_track, truth.half_track_m),
-            ],
+            corrected_vs_truth_rel: truth.map(|t| {
+                [
+                    rel(c.corrected.wheel_radius_left, t.wheel_radius_left_m),
+                    rel(c.corrected.wheel_radius_right, t.wheel_radius_right_m),
+                    rel(c.corrected.half_track, t.half_track_m),
+                ]
+            }),
             before: &c.before,
             after: &c.after,
         }
@@ -120,6 +131,15 @@ pub struct Settings {
     pub out: PathBuf,
     pub summary: Option<PathBuf>,
     pub outputs: OutputOptions,
+    /// Where the laps are driven.
+    pub sim: SimChoice,
+}
+
+/// The simulator `calibrate` drives.
+#[derive(Debug, Clone)]
+pub enum SimChoice {
+    Builtin,
+    Coppelia(BackendOptions),
 }
 
 impl Settings {
@@ -134,8 +154,56 @@ impl Settings {
             square_scene(&scene, turn, drive)
                 .map_err(|e| bad_input(format!("--side {} ({flag}): {e}", drive.side)))
         };
-        let cw = load("--scene-cw", &args.scene_cw, "square-cw", Turn::Cw)?;
-        let ccw = load("--scene-ccw", &args.scene_ccw, "square-ccw", Turn::Ccw)?;
+        let sim = match args.sim.unwrap_or_default() {
+            SimKind::Builtin => {
+                let coppelia_only = [
+                    ("--sim-url", args.sim_url.is_some()),
+                    ("--sim-timeout", args.sim_timeout.is_some()),
+                ];
+                if let Some((flag, _)) = coppelia_only.iter().find(|(_, given)| *given) {
+                    return Err(bad_input(format!(
+                        "{flag} concerns CoppeliaSim (--sim coppelia); the built-in simulator \
+                         has no such setting"
+                    )));
+                }
+                SimChoice::Builtin
+            }
+            SimKind::Coppelia => {
+                let builtin_only = [
+                    ("--scene-cw", args.scene_cw.is_some()),
+                    ("--scene-ccw", args.scene_ccw.is_some()),
+                    ("--seed", args.seed.is_some()),
+                ];
+                if let Some((flag, _)) = builtin_only.iter().find(|(_, given)| *given) {
+                    return Err(bad_input(format!(
+                        "{flag} concerns the built-in simulator; with --sim coppelia the robot, \
+                         its start and its arena are the scene CoppeliaSim has loaded"
+                    )));
+                }
+                SimChoice::Coppelia(BackendOptions {
+                    url: args
+                        .sim_url
+                        .clone()
+                        .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0),
+                    timeout: std::time::Duration::from_secs_f64(
+                        args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
+                    ),
+                    ..BackendOptions::default()
+                })
+            }
+        };
+        // The built-in scenes; with CoppeliaSim their squares are not driven (and not checked
+        // against an arena: CoppeliaSim's is not known).
+        let (cw, ccw) = match sim {
+            SimChoice::Builtin => (
+                load("--scene-cw", &args.scene_cw, "square-cw", Turn::Cw)?,
+                load("--scene-ccw", &args.scene_ccw, "square-ccw", Turn::Ccw)?,
+            ),
+            SimChoice::Coppelia(_) => {
+                let scene = |name: &str| Scene::load(name).map_err(bad_input);
+                (scene("square-cw")?, scene("square-ccw")?)
+            }
+        };
         let mut outputs = OutputOptions {
             save: args.save.clone(),
             spawn: args.spawn,
@@ -158,42 +226,85 @@ impl Settings {
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_OUT)),
             summary: args.summary.clone(),
             outputs,
+            sim,
         })
     }
 
-    /// Runs the experiment: before, correction, after.
-    pub fn run(&self) -> Calibration {
-        let read = BuiltinSim::new(self.cw.clone(), None).geometry();
-        run_calibration(
-            &self.cw,
-            &self.ccw,
-            self.drive.side,
-            self.runs,
-            self.first_seed,
-            self.geometry.apply(&read),
-        )
+    /// The true robot, where it is known (the built-in simulator's `[truth]`).
+    pub fn truth(&self) -> Option<TrueGeometry> {
+        match self.sim {
+            SimChoice::Builtin => Some(TrueGeometry::of(&self.cw.truth)),
+            SimChoice::Coppelia(_) => None,
+        }
+    }
+
+    /// Runs the experiment: before, correction, after; `read` is the geometry the simulator
+    /// reports.
+    pub fn run(&self, read: &Geometry, stop: Arc<AtomicBool>) -> anyhow::Result<Calibration> {
+        let wheels = self.geometry.apply(read);
+        match &self.sim {
+            SimChoice::Builtin => run_calibration(
+                &mut BuiltinLaps {
+                    cw: &self.cw,
+                    ccw: &self.ccw,
+                    first_seed: self.first_seed,
+                },
+                self.drive.side,
+                self.runs,
+                wheels,
+            ),
+            SimChoice::Coppelia(options) => run_calibration(
+                &mut CoppeliaLaps {
+                    options: options.clone(),
+                    drive: self.drive,
+                    stop,
+                },
+                self.drive.side,
+                self.runs,
+                wheels,
+            ),
+        }
+    }
+
+    /// The geometry the simulator reports (CoppeliaSim: read over one connection), and what
+    /// the laps run on, for the first line.
+    pub fn read_geometry(&self, stop: Arc<AtomicBool>) -> anyhow::Result<(Geometry, String)> {
+        Ok(match &self.sim {
+            SimChoice::Builtin => (
+                BuiltinSim::new(self.cw.clone(), None).geometry(),
+                format!(
+                    "the built-in simulator (scenes `{}` and `{}`)",
+                    self.cw.name, self.ccw.name
+                ),
+            ),
+            SimChoice::Coppelia(options) => {
+                let sim = crate::coppelia::backend::CoppeliaSim::connect(options, stop)?;
+                (
+                    sim.geometry(),
+                    format!("CoppeliaSim at {} (odolab's square program)", options.url),
+                )
+            }
+        })
     }
 }
 
 /// `odolab calibrate`; returns the exit code.
 pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     let settings = Settings::resolve(args)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let (read, source) = settings.read_geometry(stop.clone())?;
     let outputs = outputs::open(&settings.outputs, "odolab · calibration (UMBmark)")?;
-    let read = BuiltinSim::new(settings.cw.clone(), None).geometry();
     println!(
-        "odolab {} — UMBmark calibration on the built-in simulator: {} laps each of a {} m \
-         square, clockwise (`{}`) and counter-clockwise (`{}`), legs at {} rad/s, turns at {} \
-         rad/s",
+        "odolab {} — UMBmark calibration on {source}: {} laps each of a {} m square, clockwise \
+         and counter-clockwise, legs at {} rad/s, turns at {} rad/s",
         env!("CARGO_PKG_VERSION"),
         settings.runs,
         settings.drive.side,
-        settings.cw.name,
-        settings.ccw.name,
         settings.drive.speed,
         settings.drive.turn_speed
     );
     println!("odometry geometry: {}", settings.geometry.describe(&read));
-    let c = settings.run();
+    let c = settings.run(&read, stop)?;
     let report = CalibrationReport::new(&c, &settings);
     println!("\n{}", terminal_report(&report));
     let toml = GeometryFile::to_toml(
@@ -260,6 +371,21 @@ pub fn terminal_report(r: &CalibrationReport) -> String {
     let pt = |p: [f64; 2]| format!("({:+.4}, {:+.4}) m", p[0], p[1]);
     let geom = |g: (f64, f64, f64)| format!("{:.6} / {:.6} / {:.6}", g.0, g.1, g.2);
     let g0 = &r.geometry_before;
+    let truth = match (&r.truth, &r.corrected_vs_truth_rel) {
+        (Some(t), Some(rel)) => format!(
+            "\n  scene's [truth]              {}\n  corrected vs truth           {:+.3} % / \
+             {:+.3} % / {:+.3} %",
+            geom((
+                t.wheel_radius_left_m,
+                t.wheel_radius_right_m,
+                t.half_track_m
+            )),
+            100.0 * rel[0],
+            100.0 * rel[1],
+            100.0 * rel[2]
+        ),
+        _ => String::new(),
+    };
     let (e_before, e_after) = (
         format!("{:.4} m", b.e_max_syst_m),
         format!("{:.4} m", a.e_max_syst_m),
@@ -273,9 +399,7 @@ pub fn terminal_report(r: &CalibrationReport) -> String {
          \x20 E_d (D_R/D_L) = {:.6}, E_b (wheelbase factor) = {:.6}\n\
          geometry                       R_l / R_r / L_half [m]\n\
          \x20 used before                  {}\n\
-         \x20 corrected                    {}\n\
-         \x20 scene's [truth]              {}\n\
-         \x20 corrected vs truth           {:+.3} % / {:+.3} % / {:+.3} %\n\
+         \x20 corrected                    {}{truth}\n\
          error model: with k = {:e} m the corrected laps' NEES is {:.2}, GT within 3 sigma \
          {:.1} % of the steps; fitted k_l = k_r = {:.3e} m (NEES 2)",
         pt(b.cg_cw_m),
@@ -295,14 +419,6 @@ pub fn terminal_report(r: &CalibrationReport) -> String {
             r.wheel_radius_right_m,
             r.half_track_m
         )),
-        geom((
-            r.truth.wheel_radius_left_m,
-            r.truth.wheel_radius_right_m,
-            r.truth.half_track_m
-        )),
-        100.0 * r.corrected_vs_truth_rel[0],
-        100.0 * r.corrected_vs_truth_rel[1],
-        100.0 * r.corrected_vs_truth_rel[2],
         crate::uncertainty::DEFAULT_K,
         r.nees_after_default_k,
         100.0 * r.fraction_within_3sigma_after_default_k,

@@ -10,18 +10,21 @@
 
 pub mod command;
 
+use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
 use crate::estimator::{Estimator, EstimatorConfig};
 use crate::frames::{Experiments, Pose2};
 use crate::odometry::{InputMode, Integrator, WheelGeometry};
-use crate::sim::Sample;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::Scene;
 use crate::sim::builtin::world::World;
 use crate::sim::drive::{Drive, Program, Turn};
+use crate::sim::{Sample, SimEvent, Simulator};
 use crate::umbmark::Umbmark;
 use crate::uncertainty::{Consistency, ConsistencyAccumulator, DEFAULT_K, WheelNoise};
 use glam::DVec2;
 use serde::Serialize;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 /// How the squares are driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,7 +42,7 @@ pub struct SquareDrive {
 pub fn square_scene(base: &Scene, direction: Turn, drive: SquareDrive) -> Result<Scene, String> {
     let pause = match base.drive {
         Drive::Square { pause, .. } => pause,
-        _ => 0.5,
+        _ => DEFAULT_PAUSE,
     };
     let mut scene = base.clone();
     scene.drive = Drive::Square {
@@ -76,11 +79,11 @@ pub fn square_scene(base: &Scene, direction: Turn, drive: SquareDrive) -> Result
 /// The default square side, metres (the paper's 4 m).
 pub const DEFAULT_SIDE: f64 = 4.0;
 
-/// Steps in one lap of the square, ending in its last pause (the robot at rest).
-pub fn lap_steps(scene: &Scene) -> u64 {
-    let nominal = WheelGeometry::symmetric(scene.robot.wheel_radius, scene.robot.half_track);
-    match Program::from_drive(&scene.drive, nominal) {
-        Program::Scripted(schedule) => (schedule.period() / scene.robot.dt).floor() as u64,
+/// Steps in one lap of `drive` (planned with `nominal`) at steps of `dt`, ending in its last
+/// pause (the robot at rest).
+pub fn lap_steps(drive: &Drive, nominal: WheelGeometry, dt: f64) -> u64 {
+    match Program::from_drive(drive, nominal) {
+        Program::Scripted(schedule) => (schedule.period() / dt).floor() as u64,
         Program::Braitenberg(_) => 0,
     }
 }
@@ -89,6 +92,7 @@ pub fn lap_steps(scene: &Scene) -> u64 {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SquareRun {
     pub direction: &'static str,
+    /// The noise seed (built-in simulator) or the lap's index (CoppeliaSim).
     pub seed: u64,
     /// ε = GT − ODO at the end, metres (initial frame).
     pub return_error_m: [f64; 2],
@@ -120,37 +124,143 @@ fn estimator_config(wheels: WheelGeometry) -> EstimatorConfig {
     }
 }
 
-/// Drives one lap of `scene`'s square with noise seed `seed`, odometry using `wheels`.
-pub fn run_square(scene: &Scene, seed: u64, wheels: WheelGeometry) -> SquareRun {
-    let mut sim = BuiltinSim::new(scene.clone(), Some(seed));
-    let first: Sample = sim.current();
+fn name(direction: Turn) -> &'static str {
+    match direction {
+        Turn::Cw => "cw",
+        Turn::Ccw => "ccw",
+    }
+}
+
+/// Drives `steps` steps of a started simulator through the estimator (odometry using
+/// `wheels`): the lap's paths and its return error.
+pub fn drive_lap(
+    sim: &mut dyn Simulator,
+    steps: u64,
+    wheels: WheelGeometry,
+    direction: Turn,
+    seed: u64,
+) -> anyhow::Result<SquareRun> {
+    let first: Sample = sim.initial()?;
     let (mut est, rec0) = Estimator::start(estimator_config(wheels), &first);
     let point = |p: Pose2| [p.x, p.y];
     let (mut gt_path, mut odo_path) = (vec![point(rec0.gt)], vec![point(rec0.odo)]);
     let mut last = rec0;
     let mut consistency = ConsistencyAccumulator::default();
-    for _ in 0..lap_steps(scene) {
-        last = est.update(&sim.advance());
+    for _ in 0..steps {
+        let sample = match sim.step()? {
+            SimEvent::Sample(s) => s,
+            SimEvent::Restarted(_) | SimEvent::Stopped => anyhow::bail!(
+                "the simulation was stopped or restarted during a calibration lap; run \
+                 `odolab calibrate` again"
+            ),
+        };
+        last = est.update(&sample);
         consistency.add(&last.error, &last.covariance);
         gt_path.push(point(last.gt));
         odo_path.push(point(last.odo));
     }
-    let direction = match scene.drive {
-        Drive::Square {
-            direction: Turn::Cw,
-            ..
-        } => "cw",
-        _ => "ccw",
-    };
-    SquareRun {
-        direction,
+    sim.finish()?;
+    Ok(SquareRun {
+        direction: name(direction),
         seed,
         return_error_m: (last.gt.position() - last.odo.position()).to_array(),
         gt_path,
         odo_path,
         consistency,
+    })
+}
+
+/// Drives one lap of `scene`'s square on the built-in simulator with noise seed `seed`,
+/// odometry using `wheels`.
+pub fn run_square(scene: &Scene, seed: u64, wheels: WheelGeometry) -> SquareRun {
+    let mut sim = BuiltinSim::new(scene.clone(), Some(seed));
+    let nominal = sim.geometry();
+    let direction = match scene.drive {
+        Drive::Square { direction, .. } => direction,
+        _ => Turn::Ccw,
+    };
+    let steps = lap_steps(&scene.drive, nominal.wheels(), nominal.dt);
+    drive_lap(&mut sim, steps, wheels, direction, seed)
+        .expect("the built-in simulator neither fails nor stops")
+}
+
+/// Where the laps are driven.
+pub trait Laps {
+    /// Lap `index` (0-based) of the square in `direction`, odometry using `wheels`.
+    fn lap(
+        &mut self,
+        direction: Turn,
+        index: u64,
+        wheels: WheelGeometry,
+    ) -> anyhow::Result<SquareRun>;
+}
+
+/// The built-in simulator: the scenes' squares, lap i with noise seed `first_seed + i`.
+pub struct BuiltinLaps<'a> {
+    pub cw: &'a Scene,
+    pub ccw: &'a Scene,
+    pub first_seed: u64,
+}
+
+impl Laps for BuiltinLaps<'_> {
+    fn lap(
+        &mut self,
+        direction: Turn,
+        index: u64,
+        wheels: WheelGeometry,
+    ) -> anyhow::Result<SquareRun> {
+        let scene = match direction {
+            Turn::Cw => self.cw,
+            Turn::Ccw => self.ccw,
+        };
+        Ok(run_square(
+            scene,
+            self.first_seed.wrapping_add(index),
+            wheels,
+        ))
     }
 }
+
+/// CoppeliaSim (or `odolab serve-sim`): each lap starts the simulation, drives the square with
+/// odolab's `square` program (planned with the geometry CoppeliaSim reports) and stops it, so
+/// the robot starts every lap where the scene puts it.
+pub struct CoppeliaLaps {
+    pub options: BackendOptions,
+    pub drive: SquareDrive,
+    pub stop: Arc<AtomicBool>,
+}
+
+impl Laps for CoppeliaLaps {
+    fn lap(
+        &mut self,
+        direction: Turn,
+        index: u64,
+        wheels: WheelGeometry,
+    ) -> anyhow::Result<SquareRun> {
+        let program = Drive::Square {
+            side: self.drive.side,
+            direction,
+            speed: self.drive.speed,
+            turn_speed: self.drive.turn_speed,
+            pause: DEFAULT_PAUSE,
+        };
+        let options = BackendOptions {
+            program: Some(program),
+            ..self.options.clone()
+        };
+        let mut sim = CoppeliaSim::connect(&options, self.stop.clone())?;
+        let read = sim.geometry();
+        let steps = lap_steps(&program, read.wheels(), read.dt);
+        let lap = drive_lap(&mut sim, steps, wheels, direction, index);
+        if lap.is_err() {
+            let _ = sim.finish();
+        }
+        lap
+    }
+}
+
+/// The pause between the moves of a square, seconds (the motors come to rest).
+pub const DEFAULT_PAUSE: f64 = 0.5;
 
 /// N runs of each square with one geometry, and what UMBmark concludes from them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -164,36 +274,34 @@ pub struct Phase {
     pub consistency: Consistency,
 }
 
-/// Runs `runs` laps of each square (seeds `first_seed`, `first_seed + 1`, …) with odometry's
-/// geometry `wheels`.
+/// Drives `runs` laps of each square with odometry's geometry `wheels`.
 pub fn measure(
-    cw: &Scene,
-    ccw: &Scene,
+    laps: &mut dyn Laps,
     side: f64,
     runs: u32,
-    first_seed: u64,
     wheels: WheelGeometry,
-) -> Phase {
-    let laps = |scene: &Scene| -> Vec<SquareRun> {
+) -> anyhow::Result<Phase> {
+    let mut drive = |direction: Turn| -> anyhow::Result<Vec<SquareRun>> {
         (0..u64::from(runs))
-            .map(|i| run_square(scene, first_seed.wrapping_add(i), wheels))
+            .map(|i| laps.lap(direction, i, wheels))
             .collect()
     };
-    let (cw, ccw) = (laps(cw), laps(ccw));
+    let cw = drive(Turn::Cw)?;
+    let ccw = drive(Turn::Ccw)?;
     let errors = |runs: &[SquareRun]| runs.iter().map(SquareRun::error).collect::<Vec<_>>();
     let umbmark = Umbmark::from_errors(side, &errors(&cw), &errors(&ccw), &wheels)
-        .expect("at least one run of each square");
+        .ok_or_else(|| anyhow::anyhow!("no laps were driven"))?;
     let mut all = ConsistencyAccumulator::default();
     for run in cw.iter().chain(&ccw) {
         all.merge(&run.consistency);
     }
-    Phase {
+    Ok(Phase {
         wheels,
         cw,
         ccw,
         umbmark,
         consistency: all.figures(DEFAULT_K),
-    }
+    })
 }
 
 /// The whole calibration: the runs before, the corrected geometry, the runs after.
@@ -208,23 +316,21 @@ pub struct Calibration {
 }
 
 /// Measures with `wheels`, corrects, and measures again with the corrected geometry (the same
-/// seeds, so the same noise).
+/// laps: on the built-in simulator the same seeds, so the same noise).
 pub fn calibrate(
-    cw: &Scene,
-    ccw: &Scene,
+    laps: &mut dyn Laps,
     side: f64,
     runs: u32,
-    first_seed: u64,
     wheels: WheelGeometry,
-) -> Calibration {
-    let before = measure(cw, ccw, side, runs, first_seed, wheels);
+) -> anyhow::Result<Calibration> {
+    let before = measure(laps, side, runs, wheels)?;
     let corrected = before.umbmark.corrected(&wheels);
-    let after = measure(cw, ccw, side, runs, first_seed, corrected);
+    let after = measure(laps, side, runs, corrected)?;
     let k = after.consistency.k_for_consistent_nees;
-    Calibration {
+    Ok(Calibration {
         before,
         corrected,
         after,
         fitted_noise: WheelNoise { k_l: k, k_r: k },
-    }
+    })
 }

@@ -175,6 +175,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                 stepping: !args.no_stepping,
                 queue_window: args.sim_queue_window.map(|w| w.0),
                 drive: args.drive,
+                program: None,
                 paths: ObjectPaths {
                     base: args.base_path.clone(),
                     left_motor: args.left_motor_path.clone(),

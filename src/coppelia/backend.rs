@@ -15,7 +15,7 @@ use super::client::{CallError, Client, ClientOptions};
 use super::consts::{HANDLE_WORLD, SIMULATION_PAUSED, SIMULATION_STOPPED, VERBOSITY_SCRIPTINFOS};
 use crate::error::{Failure, bad_input};
 use crate::frames::{Pose2, wrap_pi};
-use crate::sim::drive::{DriveProgram, Program, Schedule};
+use crate::sim::drive::{Drive, DriveProgram, Program, Schedule};
 use crate::sim::{Geometry, Sample, SimEvent, Simulator};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -47,6 +47,8 @@ pub struct BackendOptions {
     pub stepping: bool,
     /// Command the wheels from odolab instead of leaving the scene's script in charge.
     pub drive: Option<DriveProgram>,
+    /// A scripted program with its own parameters, over `drive` (`calibrate`'s squares).
+    pub program: Option<Drive>,
     pub paths: ObjectPaths,
     /// `--sim-queue-window`: the add-on's request window before each step, seconds, for the
     /// run (`sim.setThreadSwitchTiming`); `None` leaves CoppeliaSim's setting alone.
@@ -60,6 +62,7 @@ impl Default for BackendOptions {
             timeout: Duration::from_secs_f64(DEFAULT_TIMEOUT_S),
             stepping: true,
             drive: None,
+            program: None,
             paths: ObjectPaths::default(),
             queue_window: None,
         }
@@ -161,15 +164,14 @@ impl CoppeliaSim {
         api.require("sim").map_err(sim_failure)?;
         let robot = find_robot(&mut api, &options.paths)?;
         let geometry = read_geometry(&mut api, &robot)?;
-        let schedule =
-            options.drive.map(
-                |p| match Program::from_drive(&p.drive(), geometry.wheels()) {
-                    Program::Scripted(s) => s,
-                    Program::Braitenberg(_) => {
-                        unreachable!("--drive offers scripted programs only")
-                    }
-                },
-            );
+        let drive = options.program.or(options.drive.map(DriveProgram::drive));
+        let schedule = match drive.map(|d| Program::from_drive(&d, geometry.wheels())) {
+            Some(Program::Scripted(s)) => Some(s),
+            Some(Program::Braitenberg(_)) => {
+                anyhow::bail!("odolab drives CoppeliaSim with scripted programs only")
+            }
+            None => None,
+        };
         let mut sim = CoppeliaSim {
             api,
             robot,
@@ -315,8 +317,12 @@ impl Simulator for CoppeliaSim {
 
     fn describe(&self) -> String {
         let g = self.geometry;
-        let drive = match self.options.drive {
-            Some(p) => format!("wheels driven by odolab's `{}` program", p.drive().name()),
+        let program = self
+            .options
+            .program
+            .or(self.options.drive.map(DriveProgram::drive));
+        let drive = match program {
+            Some(p) => format!("wheels driven by odolab's `{}` program", p.name()),
             None => "wheels driven by the scene's own script".to_owned(),
         };
         format!(

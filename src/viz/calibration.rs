@@ -238,7 +238,7 @@ pub fn markdown(r: &CalibrationReport) -> String {
          | R_l / R_r / L_half [m] | |\n|---|---|\n\
          | used before | {l0:.6} / {r0:.6} / {h0:.6} |\n\
          | corrected | {l1:.6} / {r1:.6} / {h1:.6} |\n\
-         | scene's true robot | {lt:.6} / {rt:.6} / {ht:.6} |\n\n\
+         {truth}\n\
          Calibration fixes the **systematic** errors — unequal wheels, a wrong wheelbase. It \
          cannot fix slip and noise: they scatter the dots (that spread stays after \
          calibration), and what slip does the same way every turn is absorbed into E_b.\n",
@@ -265,8 +265,9 @@ pub fn markdown(r: &CalibrationReport) -> String {
         l1 = r.wheel_radius_left_m,
         r1 = r.wheel_radius_right_m,
         h1 = r.half_track_m,
-        lt = r.truth.wheel_radius_left_m,
-        rt = r.truth.wheel_radius_right_m,
-        ht = r.truth.half_track_m,
+        truth = r.truth.map_or(String::new(), |t| format!(
+            "| scene's true robot | {:.6} / {:.6} / {:.6} |\n",
+            t.wheel_radius_left_m, t.wheel_radius_right_m, t.half_track_m
+        )),
     )
 }
