@@ -134,7 +134,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
 /// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every
 /// [`crate::steering::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
 /// still being written, and the file must get its footer (every wait that follows is bounded).
-fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
+pub(crate) fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || {

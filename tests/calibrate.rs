@@ -310,3 +310,42 @@ fn calibrate_drives_coppeliasim_too() {
         &["calibrate", "--sim-url", "tcp://127.0.0.1:1"],
     ]);
 }
+
+#[test]
+fn ctrl_c_during_a_coppeliasim_lap_stops_the_simulation_and_exits_130() {
+    let twin = ServeSim::start(&["--scene", "square-cw", "--realtime"]);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.toml");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args([
+            "calibrate",
+            "--sim",
+            "coppelia",
+            "--sim-url",
+            &twin.endpoint,
+        ])
+        .args(["--runs", "1", "--out"])
+        .arg(&out)
+        .args(["--save"])
+        .arg(dir.path().join("c.rrd"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // A real-time twin: the first lap is under way after a second of simulation.
+    common::wait_for_sim_time(&twin.endpoint, 1.0);
+    common::interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(
+        !out.exists(),
+        "nothing is written for an unfinished calibration"
+    );
+    let mut api = odolab::coppelia::api::SimApi::new(common::client(&twin.endpoint));
+    assert_eq!(
+        api.get_simulation_state().unwrap(),
+        odolab::coppelia::consts::SIMULATION_STOPPED
+    );
+}

@@ -291,7 +291,8 @@ impl Settings {
 /// `odolab calibrate`; returns the exit code.
 pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     let settings = Settings::resolve(args)?;
-    let stop = Arc::new(AtomicBool::new(false));
+    // Ctrl-C ends a CoppeliaSim lap between two steps; the lap stops the simulation.
+    let stop = crate::run::install_ctrl_c()?;
     let (read, source) = settings.read_geometry(stop.clone())?;
     let outputs = outputs::open(&settings.outputs, "odolab · calibration (UMBmark)")?;
     println!(
@@ -304,7 +305,13 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
         settings.drive.turn_speed
     );
     println!("odometry geometry: {}", settings.geometry.describe(&read));
-    let c = settings.run(&read, stop)?;
+    let c = match settings.run(&read, stop.clone()) {
+        Err(_) if stop.load(std::sync::atomic::Ordering::SeqCst) => {
+            eprintln!("odolab: interrupted; the calibration was not finished, nothing written");
+            return Ok(crate::error::EXIT_INTERRUPTED);
+        }
+        other => other?,
+    };
     let report = CalibrationReport::new(&c, &settings);
     println!("\n{}", terminal_report(&report));
     let toml = GeometryFile::to_toml(
