@@ -42,7 +42,8 @@ pub enum Command {
     ServeSim(ServeSimArgs),
     /// Write the four-window layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
-    /// Calibrate odometry with UMBmark (Borenstein & Feng 1996) on the built-in simulator:
+    /// Calibrate odometry with UMBmark (Borenstein & Feng 1996), on the built-in simulator or
+    /// CoppeliaSim:
     /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
     /// the squares again with them (before/after).
     Calibrate(Box<CalibrateArgs>),

@@ -55,6 +55,10 @@ pub fn describe(run: &RunDescription) -> String {
          **Odometry:** integrator `{integ}`, input `{input}`: v = (R_r·ω_r + R_l·ω_l)/2, \
          ω = (R_r·ω_r − R_l·ω_l)/(2·L_half), integrated with each step's own Δt. \
          Ground truth is expressed in the robot's initial frame, so both start at (0, 0, 0).\n\n\
+         **Uncertainty:** each wheel's travel Δs has variance k·|Δs| (k_l = {k_l:e} m, \
+         k_r = {k_r:e} m), propagated through the integration step's Jacobians: the blue \
+         ellipses are ODO's 1σ and 3σ position uncertainty (faint ones every 2 m along the \
+         path), the thin lines around ODO's yaw its ±3σ.\n\n\
          ## The transforms (ROT_DEG = {rot}°, TX = {tx} m, TY = {ty} m)\n\n\
          Applied to every odometry point p = [x y 0 1]^T:\n\n\
          - **E1 = R·p** — rotate the path about the origin by ROT_DEG.\n\
@@ -73,6 +77,8 @@ pub fn describe(run: &RunDescription) -> String {
         l = g.half_track,
         dt = g.dt,
         used = run.odometry_geometry,
+        k_l = run.estimator.noise.k_l,
+        k_r = run.estimator.noise.k_r,
         integ = run.estimator.integrator.name(),
         input = run.estimator.input.name(),
         rot = ex.params.rot_deg,
@@ -118,6 +124,7 @@ mod tests {
             "R = 0.0975 m",
             "L_half = 0.1655 m",
             "dt = 0.05 s",
+            "k_l = 1e-5 m, k_r = 1e-5 m",
             "**Geometry odometry uses:** R_l = 0.0974 m (--wheel-radius-left).",
             "(R − I)·t = (-5.0000, -1.0000) m",
             "R·t = (-3.0000, 2.0000)",
