@@ -116,17 +116,6 @@ impl GeometryChoice {
         })
     }
 
-    /// A choice of all three values (what `calibrate` uses for its corrected runs).
-    pub fn all(wheels: &WheelGeometry, origin: Origin) -> GeometryChoice {
-        GeometryChoice {
-            wheel_radius_left: Some((wheels.wheel_radius_left, origin.clone())),
-            wheel_radius_right: Some((wheels.wheel_radius_right, origin.clone())),
-            half_track: Some((wheels.half_track, origin)),
-            noise_k_left: None,
-            noise_k_right: None,
-        }
-    }
-
     /// The error model's constants, the defaults where nothing was chosen.
     pub fn noise(&self) -> WheelNoise {
         let d = WheelNoise::default();
