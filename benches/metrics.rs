@@ -30,6 +30,7 @@ const ROUNDS: usize = 5;
 fn config(g: Geometry) -> EstimatorConfig {
     EstimatorConfig {
         wheels: WheelGeometry::symmetric(g.wheel_radius, g.half_track),
+        noise: odolab::uncertainty::WheelNoise::default(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),

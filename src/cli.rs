@@ -6,8 +6,8 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, Metres, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout, WheelSpeed,
-    value_enum,
+    Checked, Finite, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout,
+    WheelSpeed, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -45,7 +45,8 @@ pub enum Command {
     /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
     /// spreadsheet.
     Export(ExportArgs),
-    /// Calibrate odometry with UMBmark (Borenstein & Feng 1996) on the built-in simulator:
+    /// Calibrate odometry with UMBmark (Borenstein & Feng 1996), on the built-in simulator or
+    /// CoppeliaSim:
     /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
     /// the squares again with them (before/after).
     Calibrate(Box<CalibrateArgs>),
@@ -128,6 +129,20 @@ pub struct CalibrateArgs {
         help_heading = "Rerun outputs (any combination)"
     )]
     pub connect: Option<String>,
+
+    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API (odolab
+    /// drives its `square` program there; the scene's start and arena are CoppeliaSim's)
+    /// [default: builtin]
+    #[arg(long, value_enum, help_heading = "Simulator")]
+    pub sim: Option<SimKind>,
+
+    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia) [default: tcp://127.0.0.1:23000]
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
+    pub sim_url: Option<SimUrl>,
+
+    /// Seconds to wait for CoppeliaSim to answer (--sim coppelia) [default: 5]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_timeout: Option<Timeout>,
 
     /// The geometry odometry starts from (a previous calibration's file, say) [default: what
     /// the simulator reports]
@@ -366,9 +381,23 @@ pub struct GeometryArgs {
     pub half_track: Option<Metres>,
 
     /// Odometry geometry from a TOML file with the keys wheel_radius_left, wheel_radius_right,
-    /// half_track (any of them; `odolab calibrate` writes one); the flags above override it
+    /// half_track, noise_k_left, noise_k_right (any of them; `odolab calibrate` writes one);
+    /// the flags override it
     #[arg(long, value_name = "FILE.toml", help_heading = "Odometry geometry")]
     pub geometry: Option<PathBuf>,
+
+    /// k_l = k_r of the covariance's per-wheel error model: the variance of a wheel's travel
+    /// per metre travelled, metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k: Option<NoiseK>,
+
+    /// k_l of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_left: Option<NoiseK>,
+
+    /// k_r of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_right: Option<NoiseK>,
 }
 
 #[derive(Debug, Clone, Default, Args)]

@@ -85,7 +85,8 @@ pub struct LoopOptions {
 }
 
 enum Msg {
-    Record(StepRecord),
+    // Boxed: a record (sample, covariance, …) is several times the other messages' size.
+    Record(Box<StepRecord>),
     SegmentBreak,
     Experiment(ExperimentParams, Position),
 }
@@ -101,6 +102,7 @@ pub fn run<S: Sink + 'static>(
     let first = sim.initial()?;
     let (est, rec0) = Estimator::start(config, &first);
     let mut acc = SummaryAccumulator::new(config.experiments.params);
+    acc.set_noise_k((config.noise.k_l + config.noise.k_r) / 2.0);
 
     let (tx, rx) = bounded::<Msg>(CHANNEL_DEPTH);
     // Set by the logger when the sink fails: acquiring more would only be thrown away.
@@ -141,7 +143,7 @@ pub fn run<S: Sink + 'static>(
         step: rec0.step,
         t: rec0.t,
     };
-    feed.send(Msg::Record(rec0));
+    feed.send(Msg::Record(Box::new(rec0)));
     let (ending, fault) = acquire(sim, est, start, options, &sink_failed, &mut acc, &mut feed);
     let waits = feed.waits;
     drop(feed);
@@ -264,7 +266,7 @@ fn acquire(
             SimEvent::Stopped => return (Ending::SimulatorStopped, None),
         };
         acc.add(&rec);
-        feed.send(Msg::Record(rec));
+        feed.send(Msg::Record(Box::new(rec)));
         at = Position {
             elapsed: rec.elapsed,
             step: rec.step,

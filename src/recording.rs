@@ -10,6 +10,7 @@ use crate::error::bad_input;
 use crate::frames::{ExperimentParams, Pose2};
 use crate::odometry::{InputMode, Integrator, WheelGeometry};
 use crate::sim::{Geometry, Sample};
+use crate::uncertainty::WheelNoise;
 use crate::viz::outputs::RERUN_VERSION;
 use crate::viz::paths::{
     APP_ID, EXPERIMENT_SUMMARY, RAW_GEOMETRY, RAW_RUN, RAW_SAMPLE, RAW_SETTINGS, TIMELINE_STEP,
@@ -86,6 +87,8 @@ pub struct RawRun {
     pub geometry: Geometry,
     /// What odometry used (the reported geometry unless the run was told otherwise).
     pub wheels: WheelGeometry,
+    /// The k_l, k_r its covariance used.
+    pub noise: WheelNoise,
     pub integrator: Integrator,
     pub input: InputMode,
     pub odolab_version: String,
@@ -136,6 +139,8 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
         .map_err(|e| not_ours(&format!("raw/settings input: {e}")))?;
     let wheels: WheelGeometry = serde_json::from_value(settings["wheels"].clone())
         .map_err(|e| not_ours(&format!("raw/settings wheels: {e}")))?;
+    let noise: WheelNoise = serde_json::from_value(settings["noise"].clone())
+        .map_err(|e| not_ours(&format!("raw/settings noise: {e}")))?;
     let geometry = match static_scalars(&chunks, RAW_GEOMETRY).as_deref() {
         Some(&[wheel_radius, half_track, dt]) => Geometry {
             wheel_radius,
@@ -192,6 +197,7 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     Ok(RawRun {
         geometry,
         wheels,
+        noise,
         integrator,
         input,
         odolab_version: named("odolab_version"),

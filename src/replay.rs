@@ -23,6 +23,7 @@ pub fn records(run: &RawRun) -> Vec<Replayed> {
     };
     let config = EstimatorConfig {
         wheels: run.wheels,
+        noise: run.noise,
         integrator: run.integrator,
         input: run.input,
         experiments: first.params.transforms(),

@@ -26,6 +26,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let geometry = sim.geometry();
     let estimator = EstimatorConfig {
         wheels: settings.geometry.apply(&geometry),
+        noise: settings.geometry.noise(),
         integrator: settings.integrator,
         input: settings.input,
         experiments: settings.experiment.transforms(),
@@ -45,6 +46,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         description.source
     );
     println!("odometry geometry: {}", description.odometry_geometry);
+    println!(
+        "odometry uncertainty: {}",
+        settings.geometry.describe_noise()
+    );
     println!(
         "geometry read: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,
@@ -149,7 +154,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
 /// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every
 /// [`crate::steering::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
 /// still being written, and the file must get its footer (every wait that follows is bounded).
-fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
+pub(crate) fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || {

@@ -76,9 +76,21 @@ fn every_entity_has_one_row_per_step() {
         Some(&8),
         "{rows:?}"
     );
+    // And odometry's ellipses: every ELLIPSE_EVERY steps, and the trail as it grows (a 2 m
+    // spacing: a few times in 30 s).
+    let every = odolab::viz::uncertainty::ELLIPSE_EVERY as usize;
+    assert_eq!(
+        rows.get(&format!("/{}", paths::UNCERTAINTY_ELLIPSE)),
+        Some(&((STEPS - 1) / every + 1)),
+        "{rows:?}"
+    );
+    let trail = rows[&format!("/{}", paths::UNCERTAINTY_TRAIL)];
+    assert!((1..10).contains(&trail), "{rows:?}");
+    // Nothing else is temporal: the per-step entities, the once-logged ones, the yaw lines and
+    // the two ellipse entities.
     assert_eq!(
         rows.len(),
-        paths::per_step_entities().len() + once.len() + 1,
+        paths::per_step_entities().len() + once.len() + 3,
         "{rows:?}"
     );
 }

@@ -224,6 +224,7 @@ mod tests {
             odo,
             gt,
             initial_world: Pose2::ORIGIN,
+            covariance: Default::default(),
             error: PoseError::between(odo, gt),
             sample: crate::sim::Sample::default(),
             experiments: Experiments::new(0.0, 0.0, 0.0).apply(odo.position()),

@@ -6,6 +6,7 @@
 use super::standard::{StandardAccumulator, StandardMetrics, named};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, PoseError};
+use crate::uncertainty::{Consistency, ConsistencyAccumulator};
 use glam::DVec2;
 use serde::Serialize;
 use std::fmt;
@@ -29,6 +30,9 @@ pub struct SummaryAccumulator {
     offset_count: u64,
     offset_max_dev: f64,
     standard: StandardAccumulator,
+    /// GT against ODO's covariance, and the k the covariance was computed with.
+    consistency: ConsistencyAccumulator,
+    noise_k: f64,
 }
 
 /// A live change of the experiment's parameters.
@@ -78,6 +82,9 @@ pub struct RunSummary {
     /// APE, RPE and drift as evo and KITTI define them (flat keys: `ape_trans_rmse_m`, …).
     #[serde(flatten)]
     pub metrics: StandardMetrics,
+    /// How well ODO's covariance describes its error (fraction within 3σ, NEES).
+    #[serde(flatten)]
+    pub consistency: Consistency,
 }
 
 impl SummaryAccumulator {
@@ -99,7 +106,14 @@ impl SummaryAccumulator {
             offset_count: 0,
             offset_max_dev: 0.0,
             standard: StandardAccumulator::default(),
+            consistency: ConsistencyAccumulator::default(),
+            noise_k: crate::uncertainty::DEFAULT_K,
         }
+    }
+
+    /// The k (mean of k_l, k_r) the records' covariance was computed with (for the fit).
+    pub fn set_noise_k(&mut self, k: f64) {
+        self.noise_k = k;
     }
 
     /// Adds one record. The first record of a run (step 0, error 0 by construction) counts for
@@ -113,6 +127,7 @@ impl SummaryAccumulator {
             self.sum_sq += e * e;
             self.sum += e;
             self.max = self.max.max(e);
+            self.consistency.add(&rec.error, &rec.covariance);
         }
         self.started = true;
         self.sim_time = rec.elapsed;
@@ -181,6 +196,7 @@ impl SummaryAccumulator {
             ty: self.parameters.ty,
             parameter_changes: self.parameter_changes.clone(),
             metrics: self.standard.metrics(),
+            consistency: self.consistency.figures(self.noise_k),
         }
     }
 }
@@ -244,6 +260,21 @@ impl RunSummary {
                 (
                     "measured E3 - E2, max deviation",
                     deviation(self.measured_offset_max_deviation_m),
+                ),
+                (
+                    "GT within ODO's 3 sigma ellipse",
+                    format!(
+                        "{:.1} % of {} steps (consistent: 98.9 %)",
+                        100.0 * self.consistency.fraction_within_3sigma,
+                        self.consistency.consistency_steps
+                    ),
+                ),
+                (
+                    "NEES (position, mean)",
+                    format!(
+                        "{:.2} (consistent: 2; k for 2: {:.3e} m)",
+                        self.consistency.nees_mean, self.consistency.k_for_consistent_nees
+                    ),
                 ),
             ]
             .map(|(k, v)| (k.to_owned(), v)),
@@ -365,6 +396,7 @@ mod tests {
             error: PoseError::between(odo, gt),
             sample: crate::sim::Sample::default(),
             experiments: ex.apply(odo.position()),
+            covariance: Default::default(),
         }
     }
 

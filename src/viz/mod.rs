@@ -14,3 +14,4 @@ pub mod reference;
 pub mod scenery;
 pub mod sink;
 pub mod style;
+pub mod uncertainty;

@@ -307,6 +307,7 @@ pub fn log_raw_settings(
         // What odometry used, which may differ from what the simulator reported (flags,
         // `--geometry`): a replay must integrate with the same.
         "wheels": run.estimator.wheels,
+        "noise": run.estimator.noise,
     });
     rec.log_static(
         super::paths::RAW_SETTINGS,
