@@ -26,8 +26,11 @@ use std::time::{Duration, Instant};
 const SECONDS: f64 = 3600.0;
 const ROUNDS: usize = 5;
 
+/// The arena's P3DX as the simulator reports it, which odometry uses.
 fn config() -> EstimatorConfig {
+    let g = BuiltinSim::new(Scene::load("arena").unwrap(), None).geometry();
     EstimatorConfig {
+        wheels: g.wheels(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
         experiments: Experiments::new(90.0, 2.0, 3.0),
@@ -41,6 +44,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
     let description = RunDescription {
         source: sim.describe(),
         geometry: sim.geometry(),
+        odometry_geometry: "as read".to_owned(),
         estimator: config(),
     };
     let options = OutputOptions {
@@ -65,7 +69,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
 fn records() -> Vec<StepRecord> {
     let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
     let first = sim.initial().unwrap();
-    let (mut est, rec0) = Estimator::start(config(), sim.geometry(), &first);
+    let (mut est, rec0) = Estimator::start(config(), &first);
     std::iter::once(rec0)
         .chain((0..72_000).map(|_| est.update(&sim.advance())))
         .collect()

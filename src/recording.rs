@@ -8,7 +8,7 @@
 
 use crate::error::bad_input;
 use crate::frames::{ExperimentParams, Pose2};
-use crate::odometry::{InputMode, Integrator};
+use crate::odometry::{InputMode, Integrator, WheelGeometry};
 use crate::sim::{Geometry, Sample};
 use crate::viz::outputs::RERUN_VERSION;
 use crate::viz::paths::{
@@ -82,7 +82,10 @@ pub struct RawStep {
 /// What a run recorded about itself: enough to compute every record again.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RawRun {
+    /// What the simulator reported.
     pub geometry: Geometry,
+    /// What odometry used.
+    pub wheels: WheelGeometry,
     pub integrator: Integrator,
     pub input: InputMode,
     pub odolab_version: String,
@@ -131,13 +134,20 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
         .map_err(|e| not_ours(&format!("raw/settings integrator: {e}")))?;
     let input = <InputMode as clap::ValueEnum>::from_str(&named("input"), false)
         .map_err(|e| not_ours(&format!("raw/settings input: {e}")))?;
-    let geometry = match static_scalars(&chunks, RAW_GEOMETRY).as_deref() {
-        Some(&[wheel_radius, half_track, dt]) => Geometry {
-            wheel_radius,
-            half_track,
-            dt,
-        },
-        _ => return Err(not_ours("no raw/geometry of three values")),
+    let (wheels, geometry) = match static_scalars(&chunks, RAW_GEOMETRY).as_deref() {
+        Some(&[left, right, half, wheel_radius, half_track, dt]) => (
+            WheelGeometry {
+                wheel_radius_left: left,
+                wheel_radius_right: right,
+                half_track: half,
+            },
+            Geometry {
+                wheel_radius,
+                half_track,
+                dt,
+            },
+        ),
+        _ => return Err(not_ours("no raw/geometry of six values")),
     };
     let samples = by_step(&chunks, RAW_SAMPLE);
     let runs = by_step(&chunks, RAW_RUN);
@@ -186,6 +196,7 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     });
     Ok(RawRun {
         geometry,
+        wheels,
         integrator,
         input,
         odolab_version: named("odolab_version"),

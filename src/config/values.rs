@@ -96,6 +96,13 @@ checked_number!(
     |v| not_positive(v)
 );
 
+checked_number!(
+    /// A length of the robot (a wheel radius, the half-track), metres, > 0.
+    Metres,
+    "a finite number of metres > 0",
+    |v| not_positive(v)
+);
+
 /// The slowest and fastest pace a run accepts (× real time): from a step every few minutes
 /// to far beyond what any simulator here steps.
 pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e4);
@@ -163,6 +170,38 @@ impl<'de> Deserialize<'de> for Seed {
             }
         }
         d.deserialize_u64(SeedVisitor)
+    }
+}
+
+/// A tab of the layout, as its number in the tab bar (1 = "1 ODO vs GT" …); kept 0-based.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Tab(pub usize);
+
+impl Tab {
+    pub fn parse(s: &str) -> Result<Tab, String> {
+        let names = crate::viz::blueprint::TAB_NAMES;
+        match s.trim().parse::<usize>() {
+            Ok(n) if (1..=names.len()).contains(&n) => Ok(Tab(n - 1)),
+            _ => Err(format!(
+                "`{s}` is not a tab; accepted: 1 to {} ({})",
+                names.len(),
+                names.join(", ")
+            )),
+        }
+    }
+}
+
+impl Serialize for Tab {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(self.0 as u64 + 1)
+    }
+}
+
+impl<'de> Deserialize<'de> for Tab {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        // A number in the file, as on the command line: one rule, one message.
+        let n = u64::deserialize(d)?;
+        Tab::parse(&n.to_string()).map_err(de::Error::custom)
     }
 }
 

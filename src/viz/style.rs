@@ -268,10 +268,17 @@ pub fn log_raw_settings(
     rec: &rerun::RecordingStream,
     run: &super::experiment_doc::RunDescription,
 ) -> rerun::RecordingStreamResult<()> {
-    let g = run.geometry;
+    let (g, w) = (run.geometry, run.estimator.wheels);
     rec.log_static(
         super::paths::RAW_GEOMETRY,
-        &rerun::Scalars::new([g.wheel_radius, g.half_track, g.dt]),
+        &rerun::Scalars::new([
+            w.wheel_radius_left,
+            w.wheel_radius_right,
+            w.half_track,
+            g.wheel_radius,
+            g.half_track,
+            g.dt,
+        ]),
     )?;
     let settings = serde_json::json!({
         "format": RAW_FORMAT,
