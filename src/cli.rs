@@ -41,9 +41,24 @@ pub enum Command {
     ServeSim(ServeSimArgs),
     /// Write the four-window layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
+    /// Run a recording again: its measurements through the estimator with the same or other
+    /// settings (integrator, input, geometry, ROT_DEG, TX, TY), to the same outputs as `run`.
+    Replay(ReplayArgs),
     /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
     /// spreadsheet.
     Export(ExportArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ReplayArgs {
+    /// The recording (an .rrd written by `odolab run` or `odolab replay`)
+    #[arg(value_name = "RUN.rrd")]
+    pub recording: PathBuf,
+
+    /// `run`'s settings (those of a simulator are refused); what is not given is the
+    /// recording's, and --duration defaults to the whole recording
+    #[command(flatten)]
+    pub run: Box<RunArgs>,
 }
 
 #[derive(Debug, Clone, Args)]

@@ -23,6 +23,7 @@ fn main() -> ExitCode {
                 0
             })
         }
+        Command::Replay(args) => odolab::run::replay(&args),
         Command::Export(args) => odolab::export::command(&args),
         Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
     };

@@ -231,7 +231,15 @@ fn acquire(
                 continue;
             }
             Next::Restart => sim.restart().map(SimEvent::Restarted),
-            Next::Step => sim.step(),
+            Next::Step => {
+                // A replay's recorded parameter change comes before the step it applied to.
+                if let Some(params) = sim.scheduled_parameters() {
+                    est.set_experiments(params.transforms());
+                    acc.parameters_changed(at.elapsed, params);
+                    feed.send(Msg::Experiment(params, at));
+                }
+                sim.step()
+            }
         };
         let event = match event {
             Ok(ev) => ev,

@@ -89,10 +89,28 @@ pub struct RawRun {
     pub integrator: Integrator,
     pub input: InputMode,
     pub odolab_version: String,
+    /// The source the run read, as its experiment text describes it.
+    pub source: Option<String>,
     /// Every step the file holds, in order (step 0, the initial state, first).
     pub steps: Vec<RawStep>,
     /// Why the file ended early, if it did (the steps before are complete).
     pub cut_short: Option<String>,
+}
+
+impl RawRun {
+    /// Simulated seconds the steps cover, over every segment (as a run counts its duration).
+    pub fn elapsed(&self) -> f64 {
+        let mut total = 0.0;
+        let mut start = self.steps.first();
+        for pair in self.steps.windows(2) {
+            if pair[1].segment != pair[0].segment {
+                total += pair[0].sample.t - start.map_or(0.0, |s| s.sample.t);
+                start = Some(&pair[1]);
+            }
+        }
+        let last = self.steps.last().map_or(0.0, |s| s.sample.t);
+        total + last - start.map_or(0.0, |s| s.sample.t)
+    }
 }
 
 /// Reads the raw measurements of an odolab recording.
@@ -200,6 +218,7 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
         integrator,
         input,
         odolab_version: named("odolab_version"),
+        source: settings["source"].as_str().map(str::to_owned),
         steps,
         cut_short,
     })

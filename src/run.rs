@@ -1,8 +1,10 @@
 //! `odolab run`: wires the resolved settings to a source, the estimator and the sinks, runs the
 //! loop, reports. Every decision about the settings is made in `config`.
 
-use crate::cli::RunArgs;
+use crate::cli::{ReplayArgs, RunArgs};
 use crate::config::RunSettings;
+use crate::config::geometry::Origin;
+use crate::config::values::Finite;
 use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
@@ -10,6 +12,7 @@ use crate::export::{Both, ExportSink, ExportWriter, RUN_FORMATS};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::progress::Progress;
 use crate::report::{Provenance, Report};
+use crate::sim::replay::Replay;
 use crate::terminal;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
@@ -22,7 +25,84 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let settings = RunSettings::resolve(args)?;
     let stop = install_ctrl_c()?;
-    let mut sim = crate::sim::open(&settings.source, stop.clone())?;
+    let sim = crate::sim::open(&settings.source, stop.clone())?;
+    execute(&settings, sim, stop)
+}
+
+/// `odolab replay RUN.rrd [settings]`: the recording's samples through the estimator and sinks
+/// of a run. What the replay does not set is the recording's: integrator, input, odometry
+/// geometry, ROT_DEG, TX, TY (and their live changes, unless any of the three is set).
+pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
+    let mut flags = (*args.run).clone();
+    let refused = [
+        ("--scene", flags.scene.is_some()),
+        ("--seed", flags.seed.is_some()),
+        ("--sim", flags.sim.is_some()),
+        ("--sim-url", flags.sim_url.is_some()),
+        ("--sim-timeout", flags.sim_timeout.is_some()),
+        ("--no-stepping", flags.no_stepping),
+        ("--sim-queue-window", flags.sim_queue_window.is_some()),
+        ("--drive", flags.drive.is_some()),
+        ("--base-path", flags.base_path.is_some()),
+        ("--left-motor-path", flags.left_motor_path.is_some()),
+        ("--right-motor-path", flags.right_motor_path.is_some()),
+        ("--right-wheel-path", flags.right_wheel_path.is_some()),
+        ("--config", flags.config.is_some()),
+    ];
+    if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
+        return Err(crate::error::bad_input(format!(
+            "replay takes its samples from the recording: {flag} is not accepted (replay accepts              the estimator's settings, ROT_DEG/TX/TY, the outputs, --summary, --export, pacing)"
+        )));
+    }
+    let raw = crate::recording::read_raw_run(&args.recording)?;
+    if let Some(why) = &raw.cut_short {
+        println!(
+            "odolab: {} ends early ({}): replaying the initial state and {} steps",
+            args.recording.display(),
+            crate::untrusted::for_terminal(why),
+            raw.steps.len() - 1
+        );
+    }
+    let first = raw.steps[0].params;
+    let follow_parameters = flags.rot_deg.is_none() && flags.tx.is_none() && flags.ty.is_none();
+    flags.integrator = flags.integrator.or(Some(raw.integrator));
+    flags.input = flags.input.or(Some(raw.input));
+    flags.rot_deg = flags.rot_deg.or(Some(Finite(first.rot_deg)));
+    flags.tx = flags.tx.or(Some(Finite(first.tx)));
+    flags.ty = flags.ty.or(Some(Finite(first.ty)));
+    let mut settings = RunSettings::resolve(&flags)?;
+    if flags.duration.is_none() {
+        // The whole recording: its simulated seconds over every segment.
+        settings.duration = raw.elapsed();
+    }
+    // The odometry geometry the recording used, where the replay sets none.
+    let recorded = Origin::Setting("the recording");
+    let g = &mut settings.geometry;
+    let w = raw.wheels;
+    g.wheel_radius_left = g
+        .wheel_radius_left
+        .take()
+        .or(Some((w.wheel_radius_left, recorded.clone())));
+    g.wheel_radius_right = g
+        .wheel_radius_right
+        .take()
+        .or(Some((w.wheel_radius_right, recorded.clone())));
+    g.half_track = g.half_track.take().or(Some((w.half_track, recorded)));
+    let stop = install_ctrl_c()?;
+    let sim = Box::new(Replay::new(
+        raw,
+        args.recording.display().to_string(),
+        follow_parameters,
+    ));
+    execute(&settings, sim, stop)
+}
+
+/// Runs `sim` with `settings`: the estimator, the outputs, the loop, the report.
+fn execute(
+    settings: &RunSettings,
+    mut sim: Box<dyn crate::sim::Simulator>,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
     let geometry = sim.geometry();
     let estimator = EstimatorConfig {
         wheels: settings.geometry.apply(&geometry),

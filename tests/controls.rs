@@ -218,6 +218,34 @@ fn the_arrow_keys_drive_the_built_in_robot() {
 }
 
 #[test]
+fn a_replay_of_a_steered_run_reproduces_its_restart_and_parameter_change() {
+    let mut term = Terminal::run("--duration 600 --speed 4");
+    term.wait_for(" · step 2");
+    term.press("]");
+    let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));
+    term.wait_for_after("ROT_DEG 105", &format!(" · step {}", changed_at + 10));
+    term.press("r");
+    let from = leading_number(&term.wait_for("a new segment from step "));
+    term.wait_for(&format!(" · step {}", from + 10));
+    term.press("q");
+    let (screen, rrd_path, dir) = term.finish();
+    assert!(screen.contains("EXIT=130"), "{screen}");
+    let again = dir.path().join("again.rrd");
+    let o = common::odolab(&[
+        "replay",
+        rrd_path.to_str().unwrap(),
+        "--save",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let (a, b) = (rrd::scalar_bits(&rrd_path), rrd::scalar_bits(&again));
+    for ((entity, rows_a), (_, rows_b)) in a.iter().zip(&b) {
+        assert!(rows_a.len() as u64 > from + 10, "{entity}");
+        assert!(rows_a == rows_b, "{entity} differs");
+    }
+}
+
+#[test]
 fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("summary.json");

@@ -9,6 +9,7 @@
 pub mod arena;
 pub mod builtin;
 pub mod drive;
+pub mod replay;
 
 use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
 use crate::error::bad_input;
@@ -106,6 +107,11 @@ pub trait Simulator: Send {
     fn restart(&mut self) -> anyhow::Result<Sample> {
         anyhow::bail!("this simulator restarts from its own controls")
     }
+    /// Parameters the source says the next step was computed with (a replay of a run whose
+    /// ROT_DEG, TX or TY changed live); asked before each step.
+    fn scheduled_parameters(&mut self) -> Option<crate::frames::ExperimentParams> {
+        None
+    }
     /// Ends the run on the simulator side (stop the simulation); called once at the end.
     fn finish(&mut self) -> anyhow::Result<()> {
         Ok(())
@@ -128,6 +134,11 @@ pub enum SourceProvenance {
         url: String,
         stepping: bool,
         drive: Option<String>,
+    },
+    /// A replay of a recording; `recorded_source`: the source the recording names.
+    Replay {
+        recording: String,
+        recorded_source: Option<String>,
     },
 }
 

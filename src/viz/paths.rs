@@ -43,7 +43,7 @@ pub const RAW_RUN: &str = "raw/run";
 /// Static, six scalars: the geometry odometry used, R_l, R_r, L_half (m), then what the
 /// simulator reported, R, L_half (m), dt (s).
 pub const RAW_GEOMETRY: &str = "raw/geometry";
-/// Static text, JSON: `{"format": 1, "odolab_version", "integrator", "input"}`.
+/// Static text, JSON: `{"format": 1, "odolab_version", "integrator", "input", "source"}`.
 pub const RAW_SETTINGS: &str = "raw/settings";
 
 /// The static experiment description (markdown).

@@ -285,6 +285,7 @@ pub fn log_raw_settings(
         "odolab_version": env!("CARGO_PKG_VERSION"),
         "integrator": run.estimator.integrator.name(),
         "input": run.estimator.input.name(),
+        "source": run.source,
     });
     rec.log_static(
         super::paths::RAW_SETTINGS,

@@ -147,3 +147,33 @@ pub fn assert_every_step_kept(path: &std::path::Path, steps: u64) {
         );
     }
 }
+
+/// One entity's rows: (step, each value's bits).
+pub type Rows = Vec<(i64, Vec<u64>)>;
+
+/// Every scalar entity logged per step (the plots, E3 − E2, the live metrics, the raw
+/// measurements), each value as its bits, by step: for bit-for-bit comparisons.
+pub fn scalar_bits(path: &std::path::Path) -> Vec<(String, Rows)> {
+    use odolab::viz::paths;
+    let chunks = read(path).recording;
+    let entities = paths::Series::ALL.iter().map(|s| s.path()).chain([
+        paths::OFFSET,
+        paths::APE_NOW,
+        paths::RPE_RUNNING,
+        paths::RAW_SAMPLE,
+        paths::RAW_RUN,
+    ]);
+    entities
+        .map(|e| {
+            let rows = by_step::<rerun::components::Scalar>(
+                &chunks,
+                e,
+                rerun::Scalars::descriptor_scalars().component,
+            )
+            .into_iter()
+            .map(|(step, v)| (step, v.iter().map(|s| s.0.0.to_bits()).collect()))
+            .collect();
+            (e.to_owned(), rows)
+        })
+        .collect()
+}

@@ -1,0 +1,120 @@
+//! `odolab replay RUN.rrd`: a recording's measurements through the estimator again. With the
+//! settings unchanged the replay's recording holds the very same values, bit for bit; with
+//! others, the effect of the change alone.
+
+mod common;
+
+use common::{assert_bad_input, odolab, rrd, stderr};
+use std::path::Path;
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_replay_with_unchanged_settings_reproduces_every_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.rrd"), dir.path().join("b.rrd"));
+    let (ja, jb) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let o = odolab(&[
+        "run",
+        "--scene",
+        "figure8",
+        "--duration",
+        "15",
+        "--integrator",
+        "rk2",
+        "--input",
+        "encoder",
+        "--rot-deg",
+        "45",
+        "--wheel-radius",
+        "0.1",
+        "--save",
+        a.to_str().unwrap(),
+        "--summary",
+        ja.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = odolab(&[
+        "replay",
+        a.to_str().unwrap(),
+        "--save",
+        b.to_str().unwrap(),
+        "--summary",
+        jb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (sa, sb) = (rrd::scalar_bits(&a), rrd::scalar_bits(&b));
+    for ((entity, rows_a), (_, rows_b)) in sa.iter().zip(&sb) {
+        assert_eq!(rows_a.len(), 301, "{entity}");
+        assert!(rows_a == rows_b, "{entity} differs");
+    }
+    // The summaries too, but for the source (now the recording).
+    let (mut va, mut vb) = (json(&ja), json(&jb));
+    assert_eq!(vb["source"]["kind"], "replay");
+    assert_eq!(vb["integrator"], "rk2");
+    assert_eq!(vb["odometry_geometry"]["wheel_radius_left_m"], 0.1);
+    va.as_object_mut().unwrap().remove("source");
+    vb.as_object_mut().unwrap().remove("source");
+    assert_eq!(va, vb);
+}
+
+#[test]
+fn a_replay_with_another_setting_shows_its_effect_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.rrd");
+    let o = odolab(&[
+        "run",
+        "--scene",
+        "circle",
+        "--duration",
+        "20",
+        "--save",
+        a.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let replay = |extra: &[&str]| {
+        let json = dir.path().join(format!("r{}.json", extra.len()));
+        let mut args = vec!["replay", a.to_str().unwrap(), "--save"];
+        let out = dir.path().join("r.rrd");
+        args.push(out.to_str().unwrap());
+        args.extend(["--summary", json.to_str().unwrap()]);
+        args.extend(extra);
+        let o = odolab(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        json
+    };
+    let same = json(&replay(&[]));
+    let wrong = json(&replay(&["--wheel-radius", "0.1"]));
+    // The same ground truth and path; a 2.6 % too large radius: odometry runs 2.6 % long.
+    assert_eq!(same["distance_m"], wrong["distance_m"]);
+    let ape = |v: &serde_json::Value| v["ape_trans_rmse_m"].as_f64().unwrap();
+    assert!(ape(&wrong) > 2.0 * ape(&same), "{same} vs {wrong}");
+    let exact = json(&replay(&[
+        "--integrator",
+        "exact",
+        "--tx",
+        "0",
+        "--ty",
+        "0",
+    ]));
+    assert_eq!(exact["integrator"], "exact");
+    assert_eq!(exact["initial_tx"], 0.0);
+    // Without a translation, E3 − E2 = (R − I)·0 = 0.
+    assert_eq!(exact["predicted_offset"], serde_json::json!([0.0, 0.0]));
+}
+
+#[test]
+fn a_replay_refuses_a_simulators_settings_and_bad_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.rrd");
+    std::fs::write(&text, "not a recording").unwrap();
+    let layout = Path::new(env!("CARGO_MANIFEST_DIR")).join("blueprints/four_windows.rbl");
+    assert_bad_input(&[
+        &["replay", text.to_str().unwrap(), "--scene", "arena"],
+        &["replay", text.to_str().unwrap(), "--sim", "coppelia"],
+        &["replay", text.to_str().unwrap()],
+        &["replay", layout.to_str().unwrap()],
+    ]);
+}
