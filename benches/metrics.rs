@@ -46,6 +46,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
         geometry: sim.geometry(),
         odometry_geometry: "as read".to_owned(),
         estimator: config(),
+        compare: false,
     };
     let options = OutputOptions {
         save: Some(path.to_owned()),

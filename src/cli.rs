@@ -145,6 +145,13 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
 
+    /// Also integrate the same measurements with every integrator and input (euler, rk2, exact
+    /// × velocity, encoder) and show them side by side: in the summary, the JSON's `compare`,
+    /// and a Compare tab
+    #[arg(long)]
+    #[serde(default)]
+    pub compare: bool,
+
     /// Also write the trajectories as TUM files (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and
     /// every step as steps.csv into this directory, as `odolab export` does
     #[arg(long, value_name = "DIR")]

@@ -6,6 +6,7 @@
 //! [`estimator`] turns each into a [`estimator::StepRecord`], and [`pipeline`] feeds the sinks.
 
 pub mod cli;
+pub mod compare;
 pub mod config;
 pub mod controls;
 pub mod coppelia;

@@ -81,6 +81,9 @@ pub struct Report<'a> {
     pub provenance: &'a Provenance,
     #[serde(flatten)]
     pub summary: &'a RunSummary,
+    /// `--compare`: every integrator × input, each with its metrics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<&'a [crate::compare::CompareRow]>,
 }
 
 impl Report<'_> {

@@ -2,6 +2,7 @@
 //! loop, reports. Every decision about the settings is made in `config`.
 
 use crate::cli::{ReplayArgs, RunArgs};
+use crate::compare::Compare;
 use crate::config::RunSettings;
 use crate::config::geometry::Origin;
 use crate::config::values::Finite;
@@ -14,6 +15,7 @@ use crate::progress::Progress;
 use crate::report::{Provenance, Report};
 use crate::sim::replay::Replay;
 use crate::terminal;
+use crate::viz::compare::CompareView;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
 use crate::viz::scenery::Scenery;
@@ -117,6 +119,7 @@ fn execute(
         geometry,
         odometry_geometry: settings.geometry.describe(&geometry),
         estimator,
+        compare: settings.compare,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
     println!(
@@ -175,29 +178,45 @@ fn execute(
         )),
         None => None,
     };
-    let sink = Progress::new(Both(sink, export), settings.duration, keyboard.is_some());
+    let compare = match settings.compare {
+        true => Some(Compare::new(estimator).with_view(CompareView::new(sink.stream_handles())?)),
+        false => None,
+    };
+    let sink = Progress::new(
+        Both(Both(sink, export), compare),
+        settings.duration,
+        keyboard.is_some(),
+    );
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);
     drop(keyboard);
     let outcome = outcome?;
 
     println!("\nsummary:\n{}", outcome.summary);
+    let compare = outcome.sink.inner().1.as_ref().map(Compare::rows);
+    if let Some(rows) = compare {
+        println!(
+            "every integrator and input on the same measurements (--compare):\n{}",
+            crate::compare::table(rows)
+        );
+    }
     if let Some(path) = &settings.summary {
         let json = Report {
             provenance: &provenance,
             summary: &outcome.summary,
+            compare,
         }
         .to_json()?;
         std::fs::write(path, json)
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
-    if let Some(export) = &outcome.sink.inner().1 {
+    if let Some(export) = &outcome.sink.inner().0.1 {
         println!(
             "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
             export.writer().dir().display()
         );
     }
-    if let Some(file) = outcome.sink.inner().0.saved_file() {
+    if let Some(file) = outcome.sink.inner().0.0.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
         println!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \

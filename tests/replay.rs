@@ -118,3 +118,83 @@ fn a_replay_refuses_a_simulators_settings_and_bad_recordings() {
         &["replay", layout.to_str().unwrap()],
     ]);
 }
+
+#[test]
+fn compare_integrates_the_same_measurements_six_ways() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, ja, jb) = (
+        dir.path().join("a.rrd"),
+        dir.path().join("a.json"),
+        dir.path().join("b.json"),
+    );
+    let o = odolab(&[
+        "run",
+        "--scene",
+        "square-cw",
+        "--duration",
+        "20",
+        "--compare",
+        "--save",
+        a.to_str().unwrap(),
+        "--summary",
+        ja.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("exact encoder"));
+    let o = odolab(&[
+        "replay",
+        a.to_str().unwrap(),
+        "--compare",
+        "--save",
+        dir.path().join("b.rrd").to_str().unwrap(),
+        "--summary",
+        jb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (va, vb) = (json(&ja), json(&jb));
+    let rows = va["compare"].as_array().unwrap();
+    let names: Vec<String> = rows
+        .iter()
+        .map(|r| format!("{} {}", r["integrator"], r["input"]))
+        .collect();
+    assert_eq!(names.len(), 6, "{names:?}");
+    // The run's own estimator (euler, velocity) is one of the six: the very same numbers.
+    assert_eq!(
+        (&rows[0]["integrator"], &rows[0]["input"]),
+        (&"euler".into(), &"velocity".into())
+    );
+    for key in [
+        "ape_trans_rmse_m",
+        "ape_yaw_max_deg",
+        "rpe_trans_rmse_m",
+        "rpe_1m_rot_mean_deg",
+    ] {
+        assert_eq!(rows[0][key], va[key], "{key}");
+    }
+    // Every variant integrates the same ω·Δt (velocity) or Δθ (encoder) for the heading.
+    assert_eq!(rows[0]["ape_yaw_rmse_deg"], rows[2]["ape_yaw_rmse_deg"]);
+    assert_ne!(rows[0]["ape_trans_rmse_m"], rows[2]["ape_trans_rmse_m"]);
+    // The replay compares the same way.
+    assert_eq!(va["compare"], vb["compare"]);
+    // In the recording: every variant's path and APE at every step, and a Compare tab.
+    let contents = rrd::read(&a);
+    let rows = rrd::rows_per_entity(&contents.recording);
+    for v in ["euler_velocity", "exact_encoder"] {
+        assert_eq!(
+            rows.get(&format!("/world/compare/{v}/path")),
+            Some(&401),
+            "{rows:?}"
+        );
+        assert_eq!(
+            rows.get(&format!("/plots/compare/{v}")),
+            Some(&401),
+            "{rows:?}"
+        );
+    }
+    let layout = rrd::canonical(&contents.blueprint).join("\n");
+    assert!(layout.contains("Compare"), "no Compare tab");
+    assert!(
+        layout.contains("world/compare"),
+        "no view of the variants' paths"
+    );
+}

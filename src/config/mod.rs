@@ -57,6 +57,8 @@ pub struct RunSettings {
     pub summary: Option<PathBuf>,
     /// Also export TUM files and steps.csv into this directory.
     pub export: Option<PathBuf>,
+    /// Also run every integrator × input side by side (`--compare`).
+    pub compare: bool,
     /// With `--web`, keep serving after the run until Ctrl-C.
     pub linger: bool,
 }
@@ -93,6 +95,7 @@ impl RunSettings {
             outputs,
             summary: args.summary,
             export: args.export,
+            compare: args.compare,
             linger: !args.no_linger,
         })
     }

@@ -47,6 +47,8 @@ pub struct Framing<'a> {
     /// Every predicted E3 − E2 = (R − I)·t of the run (one per set of parameters): the range of
     /// its plot, so its flat lines sit inside the plot instead of on its top and bottom edges.
     pub offsets: &'a [glam::DVec2],
+    /// `--compare`: a fifth tab, every integrator × input over GT.
+    pub compare: bool,
 }
 
 /// The plotted range for the E3 − E2 series (x and y of every offset), with a margin; None
@@ -295,6 +297,39 @@ pub fn four_windows(active_tab: usize) -> Node {
     root
 }
 
+/// The Compare tab's 2D view.
+const COMPARE_XY: u128 = 51;
+
+/// `--compare`'s tab: every integrator × input's path over GT, and each one's APE over time.
+fn compare_tab() -> Node {
+    use ContainerKind::Horizontal;
+    container(
+        50,
+        Horizontal,
+        "Compare",
+        &[1.0, 1.0],
+        vec![
+            Node::View(ViewSpec {
+                id: id(COMPARE_XY),
+                kind: ViewKind::Spatial2D {
+                    tracks: vec![Track::Gt],
+                },
+                name: "every integrator × input over GT (initial frame)",
+                contents: include(&[
+                    paths::ARENA,
+                    Track::Gt.root(),
+                    super::compare::COMPARE_WORLD,
+                ]),
+            }),
+            series(
+                52,
+                "APE of each integrator × input [m]",
+                &[super::compare::COMPARE_PLOTS],
+            ),
+        ],
+    )
+}
+
 /// "Whole history up to the time cursor", on each timeline (a range applies only on the
 /// timeline it names).
 fn whole_history() -> VisibleTimeRanges {
@@ -497,8 +532,25 @@ pub fn messages(
 ) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
     let (rec, storage) = layout_stream()?;
     rec.set_time_sequence("blueprint", 0);
-    let root = four_windows(active_tab);
+    let mut root = four_windows(active_tab);
+    if framing.compare
+        && let Node::Container { children, .. } = &mut root
+    {
+        children.push(compare_tab());
+    }
     log_node(&rec, &root, framing)?;
+    if framing.compare {
+        // The variants' paths show their whole history, as the tracks' do.
+        for i in 0..crate::compare::VARIANTS.len() {
+            rec.log(
+                ViewContents::blueprint_base_visualizer_path_for_entity(
+                    id(COMPARE_XY),
+                    &EntityPath::from(super::compare::path(i)),
+                ),
+                &whole_history(),
+            )?;
+        }
+    }
     // Room for the plots: the side panels start collapsed (one click opens them).
     for panel in ["blueprint_panel", "selection_panel"] {
         rec.log(

@@ -15,6 +15,8 @@ pub struct RunDescription {
     pub odometry_geometry: String,
     /// The estimator's settings, the experiment's transforms (and their parameters) included.
     pub estimator: EstimatorConfig,
+    /// `--compare`: every integrator × input is shown too.
+    pub compare: bool,
 }
 
 /// A 4×4 matrix as a markdown code block, rows as printed in a textbook.
@@ -111,6 +113,7 @@ mod tests {
                 input: InputMode::Velocity,
                 experiments: Experiments::new(90.0, 2.0, 3.0),
             },
+            compare: false,
         };
         let doc = describe(&run);
         for needle in [

@@ -3,6 +3,7 @@
 
 pub mod blueprint;
 pub mod columns;
+pub mod compare;
 pub mod diagnostics;
 pub mod experiment_doc;
 pub mod frame;

@@ -170,6 +170,7 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
                     offsets: &offsets,
+                    compare: run.compare,
                 },
             )?;
             style::log_styling(rec)?;
@@ -227,10 +228,16 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks,
                     offsets: &self.offsets,
+                    compare: self.run.compare,
                 },
             )?;
         }
         Ok(())
+    }
+
+    /// Handles on every stream (the live one, the file's), for another sink to log into.
+    pub fn stream_handles(&self) -> Vec<RecordingStream> {
+        self.streams().cloned().collect()
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).
