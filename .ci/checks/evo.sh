@@ -50,6 +50,17 @@ for f in gt.tum odo.tum e1.tum e2.tum e3.tum steps.csv; do
     cmp "$work/builtin-arena/export/$f" "$work/reexport/$f"
 done
 "$venv/bin/evo_traj" tum "$work/reexport/gt.tum" "$work/reexport/odo.tum" "$work/reexport/e3.tum" >/dev/null
+# steps.csv as a student reads it: pandas (evo's dependency), every column numeric, one row per
+# record, the header as documented.
+"$venv/bin/python" - "$work/reexport/steps.csv" <<'PY'
+import sys, pandas
+df = pandas.read_csv(sys.argv[1])
+assert len(df) == 2401, len(df)
+assert all(pandas.api.types.is_numeric_dtype(t) for t in df.dtypes), df.dtypes
+assert list(df.columns[:5]) == ["t_s", "sim_time_s", "step", "segment", "dt_s"], list(df.columns)
+assert df["step"].tolist() == list(range(2401))
+print(f"pandas reads steps.csv: {len(df)} rows x {len(df.columns)} numeric columns")
+PY
 echo "odolab export of the arena recording: the same files as run --export; evo_traj reads them"
 
 # Both backends: the twin speaks CoppeliaSim's protocol, odolab steps it.
