@@ -35,7 +35,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
 /// of a run. What the replay does not set is the recording's: integrator, input, odometry
 /// geometry, ROT_DEG, TX, TY (and their live changes, unless any of the three is set).
 pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
-    let mut flags = (*args.run).clone();
+    // A --config file counts as given settings, as in `run`.
+    let mut flags = crate::config::with_config_file(&args.run)?;
     let refused = [
         ("--scene", flags.scene.is_some()),
         ("--seed", flags.seed.is_some()),
@@ -49,11 +50,12 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
         ("--left-motor-path", flags.left_motor_path.is_some()),
         ("--right-motor-path", flags.right_motor_path.is_some()),
         ("--right-wheel-path", flags.right_wheel_path.is_some()),
-        ("--config", flags.config.is_some()),
     ];
     if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
         return Err(crate::error::bad_input(format!(
-            "replay takes its samples from the recording: {flag} is not accepted (replay accepts              the estimator's settings, ROT_DEG/TX/TY, the outputs, --summary, --export, pacing)"
+            "replay takes its samples from the recording: {flag} (or its --config key) is not \
+             accepted (replay accepts the estimator's settings, ROT_DEG/TX/TY, the outputs, \
+             --summary, --export, --compare, pacing)"
         )));
     }
     let raw = crate::recording::read_raw_run(&args.recording)?;

@@ -111,7 +111,15 @@ fn a_replay_refuses_a_simulators_settings_and_bad_recordings() {
     let text = dir.path().join("notes.rrd");
     std::fs::write(&text, "not a recording").unwrap();
     let layout = Path::new(env!("CARGO_MANIFEST_DIR")).join("blueprints/four_windows.rbl");
+    let cfg = dir.path().join("sim.toml");
+    std::fs::write(&cfg, "scene = \"arena\"\n").unwrap();
     assert_bad_input(&[
+        &[
+            "replay",
+            text.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ],
         &["replay", text.to_str().unwrap(), "--scene", "arena"],
         &["replay", text.to_str().unwrap(), "--sim", "coppelia"],
         &["replay", text.to_str().unwrap()],

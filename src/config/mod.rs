@@ -63,6 +63,17 @@ pub struct RunSettings {
     pub linger: bool,
 }
 
+/// The flags with a `--config` file's settings merged in (flags win), and no `--config` left:
+/// for callers that complete the settings themselves before [`RunSettings::resolve`] (replay).
+pub fn with_config_file(flags: &RunArgs) -> anyhow::Result<RunArgs> {
+    let mut args = match &flags.config {
+        Some(path) => file::merged(path, flags)?,
+        None => flags.clone(),
+    };
+    args.config = None;
+    Ok(args)
+}
+
 impl RunSettings {
     /// Flags over file over defaults; every combination that makes no sense is refused here.
     pub fn resolve(flags: &RunArgs) -> anyhow::Result<RunSettings> {
