@@ -144,6 +144,11 @@ impl Sink for Compare {
     }
 
     fn finish(&mut self, _summary: &RunSummary) -> anyhow::Result<()> {
+        // Before the recording's own sink finishes (see `export::Both`): the file must hold
+        // the last steps, and close when that sink lets it go.
+        if let Some(view) = self.view.take() {
+            view.finish()?;
+        }
         self.rows = self
             .variants
             .iter()

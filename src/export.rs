@@ -274,7 +274,8 @@ impl Sink for ExportSink {
     }
 }
 
-/// Two sinks as one: every event goes to the first, then to the second if there is one.
+/// Two sinks as one: every event goes to the first, then to the second if there is one;
+/// `finish` goes to the second first.
 pub struct Both<A, B>(pub A, pub Option<B>);
 
 impl<A: Sink, B: Sink> Sink for Both<A, B> {
@@ -296,10 +297,11 @@ impl<A: Sink, B: Sink> Sink for Both<A, B> {
     }
 
     fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
-        // Both finish even if the first fails: each flushes what it holds.
-        let a = self.0.finish(summary);
+        // Both finish even if one fails: each flushes what it holds. The second first: it may
+        // log into the first's streams (`--compare` into the recording's).
         let b = self.1.as_mut().map_or(Ok(()), |b| b.finish(summary));
-        a.and(b)
+        let a = self.0.finish(summary);
+        b.and(a)
     }
 }
 

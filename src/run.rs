@@ -181,7 +181,10 @@ fn execute(
         None => None,
     };
     let compare = match settings.compare {
-        true => Some(Compare::new(estimator).with_view(CompareView::new(sink.stream_handles())?)),
+        true => {
+            let (live, file) = sink.stream_handles();
+            Some(Compare::new(estimator).with_view(CompareView::new(live, file)?))
+        }
         false => None,
     };
     let sink = Progress::new(

@@ -235,9 +235,10 @@ impl RerunSink {
         Ok(())
     }
 
-    /// Handles on every stream (the live one, the file's), for another sink to log into.
-    pub fn stream_handles(&self) -> Vec<RecordingStream> {
-        self.streams().cloned().collect()
+    /// Handles on the live stream and the file's, for another sink to log into (it must let
+    /// them go before this sink finishes, or the file is closed only when they go).
+    pub fn stream_handles(&self) -> (Option<RecordingStream>, Option<RecordingStream>) {
+        (self.live.clone(), self.file.as_ref().map(|f| f.rec.clone()))
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).
