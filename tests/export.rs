@@ -207,9 +207,16 @@ fn recordings_that_are_not_odolabs_are_bad_input() {
     std::fs::write(&empty, "").unwrap();
     // A layout file: a Rerun file of odolab's, but without a recording in it.
     let layout = Path::new(env!("CARGO_MANIFEST_DIR")).join("blueprints/four_windows.rbl");
+    // The layout file as if written by Rerun 0.9 (the header's version bytes).
+    let mut old = std::fs::read(&layout).unwrap();
+    assert_eq!(&old[..4], b"RRF2");
+    old[4..7].copy_from_slice(&[0, 9, 0]);
+    let old_version = dir.path().join("old.rrd");
+    std::fs::write(&old_version, old).unwrap();
     let out = dir.path().join("out");
     let out = out.to_str().unwrap();
     assert_bad_input(&[
+        &["export", old_version.to_str().unwrap(), "--out", out],
         &["export", text.to_str().unwrap(), "--out", out],
         &["export", empty.to_str().unwrap(), "--out", out],
         &["export", layout.to_str().unwrap(), "--out", out],
