@@ -43,6 +43,21 @@ pub enum Command {
     Blueprint(BlueprintArgs),
     /// Run a recording again: its measurements through the estimator with the same or other
     /// settings (integrator, input, geometry, ROT_DEG, TX, TY), to the same outputs as `run`.
+    // `run`'s simulator flags are refused by replay: not shown in its help.
+    #[command(
+        mut_arg("scene", |a| a.hide(true)),
+        mut_arg("seed", |a| a.hide(true)),
+        mut_arg("sim", |a| a.hide(true)),
+        mut_arg("sim_url", |a| a.hide(true)),
+        mut_arg("sim_timeout", |a| a.hide(true)),
+        mut_arg("no_stepping", |a| a.hide(true)),
+        mut_arg("sim_queue_window", |a| a.hide(true)),
+        mut_arg("drive", |a| a.hide(true)),
+        mut_arg("base_path", |a| a.hide(true)),
+        mut_arg("left_motor_path", |a| a.hide(true)),
+        mut_arg("right_motor_path", |a| a.hide(true)),
+        mut_arg("right_wheel_path", |a| a.hide(true))
+    )]
     Replay(ReplayArgs),
     /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
     /// spreadsheet.
