@@ -56,7 +56,10 @@ pub enum Command {
         mut_arg("base_path", |a| a.hide(true)),
         mut_arg("left_motor_path", |a| a.hide(true)),
         mut_arg("right_motor_path", |a| a.hide(true)),
-        mut_arg("right_wheel_path", |a| a.hide(true))
+        mut_arg("right_wheel_path", |a| a.hide(true)),
+        mut_arg("duration", |a| a.help(
+            "Simulated seconds to replay [default: the whole recording]"
+        ))
     )]
     Replay(ReplayArgs),
     /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
