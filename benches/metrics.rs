@@ -10,11 +10,11 @@
 use odolab::estimator::{Estimator, EstimatorConfig, StepRecord};
 use odolab::frames::Experiments;
 use odolab::metrics::standard::{LiveMetrics, StandardAccumulator};
-use odolab::odometry::{InputMode, Integrator, WheelGeometry};
+use odolab::odometry::{InputMode, Integrator};
 use odolab::pipeline::{self, LoopOptions, Pacing};
+use odolab::sim::Simulator;
 use odolab::sim::builtin::BuiltinSim;
 use odolab::sim::builtin::scene::Scene;
-use odolab::sim::{Geometry, Simulator};
 use odolab::viz::experiment_doc::RunDescription;
 use odolab::viz::outputs::{self, OutputOptions};
 use odolab::viz::sink::RerunSink;
@@ -26,10 +26,11 @@ use std::time::{Duration, Instant};
 const SECONDS: f64 = 3600.0;
 const ROUNDS: usize = 5;
 
-/// The estimator as `odolab run` sets it up by default: the geometry the simulator reports.
-fn config(g: Geometry) -> EstimatorConfig {
+/// The arena's P3DX as the simulator reports it, which odometry uses.
+fn config() -> EstimatorConfig {
+    let g = BuiltinSim::new(Scene::load("arena").unwrap(), None).geometry();
     EstimatorConfig {
-        wheels: WheelGeometry::symmetric(g.wheel_radius, g.half_track),
+        wheels: g.wheels(),
         noise: odolab::uncertainty::WheelNoise::default(),
         integrator: Integrator::Euler,
         input: InputMode::Velocity,
@@ -44,8 +45,9 @@ fn headless_run(path: &std::path::Path) -> Duration {
     let description = RunDescription {
         source: sim.describe(),
         geometry: sim.geometry(),
-        odometry_geometry: "as read".into(),
-        estimator: config(sim.geometry()),
+        odometry_geometry: "as read".to_owned(),
+        estimator: config(),
+        compare: false,
     };
     let options = OutputOptions {
         save: Some(path.to_owned()),
@@ -59,7 +61,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
     };
-    let config = config(sim.geometry());
+    let config = config();
     let outcome = pipeline::run(&mut sim, config, &loop_options, sink).unwrap();
     assert_eq!(outcome.summary.steps, 72_000);
     drop(outcome.sink);
@@ -70,7 +72,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
 fn records() -> Vec<StepRecord> {
     let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
     let first = sim.initial().unwrap();
-    let (mut est, rec0) = Estimator::start(config(sim.geometry()), &first);
+    let (mut est, rec0) = Estimator::start(config(), &first);
     std::iter::once(rec0)
         .chain((0..72_000).map(|_| est.update(&sim.advance())))
         .collect()

@@ -42,6 +42,27 @@ pub enum Command {
     ServeSim(ServeSimArgs),
     /// Write the four-window layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
+    /// Run a recording again: its measurements through the estimator with the same or other
+    /// settings (integrator, input, geometry, ROT_DEG, TX, TY), to the same outputs as `run`.
+    // `run`'s simulator flags are refused by replay: not shown in its help.
+    #[command(
+        mut_arg("scene", |a| a.hide(true)),
+        mut_arg("seed", |a| a.hide(true)),
+        mut_arg("sim", |a| a.hide(true)),
+        mut_arg("sim_url", |a| a.hide(true)),
+        mut_arg("sim_timeout", |a| a.hide(true)),
+        mut_arg("no_stepping", |a| a.hide(true)),
+        mut_arg("sim_queue_window", |a| a.hide(true)),
+        mut_arg("drive", |a| a.hide(true)),
+        mut_arg("base_path", |a| a.hide(true)),
+        mut_arg("left_motor_path", |a| a.hide(true)),
+        mut_arg("right_motor_path", |a| a.hide(true)),
+        mut_arg("right_wheel_path", |a| a.hide(true)),
+        mut_arg("duration", |a| a.help(
+            "Simulated seconds to replay [default: the whole recording]"
+        ))
+    )]
+    Replay(ReplayArgs),
     /// Export a recording's trajectories and steps (TUM, CSV, KITTI) for evo, pandas or a
     /// spreadsheet.
     Export(ExportArgs),
@@ -50,6 +71,18 @@ pub enum Command {
     /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
     /// the squares again with them (before/after).
     Calibrate(Box<CalibrateArgs>),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct ReplayArgs {
+    /// The recording (an .rrd written by `odolab run` or `odolab replay`)
+    #[arg(value_name = "RUN.rrd")]
+    pub recording: PathBuf,
+
+    /// `run`'s settings (those of a simulator are refused); what is not given is the
+    /// recording's, and --duration defaults to the whole recording
+    #[command(flatten)]
+    pub run: Box<RunArgs>,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -217,6 +250,13 @@ pub struct RunArgs {
     /// Also write the summary as JSON to this file
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
+
+    /// Also integrate the same measurements with every integrator and input (euler, rk2, exact
+    /// × velocity, encoder) and show them side by side: in the summary, the JSON's `compare`,
+    /// and a Compare tab
+    #[arg(long)]
+    #[serde(default)]
+    pub compare: bool,
 
     /// Also write the trajectories as TUM files (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and
     /// every step as steps.csv into this directory, as `odolab export` does

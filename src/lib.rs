@@ -7,6 +7,7 @@
 
 pub mod calibration;
 pub mod cli;
+pub mod compare;
 pub mod config;
 pub mod controls;
 pub mod coppelia;

@@ -11,8 +11,10 @@ use serde::Serialize;
 pub struct Provenance {
     pub odolab_version: &'static str,
     pub source: SourceProvenance,
-    /// The geometry read from the simulator, which odometry used.
+    /// The geometry read from the simulator.
     pub geometry: GeometryReport,
+    /// The geometry odometry used (what was read, unless `--wheel-radius` & co. said otherwise).
+    pub odometry_geometry: OdometryGeometryReport,
     pub integrator: &'static str,
     pub input: &'static str,
     /// ROT_DEG, TX, TY at the start (the summary's `rot_deg`, `tx`, `ty` are those at the end,
@@ -33,6 +35,13 @@ pub struct GeometryReport {
     pub dt_s: f64,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OdometryGeometryReport {
+    pub wheel_radius_left_m: f64,
+    pub wheel_radius_right_m: f64,
+    pub half_track_m: f64,
+}
+
 impl Provenance {
     pub fn new(
         source: SourceProvenance,
@@ -48,6 +57,11 @@ impl Provenance {
                 wheel_radius_m: geometry.wheel_radius,
                 half_track_m: geometry.half_track,
                 dt_s: geometry.dt,
+            },
+            odometry_geometry: OdometryGeometryReport {
+                wheel_radius_left_m: estimator.wheels.wheel_radius_left,
+                wheel_radius_right_m: estimator.wheels.wheel_radius_right,
+                half_track_m: estimator.wheels.half_track,
             },
             integrator: estimator.integrator.name(),
             input: estimator.input.name(),
@@ -67,6 +81,9 @@ pub struct Report<'a> {
     pub provenance: &'a Provenance,
     #[serde(flatten)]
     pub summary: &'a RunSummary,
+    /// `--compare`: every integrator × input, each with its metrics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compare: Option<&'a [crate::compare::CompareRow]>,
 }
 
 impl Report<'_> {

@@ -1,8 +1,11 @@
 //! `odolab run`: wires the resolved settings to a source, the estimator and the sinks, runs the
 //! loop, reports. Every decision about the settings is made in `config`.
 
-use crate::cli::RunArgs;
+use crate::cli::{ReplayArgs, RunArgs};
+use crate::compare::Compare;
 use crate::config::RunSettings;
+use crate::config::geometry::Origin;
+use crate::config::values::Finite;
 use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
@@ -10,7 +13,9 @@ use crate::export::{Both, ExportSink, ExportWriter, RUN_FORMATS};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::progress::Progress;
 use crate::report::{Provenance, Report};
+use crate::sim::replay::Replay;
 use crate::terminal;
+use crate::viz::compare::CompareView;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, RERUN_VERSION, VIEWER_INSTALL};
 use crate::viz::scenery::Scenery;
@@ -22,7 +27,86 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let settings = RunSettings::resolve(args)?;
     let stop = install_ctrl_c()?;
-    let mut sim = crate::sim::open(&settings.source, stop.clone())?;
+    let sim = crate::sim::open(&settings.source, stop.clone())?;
+    execute(&settings, sim, stop)
+}
+
+/// `odolab replay RUN.rrd [settings]`: the recording's samples through the estimator and sinks
+/// of a run. What the replay does not set is the recording's: integrator, input, odometry
+/// geometry, ROT_DEG, TX, TY (and their live changes, unless any of the three is set).
+pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
+    // A --config file counts as given settings, as in `run`.
+    let mut flags = crate::config::with_config_file(&args.run)?;
+    let refused = [
+        ("--scene", flags.scene.is_some()),
+        ("--seed", flags.seed.is_some()),
+        ("--sim", flags.sim.is_some()),
+        ("--sim-url", flags.sim_url.is_some()),
+        ("--sim-timeout", flags.sim_timeout.is_some()),
+        ("--no-stepping", flags.no_stepping),
+        ("--sim-queue-window", flags.sim_queue_window.is_some()),
+        ("--drive", flags.drive.is_some()),
+        ("--base-path", flags.base_path.is_some()),
+        ("--left-motor-path", flags.left_motor_path.is_some()),
+        ("--right-motor-path", flags.right_motor_path.is_some()),
+        ("--right-wheel-path", flags.right_wheel_path.is_some()),
+    ];
+    if let Some((flag, _)) = refused.iter().find(|(_, given)| *given) {
+        return Err(crate::error::bad_input(format!(
+            "replay takes its samples from the recording: {flag} (or its --config key) is not \
+             accepted (replay accepts the estimator's settings, ROT_DEG/TX/TY, the outputs, \
+             --summary, --export, --compare, pacing)"
+        )));
+    }
+    let raw = crate::recording::read_raw_run(&args.recording)?;
+    if let Some(why) = &raw.cut_short {
+        println!(
+            "odolab: {} ends early ({}): replaying the initial state and {} steps",
+            args.recording.display(),
+            crate::untrusted::for_terminal(why),
+            raw.steps.len() - 1
+        );
+    }
+    let first = raw.steps[0].params;
+    let follow_parameters = flags.rot_deg.is_none() && flags.tx.is_none() && flags.ty.is_none();
+    flags.integrator = flags.integrator.or(Some(raw.integrator));
+    flags.input = flags.input.or(Some(raw.input));
+    flags.rot_deg = flags.rot_deg.or(Some(Finite(first.rot_deg)));
+    flags.tx = flags.tx.or(Some(Finite(first.tx)));
+    flags.ty = flags.ty.or(Some(Finite(first.ty)));
+    let mut settings = RunSettings::resolve(&flags)?;
+    if flags.duration.is_none() {
+        // The whole recording: its simulated seconds over every segment.
+        settings.duration = raw.elapsed();
+    }
+    // The odometry geometry the recording used, where the replay sets none.
+    let recorded = Origin::Setting("the recording");
+    let g = &mut settings.geometry;
+    let w = raw.wheels;
+    g.wheel_radius_left = g
+        .wheel_radius_left
+        .take()
+        .or(Some((w.wheel_radius_left, recorded.clone())));
+    g.wheel_radius_right = g
+        .wheel_radius_right
+        .take()
+        .or(Some((w.wheel_radius_right, recorded.clone())));
+    g.half_track = g.half_track.take().or(Some((w.half_track, recorded)));
+    let stop = install_ctrl_c()?;
+    let sim = Box::new(Replay::new(
+        raw,
+        args.recording.display().to_string(),
+        follow_parameters,
+    ));
+    execute(&settings, sim, stop)
+}
+
+/// Runs `sim` with `settings`: the estimator, the outputs, the loop, the report.
+fn execute(
+    settings: &RunSettings,
+    mut sim: Box<dyn crate::sim::Simulator>,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<u8> {
     let geometry = sim.geometry();
     let estimator = EstimatorConfig {
         wheels: settings.geometry.apply(&geometry),
@@ -38,6 +122,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         geometry,
         odometry_geometry: settings.geometry.describe(&geometry),
         estimator,
+        compare: settings.compare,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
     println!(
@@ -100,29 +185,48 @@ pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
         )),
         None => None,
     };
-    let sink = Progress::new(Both(sink, export), settings.duration, keyboard.is_some());
+    let compare = match settings.compare {
+        true => {
+            let (live, file) = sink.stream_handles();
+            Some(Compare::new(estimator).with_view(CompareView::new(live, file)?))
+        }
+        false => None,
+    };
+    let sink = Progress::new(
+        Both(Both(sink, export), compare),
+        settings.duration,
+        keyboard.is_some(),
+    );
     let outcome = pipeline::run(sim.as_mut(), estimator, &options, sink);
     drop(keyboard);
     let outcome = outcome?;
 
     println!("\nsummary:\n{}", outcome.summary);
+    let compare = outcome.sink.inner().1.as_ref().map(Compare::rows);
+    if let Some(rows) = compare {
+        println!(
+            "every integrator and input on the same measurements (--compare):\n{}",
+            crate::compare::table(rows)
+        );
+    }
     if let Some(path) = &settings.summary {
         let json = Report {
             provenance: &provenance,
             summary: &outcome.summary,
+            compare,
         }
         .to_json()?;
         std::fs::write(path, json)
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         println!("summary written to {}", path.display());
     }
-    if let Some(export) = &outcome.sink.inner().1 {
+    if let Some(export) = &outcome.sink.inner().0.1 {
         println!(
             "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
             export.writer().dir().display()
         );
     }
-    if let Some(file) = outcome.sink.inner().0.saved_file() {
+    if let Some(file) = outcome.sink.inner().0.0.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
         println!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \

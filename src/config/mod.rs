@@ -57,8 +57,21 @@ pub struct RunSettings {
     pub summary: Option<PathBuf>,
     /// Also export TUM files and steps.csv into this directory.
     pub export: Option<PathBuf>,
+    /// Also run every integrator × input side by side (`--compare`).
+    pub compare: bool,
     /// With `--web`, keep serving after the run until Ctrl-C.
     pub linger: bool,
+}
+
+/// The flags with a `--config` file's settings merged in (flags win), and no `--config` left:
+/// for callers that complete the settings themselves before [`RunSettings::resolve`] (replay).
+pub fn with_config_file(flags: &RunArgs) -> anyhow::Result<RunArgs> {
+    let mut args = match &flags.config {
+        Some(path) => file::merged(path, flags)?,
+        None => flags.clone(),
+    };
+    args.config = None;
+    Ok(args)
 }
 
 impl RunSettings {
@@ -93,6 +106,7 @@ impl RunSettings {
             outputs,
             summary: args.summary,
             export: args.export,
+            compare: args.compare,
             linger: !args.no_linger,
         })
     }

@@ -4,6 +4,7 @@
 pub mod blueprint;
 pub mod calibration;
 pub mod columns;
+pub mod compare;
 pub mod diagnostics;
 pub mod experiment_doc;
 pub mod frame;

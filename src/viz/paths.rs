@@ -48,9 +48,10 @@ pub const RAW_SAMPLE: &str = "raw/sample";
 /// Per step, four scalars: the segment (0, then +1 at each restart), and the ROT_DEG (deg),
 /// TX, TY (m) the step's E1–E3 were computed with.
 pub const RAW_RUN: &str = "raw/run";
-/// Static, three scalars: the geometry odometry used, R (m), L_half (m), dt (s).
+/// Static, six scalars: the geometry odometry used, R_l, R_r, L_half (m), then what the
+/// simulator reported, R, L_half (m), dt (s).
 pub const RAW_GEOMETRY: &str = "raw/geometry";
-/// Static text, JSON: `{"format": 1, "odolab_version", "integrator", "input"}`.
+/// Static text, JSON: `{"format": 1, "odolab_version", "integrator", "input", "source"}`.
 pub const RAW_SETTINGS: &str = "raw/settings";
 
 /// The static experiment description (markdown).

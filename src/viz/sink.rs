@@ -179,6 +179,7 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks: scenery.map(|s| &s.bounds),
                     offsets: &offsets,
+                    compare: run.compare,
                 },
             )?;
             style::log_styling(rec)?;
@@ -247,10 +248,17 @@ impl RerunSink {
                 blueprint::Framing {
                     tracks,
                     offsets: &self.offsets,
+                    compare: self.run.compare,
                 },
             )?;
         }
         Ok(())
+    }
+
+    /// Handles on the live stream and the file's, for another sink to log into (it must let
+    /// them go before this sink finishes, or the file is closed only when they go).
+    pub fn stream_handles(&self) -> (Option<RecordingStream>, Option<RecordingStream>) {
+        (self.live.clone(), self.file.as_ref().map(|f| f.rec.clone()))
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).

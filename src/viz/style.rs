@@ -294,19 +294,25 @@ pub fn log_raw_settings(
     rec: &rerun::RecordingStream,
     run: &super::experiment_doc::RunDescription,
 ) -> rerun::RecordingStreamResult<()> {
-    let g = run.geometry;
+    let (g, w) = (run.geometry, run.estimator.wheels);
     rec.log_static(
         super::paths::RAW_GEOMETRY,
-        &rerun::Scalars::new([g.wheel_radius, g.half_track, g.dt]),
+        &rerun::Scalars::new([
+            w.wheel_radius_left,
+            w.wheel_radius_right,
+            w.half_track,
+            g.wheel_radius,
+            g.half_track,
+            g.dt,
+        ]),
     )?;
     let settings = serde_json::json!({
         "format": RAW_FORMAT,
         "odolab_version": env!("CARGO_PKG_VERSION"),
         "integrator": run.estimator.integrator.name(),
         "input": run.estimator.input.name(),
-        // What odometry used, which may differ from what the simulator reported (flags,
-        // `--geometry`): a replay must integrate with the same.
-        "wheels": run.estimator.wheels,
+        "source": run.source,
+        // The k_l, k_r odometry's covariance used: a replay propagates the same.
         "noise": run.estimator.noise,
     });
     rec.log_static(
