@@ -317,13 +317,13 @@ pub fn command(args: &crate::cli::ExportArgs) -> anyhow::Result<u8> {
     let rows = writer.finish()?;
     let steps = rows.saturating_sub(1);
     if let Some(why) = &run.cut_short {
-        println!(
+        crate::outln!(
             "odolab: {} ends early ({}): it holds the initial state and {steps} steps",
             args.recording.display(),
             crate::untrusted::for_terminal(why)
         );
     }
-    println!(
+    crate::outln!(
         "exported the initial state and {steps} steps of {} (odolab {}, integrator {}, input {}) to {}",
         args.recording.display(),
         run.odolab_version,

@@ -15,7 +15,7 @@ fn main() -> ExitCode {
         Command::Run(args) => odolab::run::run(&args),
         Command::Blueprint(args) => {
             odolab::viz::blueprint::write_rbl(&args.out, args.tab.0).map(|()| {
-                println!(
+                odolab::outln!(
                     "wrote the four-window layout to {}; apply it with `rerun RECORDING.rrd {}`",
                     args.out.display(),
                     args.out.display()

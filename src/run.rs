@@ -60,7 +60,7 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
     }
     let raw = crate::recording::read_raw_run(&args.recording)?;
     if let Some(why) = &raw.cut_short {
-        println!(
+        crate::outln!(
             "odolab: {} ends early ({}): replaying the initial state and {} steps",
             args.recording.display(),
             crate::untrusted::for_terminal(why),
@@ -125,17 +125,17 @@ fn execute(
         compare: settings.compare,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
-    println!(
+    crate::outln!(
         "odolab {} — {}",
         env!("CARGO_PKG_VERSION"),
         description.source
     );
-    println!("odometry geometry: {}", description.odometry_geometry);
-    println!(
+    crate::outln!("odometry geometry: {}", description.odometry_geometry);
+    crate::outln!(
         "odometry uncertainty: {}",
         settings.geometry.describe_noise()
     );
-    println!(
+    crate::outln!(
         "geometry read: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,
         geometry.half_track,
@@ -147,14 +147,14 @@ fn execute(
         ex.ty
     );
     for notice in &outputs.notices {
-        println!("{notice}");
+        crate::outln!("{notice}");
     }
     match settings.pacing {
-        Pacing::Fast => println!(
+        Pacing::Fast => crate::outln!(
             "running {} s of simulation as fast as possible…",
             settings.duration
         ),
-        Pacing::RealTime { speed } => println!(
+        Pacing::RealTime { speed } => crate::outln!(
             "running {} s of simulation at {speed}× real time (Ctrl-C stops and keeps what was recorded)…",
             settings.duration
         ),
@@ -170,7 +170,7 @@ fn execute(
         Pacing::Fast => None,
     };
     if keyboard.is_some() {
-        println!("keys: {LEGEND}");
+        crate::outln!("keys: {LEGEND}");
     }
     let options = LoopOptions {
         duration: Some(settings.duration),
@@ -201,10 +201,10 @@ fn execute(
     drop(keyboard);
     let outcome = outcome?;
 
-    println!("\nsummary:\n{}", outcome.summary);
+    crate::outln!("\nsummary:\n{}", outcome.summary);
     let compare = outcome.sink.inner().1.as_ref().map(Compare::rows);
     if let Some(rows) = compare {
-        println!(
+        crate::outln!(
             "every integrator and input on the same measurements (--compare):\n{}",
             crate::compare::table(rows)
         );
@@ -218,17 +218,17 @@ fn execute(
         .to_json()?;
         std::fs::write(path, json)
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
-        println!("summary written to {}", path.display());
+        crate::outln!("summary written to {}", path.display());
     }
     if let Some(export) = &outcome.sink.inner().0.1 {
-        println!(
+        crate::outln!(
             "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
             export.writer().dir().display()
         );
     }
     if let Some(file) = outcome.sink.inner().0.0.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
-        println!(
+        crate::outln!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \
              `rerun {}` (Rerun viewer {RERUN_VERSION}: `{VIEWER_INSTALL}`)",
             file.records.saturating_sub(1),
@@ -246,7 +246,9 @@ fn execute(
         return Ok(EXIT_INTERRUPTED);
     }
     if settings.outputs.web && settings.linger {
-        println!("the run is over; still serving the web viewer for late joiners — Ctrl-C to stop");
+        crate::outln!(
+            "the run is over; still serving the web viewer for late joiners — Ctrl-C to stop"
+        );
         while !stop.load(Ordering::SeqCst) {
             std::thread::sleep(std::time::Duration::from_millis(200));
         }

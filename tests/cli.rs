@@ -247,3 +247,23 @@ fn the_geometry_odometry_uses_is_printed_and_the_true_one_tracks_better() {
         "true geometry {truth} m vs nominal {nominal} m"
     );
 }
+
+#[test]
+fn a_reader_that_goes_away_does_not_stop_the_run_or_its_recording() {
+    // `odolab run | head -1`: the report's reader closes the pipe before the summary. The run
+    // still ends normally, says nothing of it, and its recording holds every step.
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("run.rrd");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--duration", "5", "--save", rrd.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{:?}: {err}", o.status);
+    assert!(!err.contains("panicked"), "{err}");
+    common::rrd::assert_every_step_kept(&rrd, 100);
+}

@@ -295,7 +295,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     let stop = crate::run::install_ctrl_c()?;
     let (read, source) = settings.read_geometry(stop.clone())?;
     let outputs = outputs::open(&settings.outputs, "odolab · calibration (UMBmark)")?;
-    println!(
+    crate::outln!(
         "odolab {} — UMBmark calibration on {source}: {} laps each of a {} m square, clockwise \
          and counter-clockwise, legs at {} rad/s, turns at {} rad/s",
         env!("CARGO_PKG_VERSION"),
@@ -304,7 +304,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
         settings.drive.speed,
         settings.drive.turn_speed
     );
-    println!("odometry geometry: {}", settings.geometry.describe(&read));
+    crate::outln!("odometry geometry: {}", settings.geometry.describe(&read));
     let c = match settings.run(&read, stop.clone()) {
         Err(_) if stop.load(std::sync::atomic::Ordering::SeqCst) => {
             eprintln!("odolab: interrupted; the calibration was not finished, nothing written");
@@ -313,7 +313,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
         other => other?,
     };
     let report = CalibrationReport::new(&c, &settings);
-    println!("\n{}", terminal_report(&report));
+    crate::outln!("\n{}", terminal_report(&report));
     let toml = GeometryFile::to_toml(
         &c.corrected,
         Some(&c.fitted_noise),
@@ -335,7 +335,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
             settings.out.display()
         ))
     })?;
-    println!(
+    crate::outln!(
         "wrote the corrected geometry to {}; use it with `odolab run --geometry {}`",
         settings.out.display(),
         settings.out.display()
@@ -344,10 +344,10 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
         let json = serde_json::to_string_pretty(&report)?;
         std::fs::write(path, json + "\n")
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
-        println!("summary written to {}", path.display());
+        crate::outln!("summary written to {}", path.display());
     }
     for notice in &outputs.notices {
-        println!("{notice}");
+        crate::outln!("{notice}");
     }
     let streams = outputs
         .live
@@ -362,7 +362,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     if let Some((rec, path)) = outputs.file {
         rec.flush_blocking()?;
         drop(rec);
-        println!(
+        crate::outln!(
             "saved the lesson to {}; open it with `rerun {}` (Rerun viewer {RERUN_VERSION}: \
              `{VIEWER_INSTALL}`)",
             path.display(),
