@@ -130,11 +130,6 @@ fn execute(
         env!("CARGO_PKG_VERSION"),
         description.source
     );
-    crate::outln!("odometry geometry: {}", description.odometry_geometry);
-    crate::outln!(
-        "odometry uncertainty: {}",
-        settings.geometry.describe_noise()
-    );
     crate::outln!(
         "geometry read: R = {} m, L_half = {} m, dt = {} s; integrator {}, input {}; ROT_DEG {}, TX {}, TY {}",
         geometry.wheel_radius,
@@ -145,6 +140,11 @@ fn execute(
         ex.rot_deg,
         ex.tx,
         ex.ty
+    );
+    crate::outln!("odometry geometry: {}", description.odometry_geometry);
+    crate::outln!(
+        "odometry uncertainty: {}",
+        settings.geometry.describe_noise()
     );
     for notice in &outputs.notices {
         crate::outln!("{notice}");

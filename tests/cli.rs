@@ -227,7 +227,9 @@ fn the_geometry_odometry_uses_is_printed_and_the_true_one_tracks_better() {
     };
     let (out, nominal) = final_error(&[]);
     assert!(
-        out.contains("odometry geometry: R_l = 0.0975 m (read from the simulator)"),
+        out.contains(
+            "odometry geometry: R_l = R_r = 0.0975 m, L_half = 0.1655 m, as read from the simulator"
+        ),
         "{out}"
     );
     let (out, truth) = final_error(&[
@@ -239,7 +241,7 @@ fn the_geometry_odometry_uses_is_printed_and_the_true_one_tracks_better() {
     assert!(
         out.contains("R_l = 0.09748 m (--geometry ")
             && out.contains("L_half = 0.169 m (--half-track)")
-            && out.contains("read from the simulator: R = 0.0975 m, L_half = 0.1655 m"),
+            && out.contains("geometry read: R = 0.0975 m, L_half = 0.1655 m"),
         "{out}"
     );
     assert!(

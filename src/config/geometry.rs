@@ -157,25 +157,29 @@ impl GeometryChoice {
         }
     }
 
-    /// One line: what odometry uses, where each value comes from, and what was read.
+    /// One line: what odometry uses and where each value comes from (what was read is said
+    /// next to it by the callers, with dt).
     pub fn describe(&self, read: &Geometry) -> String {
         let used = self.apply(read);
+        if self.is_simulator() {
+            return format!(
+                "R_l = R_r = {} m, L_half = {} m, as read from the simulator",
+                used.wheel_radius_left, used.half_track
+            );
+        }
         let origin = |v: &Option<(f64, Origin)>| {
             v.as_ref()
                 .map_or(Origin::Simulator, |v| v.1.clone())
                 .describe()
         };
         format!(
-            "R_l = {} m ({}), R_r = {} m ({}), L_half = {} m ({}); read from the simulator: \
-             R = {} m, L_half = {} m",
+            "R_l = {} m ({}), R_r = {} m ({}), L_half = {} m ({})",
             used.wheel_radius_left,
             origin(&self.wheel_radius_left),
             used.wheel_radius_right,
             origin(&self.wheel_radius_right),
             used.half_track,
             origin(&self.half_track),
-            read.wheel_radius,
-            read.half_track
         )
     }
 }
@@ -206,9 +210,8 @@ mod tests {
             WheelGeometry::symmetric(0.0975, 0.1655)
         );
         assert!(
-            choice
-                .describe(&READ)
-                .starts_with("R_l = 0.0975 m (read from the simulator)")
+            choice.describe(&READ)
+                == "R_l = R_r = 0.0975 m, L_half = 0.1655 m, as read from the simulator"
         );
     }
 
@@ -238,10 +241,6 @@ mod tests {
             "{line}"
         );
         assert!(line.contains("L_half = 0.17 m (--geometry "), "{line}");
-        assert!(
-            line.contains("read from the simulator: R = 0.0975 m"),
-            "{line}"
-        );
     }
 
     #[test]
