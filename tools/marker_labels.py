@@ -1,11 +1,12 @@
 """Finds the current-pose markers' labels in a screenshot of an odolab XY view.
 
-Every pose marker (GT, ODO, E1, E2, E3) and the E2 → E3 arrow is an Arrows2D with a label, and
-rerun draws a label only for an arrow it draws: a light grey box (239, 239, 239) with the text in
-the arrow's colour (the web viewer's light theme; the native viewer's dark theme draws it
-(22, 22, 22) on black). The paths are thin lines in the same colours but never make such a box, so
-counting the boxes and the colour of the text inside them tells which markers are on screen —
-something the paths' colours alone cannot (a marker sits at the end of its own path).
+Every current pose (GT, ODO, E1, E2, E3) and the E2 → E3 arrow is drawn with a label beside it,
+logged on the marker's timelines and queried like the marker (latest at the cursor), and rerun
+draws a label as a light grey box (239, 239, 239) with the text in the marker's colour (the web
+viewer's light theme; the native viewer's dark theme draws it (22, 22, 22) on black). The paths
+are thin lines in the same colours but never make such a box, and a marker itself can sit
+under another one (GT under ODO at the start), so the labels — placed where no two cover each
+other — are what tells which markers are on screen, and how many of each.
 
 Usage as a tool: marker_labels.py SHOT.png [...]   prints the labels found in each shot."""
 import sys
@@ -27,7 +28,7 @@ COLOURS = {**TRACK_COLOURS, "E3 − E2": (0, 150, 136)}
 LABEL_BACKGROUNDS = {(255, 255, 255): (239, 239, 239), (0, 0, 0): (22, 22, 22)}
 
 
-def find_labels(png, region=(0.0, 0.06, 0.66, 0.95)):
+def find_labels(png, region=(0.0, 0.06, 0.6, 0.95)):
     """The labels in `region` (fractions left, top, right, bottom of the image: by default the
     2D view of tab 4), as a list of (name, (x, y) centre in pixels, text pixels)."""
     from scipy import ndimage  # here: the colours above are used without scipy too
@@ -54,6 +55,10 @@ def find_labels(png, region=(0.0, 0.06, 0.66, 0.95)):
     return found
 
 
+# Pixels of a label's text in its exact colour; even "GT" has more than 20.
+MIN_CORE_PIXELS = 8
+
+
 def label_background(view):
     """The label box colour for the theme of `view`, told by the colour most of it has."""
     colours, counts = np.unique(view.reshape(-1, 3).astype(int), axis=0, return_counts=True)
@@ -73,15 +78,19 @@ def text_colour(box, background):
     pixels = pixels[np.abs(pixels - background).max(axis=1) > 25]
     if len(pixels) == 0:
         return None, 0
-    votes = {}
+    votes, cores = {}, {}
     for name, colour in COLOURS.items():
         direction = np.array(colour, dtype=float) - background
         a = (pixels - background) @ direction / (direction @ direction)
         residual = np.linalg.norm(pixels - background - np.outer(a, direction), axis=1)
-        votes[name] = int(np.sum((a > 0.35) & (a < 1.15) & (residual < 18)))
+        on_line = residual < 18
+        votes[name] = int(np.sum(on_line & (a > 0.35) & (a < 1.15)))
+        # The strokes' middles are the colour itself: text of another shade (the axes' labels)
+        # blends through this colour's line at the edges only.
+        cores[name] = int(np.sum(on_line & (a > 0.8) & (a < 1.15)))
     ranked = sorted(votes.items(), key=lambda kv: -kv[1])
     (best, n), (_, second) = ranked[0], ranked[1]
-    if n >= 12 and n >= 2 * second:
+    if n >= 12 and n >= 2 * second and cores[best] >= MIN_CORE_PIXELS:
         return best, n
     return None, 0
 
