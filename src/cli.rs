@@ -39,7 +39,7 @@ pub enum Command {
     /// Serve the built-in simulator as a CoppeliaSim ZMQ Remote API (v2) server, for
     /// CoppeliaSim Python programs and `odolab run --sim coppelia` without CoppeliaSim.
     ServeSim(ServeSimArgs),
-    /// Write the four-window layout as a Rerun blueprint file (.rbl).
+    /// Write the five-tab layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
 }
 
@@ -53,8 +53,8 @@ pub struct BlueprintArgs {
     )]
     pub out: PathBuf,
 
-    /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay)
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=4))]
+    /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames)
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u8).range(1..=5))]
     pub tab: u8,
 }
 
@@ -107,7 +107,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
 
-    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the four windows
+    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the five tabs
     /// [default when no other output is chosen: odolab.rrd]
     #[arg(
         long,

@@ -16,7 +16,7 @@ fn main() -> ExitCode {
         Command::Blueprint(args) => {
             odolab::viz::blueprint::write_rbl(&args.out, usize::from(args.tab) - 1).map(|()| {
                 println!(
-                    "wrote the four-window layout to {}; apply it with `rerun RECORDING.rrd {}`",
+                    "wrote the five-tab layout to {}; apply it with `rerun RECORDING.rrd {}`",
                     args.out.display(),
                     args.out.display()
                 );

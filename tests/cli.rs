@@ -19,7 +19,7 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--bogus"],
         &["run", "--speed", "0"],
         &["run", "--connect", "http://not-a-rerun-url"],
-        &["blueprint", "--tab", "5"],
+        &["blueprint", "--tab", "6"],
     ]);
     // The message says what is accepted.
     let err = stderr(&odolab(&["run", "--integrator", "rk4"]));

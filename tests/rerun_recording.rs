@@ -76,9 +76,32 @@ fn every_entity_has_one_row_per_step() {
         Some(&8),
         "{rows:?}"
     );
+    // Tab 5: the base frames every 2nd step (0, 2, …, 600), the chains' ends and the floor paths
+    // every 4th (0, 4, …, 600); the chains' links once (R·T's R twice: its transform and its
+    // arrow along t).
+    let tab5 = [
+        (paths::FRAMES_GT_BASE, 301),
+        (paths::FRAMES_ODO_BASE, 301),
+        (paths::FRAMES_TR_P, 151),
+        (paths::FRAMES_RT_P, 151),
+        (paths::FRAMES_PATH_GT, 151),
+        (paths::FRAMES_PATH_ODO, 151),
+        (paths::FRAMES_TR, 1),
+        (paths::FRAMES_TR_T, 1),
+        (paths::FRAMES_TR_R, 1),
+        (paths::FRAMES_RT_R, 2),
+        (paths::FRAMES_RT_T, 1),
+    ];
+    for (entity, n) in &tab5 {
+        assert_eq!(
+            rows.get(&format!("/{entity}")),
+            Some(n),
+            "{entity}: {rows:?}"
+        );
+    }
     assert_eq!(
         rows.len(),
-        paths::per_step_entities().len() + once.len() + 1,
+        paths::per_step_entities().len() + once.len() + 1 + tab5.len(),
         "{rows:?}"
     );
 }
@@ -533,22 +556,21 @@ fn the_three_experiment_panels_share_one_framing_that_holds_every_path_and_vecto
 fn the_continuous_yaw_never_jumps_and_wraps_to_the_plotted_yaw() {
     // square-cw turns clockwise through −180° within half a minute.
     let (_dir, c) = record(&["--scene", "square-cw"]);
-    let series = |entity: &str| -> Vec<f64> {
+    let series = |entity: &str, i: usize| -> Vec<f64> {
         rrd::by_step::<Scalar>(
             &c.recording,
             entity,
             Scalars::descriptor_scalars().component,
         )
         .into_iter()
-        .map(|(_, v)| v[0].0.0)
+        .map(|(_, v)| v[i].0.0)
         .collect()
     };
     let mut wrapped_series = 0;
-    for (wrapped, unwrapped) in [
-        (paths::YAW_ODO, paths::YAW_UNWRAPPED_ODO),
-        (paths::YAW_GT, paths::YAW_UNWRAPPED_GT),
-    ] {
-        let (w, u) = (series(wrapped), series(unwrapped));
+    // plots/yaw_unwrapped holds (ODO, GT).
+    for (wrapped, i) in [(paths::YAW_ODO, 0), (paths::YAW_GT, 1)] {
+        let unwrapped = format!("{} [{i}]", paths::YAW_UNWRAPPED);
+        let (w, u) = (series(wrapped, 0), series(paths::YAW_UNWRAPPED, i));
         assert_eq!((w.len(), u.len()), (STEPS, STEPS));
         let mut jumps_of_the_wrapped = 0;
         for k in 0..STEPS {
@@ -580,4 +602,118 @@ fn the_continuous_yaw_never_jumps_and_wraps_to_the_plotted_yaw() {
         }
     }
     assert!(wrapped_series > 0, "no yaw wrapped: the test shows nothing");
+}
+
+#[test]
+fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
+    let (_dir, c) = record(&["--rot-deg", "30", "--tx", "1", "--ty", "2"]);
+    let entities = rrd::blueprint_entities(&c.blueprint);
+    // The 3D view: contents, a floor grid, a camera that follows the GT base.
+    let view = entities
+        .iter()
+        .find(|(_, chunks)| {
+            rrd::values::<ViewClass>(
+                chunks,
+                ViewBlueprint::descriptor_class_identifier().component,
+            )
+            .first()
+            .is_some_and(|c| c.0.as_str() == "3D")
+        })
+        .map(|(p, _)| p.clone())
+        .expect("a 3D view");
+    let contents: Vec<String> = rrd::values::<QueryExpression>(
+        &entities[&format!("{view}/ViewContents")],
+        ViewContents::descriptor_query().component,
+    )
+    .iter()
+    .map(|q| q.0.to_string())
+    .collect();
+    assert_eq!(contents, ["+ /frames/**"]);
+    use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+    let tracked: Vec<rerun::components::EntityPath> = rrd::values(
+        &entities[&format!("{view}/EyeControls3D")],
+        EyeControls3D::descriptor_tracking_entity().component,
+    );
+    assert_eq!(tracked[0].0.as_str(), paths::FRAMES_GT_BASE);
+    assert!(entities.contains_key(&format!("{view}/LineGrid3D")));
+
+    // {B} and the ODO base frame carry tab 1's poses: translation (x, y, 0) and a rotation by
+    // yaw about z, at every step they are logged.
+    let scalar = |e: &str| -> std::collections::BTreeMap<i64, f64> {
+        rrd::by_step::<Scalar>(&c.recording, e, Scalars::descriptor_scalars().component)
+            .into_iter()
+            .map(|(k, v)| (k, v[0].0.0))
+            .collect()
+    };
+    for (frame, (x, y, yaw)) in [
+        (
+            paths::FRAMES_GT_BASE,
+            (paths::X_GT, paths::Y_GT, paths::YAW_GT),
+        ),
+        (
+            paths::FRAMES_ODO_BASE,
+            (paths::X_ODO, paths::Y_ODO, paths::YAW_ODO),
+        ),
+        (
+            paths::FRAMES_TR_P,
+            (paths::X_ODO, paths::Y_ODO, paths::YAW_ODO),
+        ),
+    ] {
+        let (xs, ys, yaws) = (scalar(x), scalar(y), scalar(yaw));
+        let t = rrd::by_step::<rerun::components::Translation3D>(
+            &c.recording,
+            frame,
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        let q = rrd::by_step::<rerun::components::RotationQuat>(
+            &c.recording,
+            frame,
+            rerun::Transform3D::descriptor_quaternion().component,
+        );
+        assert!(
+            t.len() > 100 && t.len() == q.len(),
+            "{frame}: {} {}",
+            t.len(),
+            q.len()
+        );
+        for ((step, t), (_, q)) in t.iter().zip(&q) {
+            let [tx, ty, tz] = t[0].0.0;
+            let [qx, qy, qz, qw] = q[0].0.0;
+            assert!(
+                (f64::from(tx) - xs[step]).abs() < 1e-5
+                    && (f64::from(ty) - ys[step]).abs() < 1e-5
+                    && tz == 0.0,
+                "{frame} step {step}"
+            );
+            // A rotation about z by yaw: (0, 0, sin(yaw/2), cos(yaw/2)).
+            let half = yaws[step].to_radians() / 2.0;
+            assert!(qx == 0.0 && qy == 0.0, "{frame} step {step}");
+            assert!(
+                (f64::from(qz) - half.sin()).abs() < 1e-5
+                    && (f64::from(qw) - half.cos()).abs() < 1e-5,
+                "{frame} step {step}: {q:?} vs yaw {}",
+                yaws[step]
+            );
+        }
+    }
+    // The chains' links: {0}·T·R is T then R, {0}·R·T is R then T (t = (1, 2), 30°).
+    let link = |e: &str| {
+        let t = rrd::by_step::<rerun::components::Translation3D>(
+            &c.recording,
+            e,
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        let q = rrd::by_step::<rerun::components::RotationQuat>(
+            &c.recording,
+            e,
+            rerun::Transform3D::descriptor_quaternion().component,
+        );
+        (t[0].1[0].0.0, q[0].1[0].0.0[2])
+    };
+    let s15 = 15f64.to_radians().sin() as f32;
+    assert_eq!(link(paths::FRAMES_TR_T), ([1.0, 2.0, 0.0], 0.0));
+    assert_eq!(link(paths::FRAMES_TR_R).0, [0.0; 3]);
+    assert!((link(paths::FRAMES_TR_R).1 - s15).abs() < 1e-6);
+    assert!((link(paths::FRAMES_RT_R).1 - s15).abs() < 1e-6);
+    assert_eq!(link(paths::FRAMES_RT_T), ([1.0, 2.0, 0.0], 0.0));
 }

@@ -12,13 +12,14 @@
 use super::paths::{self, APP_ID, PerTrack, TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use super::scenery::Rect;
 use rerun::blueprint::components::{
-    ActiveTab, ColumnShare, ContainerKind, Corner2D, IncludedContent, PanelState, PlayState,
-    QueryExpression, RootContainer, RowShare, TimelineName, ViewClass,
+    ActiveTab, ColumnShare, ContainerKind, Corner2D, Eye3DKind, IncludedContent, PanelState,
+    PlayState, QueryExpression, RootContainer, RowShare, TimelineName, ViewClass,
 };
 use rerun::external::re_log_types::{BlueprintActivationCommand, EntityPath, LogMsg};
 use rerun::external::re_sdk_types::blueprint::archetypes::{
-    ContainerBlueprint, PanelBlueprint, PlotLegend, ScalarAxis, TimeAxis, TimePanelBlueprint,
-    ViewBlueprint, ViewContents, ViewportBlueprint, VisibleTimeRanges, VisualBounds2D,
+    ContainerBlueprint, EyeControls3D, LineGrid3D, PanelBlueprint, PlotLegend, ScalarAxis,
+    TimeAxis, TimePanelBlueprint, ViewBlueprint, ViewContents, ViewportBlueprint,
+    VisibleTimeRanges, VisualBounds2D,
 };
 use rerun::external::re_sdk_types::components::{Name, Visible};
 use rerun::external::re_sdk_types::datatypes::{
@@ -28,7 +29,13 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 use uuid::Uuid;
 
 /// Tab titles, in order.
-pub const TAB_NAMES: [&str; 4] = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay"];
+pub const TAB_NAMES: [&str; 5] = [
+    "1 ODO vs GT",
+    "2 Error",
+    "3 Experiments",
+    "4 Overlay",
+    "5 Frames",
+];
 
 /// The blueprint store's id: fixed, so every sink and the `.rbl` carry the same layout.
 const BLUEPRINT_ID: &str = "odolab-four-windows";
@@ -70,6 +77,12 @@ pub enum ViewKind {
         tracks: Vec<Track>,
         frame: Vec<Track>,
     },
+    /// A 3D view of the frames (tab 5): a floor grid, the camera following `track` (an entity
+    /// path), and whole-history `paths`.
+    Spatial3D {
+        track: &'static str,
+        paths: Vec<&'static str>,
+    },
     /// Markdown text.
     Text,
 }
@@ -80,6 +93,7 @@ impl ViewKind {
         match self {
             ViewKind::TimeSeries { .. } => "TimeSeries",
             ViewKind::Spatial2D { .. } => "2D",
+            ViewKind::Spatial3D { .. } => "3D",
             ViewKind::Text => "TextDocument",
         }
     }
@@ -344,6 +358,34 @@ fn tab_overlay() -> Node {
     )
 }
 
+/// Tab 5: the frames in 3D (world, {0}, GT base {B}, ODO base, the two chains), following the
+/// robot.
+fn tab_frames() -> Node {
+    container(
+        50,
+        ContainerKind::Horizontal,
+        TAB_NAMES[4],
+        &[3.0, 1.0],
+        vec![
+            Node::View(ViewSpec {
+                id: id(51),
+                kind: ViewKind::Spatial3D {
+                    track: paths::FRAMES_GT_BASE,
+                    paths: vec![paths::FRAMES_PATH_GT, paths::FRAMES_PATH_ODO],
+                },
+                name: "Frames: world W, {0}, GT base {B}, ODO base; {0}·T·R·p (E2), {0}·R·T·p (E3)",
+                contents: include(&[paths::FRAMES]),
+            }),
+            Node::View(ViewSpec {
+                id: id(52),
+                kind: ViewKind::Text,
+                name: "The frames",
+                contents: include(&[paths::FRAMES_DOC]),
+            }),
+        ],
+    )
+}
+
 /// The windows: the root Tabs container, opening on tab `active_tab` (0-based).
 pub fn four_windows(active_tab: usize) -> Node {
     let mut root = container(
@@ -356,6 +398,7 @@ pub fn four_windows(active_tab: usize) -> Node {
             tab_error(),
             tab_experiments(),
             tab_overlay(),
+            tab_frames(),
         ],
     );
     if let Node::Container { active, .. } = &mut root {
@@ -481,6 +524,29 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         )?;
                     }
                 }
+                ViewKind::Spatial3D { track, paths } => {
+                    rec.log(
+                        format!("{base}/LineGrid3D"),
+                        &LineGrid3D::new()
+                            .with_visible(Visible(Bool(true)))
+                            .with_spacing(1.0),
+                    )?;
+                    rec.log(
+                        format!("{base}/EyeControls3D"),
+                        &EyeControls3D::new()
+                            .with_kind(Eye3DKind::Orbital)
+                            .with_tracking_entity(*track),
+                    )?;
+                    for path in paths {
+                        rec.log(
+                            ViewContents::blueprint_base_visualizer_path_for_entity(
+                                v.id,
+                                &EntityPath::from(*path),
+                            ),
+                            &whole_history(),
+                        )?;
+                    }
+                }
                 ViewKind::Text => {}
             }
         }
@@ -505,7 +571,9 @@ fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> any
                 rec.log(format!("{base}/VisualBounds2D"), &vb)?;
             }
         }
-        ViewKind::TimeSeries { offset_axis: false } | ViewKind::Text => {}
+        ViewKind::TimeSeries { offset_axis: false }
+        | ViewKind::Spatial3D { .. }
+        | ViewKind::Text => {}
     }
     Ok(())
 }

@@ -2,12 +2,16 @@
 //! few thousand steps (or every few seconds when paced), which keeps an `.rrd` near the raw data
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
-use super::frame::Frame;
+use super::frame::{Frame, Rigid};
 use super::live::YAW_LIMIT_VALUES;
 use super::paths::{
-    OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
+    BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW, PerTrack,
+    Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS, YAW_UNWRAPPED,
 };
-use rerun::{Arrows2D, LineStrips2D, RecordingStream, Scalars, TimeColumn};
+use rerun::{
+    Arrows2D, LineStrips2D, LineStrips3D, Quaternion, RecordingStream, Scalars, TimeColumn,
+    Transform3D,
+};
 
 /// Buffered frames, column by column.
 #[derive(Debug, Default)]
@@ -16,12 +20,60 @@ pub struct ColumnBuffer {
     steps: Vec<i64>,
     series: Vec<Vec<f64>>,
     offset: Vec<f64>,
+    yaw_unwrapped: Vec<f64>,
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
     offset_arrows: Vec<([f32; 2], [f32; 2])>,
     /// Times and steps of the few rows of the ±180° lines.
-    limit_times: Vec<f64>,
-    limit_steps: Vec<i64>,
+    limits: Sparse<()>,
+    /// Tab 5's base frames (GT, ODO), and its chains' end with the floor segments (GT, ODO).
+    bases: Sparse<[Rigid; 2]>,
+    detail: Sparse<(Rigid, [[[f32; 3]; 2]; 2])>,
+}
+
+/// Values of the steps that have one, with their times.
+#[derive(Debug)]
+struct Sparse<T> {
+    times: Vec<f64>,
+    steps: Vec<i64>,
+    values: Vec<T>,
+}
+
+impl<T> Default for Sparse<T> {
+    fn default() -> Self {
+        Self {
+            times: Vec::new(),
+            steps: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+}
+
+impl<T> Sparse<T> {
+    fn push(&mut self, f: &Frame, value: Option<T>) {
+        if let Some(v) = value {
+            self.times.push(f.t);
+            self.steps.push(f.step);
+            self.values.push(v);
+        }
+    }
+
+    fn time_columns(&self) -> [TimeColumn; 2] {
+        [
+            TimeColumn::new_duration_secs(TIMELINE_SIM_TIME, self.times.iter().copied()),
+            TimeColumn::new_sequence(TIMELINE_STEP, self.steps.iter().copied()),
+        ]
+    }
+}
+
+/// Poses as the columns of a `Transform3D` (translation and quaternion only).
+fn poses<'a>(
+    poses: impl Iterator<Item = &'a Rigid> + Clone,
+) -> rerun::RecordingStreamResult<impl Iterator<Item = rerun::SerializedComponentColumn>> {
+    Ok(Transform3D::update_fields()
+        .with_many_translation(poses.clone().map(|p| p.0))
+        .with_many_quaternion(poses.map(|p| Quaternion::from_xyzw(p.1)))
+        .columns_of_unit_batches()?)
 }
 
 impl ColumnBuffer {
@@ -47,6 +99,7 @@ impl ColumnBuffer {
             col.push(v);
         }
         self.offset.extend(f.offset);
+        self.yaw_unwrapped.extend(f.yaw_unwrapped);
         for (track, segments) in self.segments.iter_mut() {
             segments.push(f.segments[track]);
         }
@@ -54,10 +107,9 @@ impl ColumnBuffer {
             arrows.push(f.arrows[track]);
         }
         self.offset_arrows.push(f.offset_arrow);
-        if f.yaw_limits {
-            self.limit_times.push(f.t);
-            self.limit_steps.push(f.step);
-        }
+        self.limits.push(f, f.yaw_limits.then_some(()));
+        self.bases.push(f, f.bases);
+        self.detail.push(f, f.detail);
     }
 
     /// Sends everything buffered as one chunk per entity and empties the buffer.
@@ -84,6 +136,11 @@ impl ColumnBuffer {
             times(),
             Scalars::new(self.offset.iter().copied()).columns(std::iter::repeat_n(2, n))?,
         )?;
+        rec.send_columns(
+            YAW_UNWRAPPED,
+            times(),
+            Scalars::new(self.yaw_unwrapped.iter().copied()).columns(std::iter::repeat_n(2, n))?,
+        )?;
         for (track, segments) in self.segments.iter() {
             rec.send_columns(
                 track.path(),
@@ -106,20 +163,39 @@ impl ColumnBuffer {
                 .with_origins(self.offset_arrows.iter().map(|a| a.0))
                 .columns_of_unit_batches()?,
         )?;
-        if !self.limit_times.is_empty() {
+        // Tab 5 and the ±180° lines have rows at some steps only: none in a short chunk, perhaps.
+        for (i, path) in BASE_FRAMES.into_iter().enumerate() {
+            if self.bases.values.is_empty() {
+                break;
+            }
+            let column = self.bases.values.iter().map(move |b| &b[i]);
+            rec.send_columns(path, self.bases.time_columns(), poses(column)?)?;
+        }
+        for path in CHAIN_ENDS {
+            if self.detail.values.is_empty() {
+                break;
+            }
+            let column = self.detail.values.iter().map(|d| &d.0);
+            rec.send_columns(path, self.detail.time_columns(), poses(column)?)?;
+        }
+        for (i, path) in [FRAMES_PATH_GT, FRAMES_PATH_ODO].into_iter().enumerate() {
+            if self.detail.values.is_empty() {
+                break;
+            }
+            rec.send_columns(
+                path,
+                self.detail.time_columns(),
+                LineStrips3D::new(self.detail.values.iter().map(|d| d.1[i]))
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        let n_limits = self.limits.values.len();
+        if n_limits > 0 {
             rec.send_columns(
                 YAW_LIMITS,
-                [
-                    TimeColumn::new_duration_secs(
-                        TIMELINE_SIM_TIME,
-                        self.limit_times.iter().copied(),
-                    ),
-                    TimeColumn::new_sequence(TIMELINE_STEP, self.limit_steps.iter().copied()),
-                ],
-                Scalars::new(
-                    std::iter::repeat_n(YAW_LIMIT_VALUES, self.limit_times.len()).flatten(),
-                )
-                .columns(std::iter::repeat_n(2, self.limit_times.len()))?,
+                self.limits.time_columns(),
+                Scalars::new(std::iter::repeat_n(YAW_LIMIT_VALUES, n_limits).flatten())
+                    .columns(std::iter::repeat_n(2, n_limits))?,
             )?;
         }
         *self = Self::new();

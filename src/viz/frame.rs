@@ -2,6 +2,7 @@
 //! and its pose arrow. Computed once per step and shared by the live (row) and file (column)
 //! writers, so both always log the same thing.
 
+use super::frames3d::{self, rigid};
 use super::paths::{PerTrack, Series, Track, YAW_LIMITS_EVERY};
 use super::style::{ContinuousYaw, POSE_ARROW_LENGTH};
 use crate::estimator::StepRecord;
@@ -14,6 +15,8 @@ pub struct Frame {
     pub step: i64,
     /// In the order of [`Series::ALL`].
     pub series: [f64; Series::ALL.len()],
+    /// Continuous yaw (ODO, GT), degrees.
+    pub yaw_unwrapped: [f64; 2],
     /// Measured E3 − E2 (x, y), metres.
     pub offset: [f64; 2],
     /// Per track: the segment from the previous point to this one.
@@ -24,7 +27,15 @@ pub struct Frame {
     pub offset_arrow: ([f32; 2], [f32; 2]),
     /// Whether the ±180° lines of the yaw plots get a point at this step.
     pub yaw_limits: bool,
+    /// Tab 5: the GT and ODO base frames' poses, every [`frames3d::BASES_EVERY`] steps.
+    pub bases: Option<[Rigid; 2]>,
+    /// Tab 5: the ODO pose at the end of both chains and the GT and ODO floor paths' new
+    /// segments, every [`frames3d::DETAIL_EVERY`] steps.
+    pub detail: Option<(Rigid, [[[f32; 3]; 2]; 2])>,
 }
+
+/// A translation and a rotation (quaternion x, y, z, w), f32 as logged.
+pub type Rigid = ([f32; 3], [f32; 4]);
 
 /// Turns records into frames, remembering where each path was at the previous step and the
 /// continuous yaw so far.
@@ -32,6 +43,8 @@ pub struct Frame {
 pub struct Framer {
     previous: Option<PerTrack<[f32; 2]>>,
     yaw: Option<ContinuousYaw>,
+    /// Where tab 5's GT and ODO floor paths last got a point.
+    floor_previous: Option<[[f32; 3]; 2]>,
 }
 
 /// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
@@ -46,6 +59,20 @@ impl Framer {
     pub fn break_paths(&mut self) {
         self.previous = None;
         self.yaw = None;
+        self.floor_previous = None;
+    }
+
+    /// Tab 5's floor path segments, every [`frames3d::DETAIL_EVERY`] steps (and at a
+    /// segment's start, from the point to itself).
+    fn floor_segments(&mut self, rec: &StepRecord) -> Option<[[[f32; 3]; 2]; 2]> {
+        let fresh = self.floor_previous.is_none();
+        if !fresh && !rec.step.is_multiple_of(frames3d::DETAIL_EVERY) {
+            return None;
+        }
+        let now = [rec.gt, rec.odo].map(|p| [p.x as f32, p.y as f32, 0.0]);
+        let before = self.floor_previous.unwrap_or(now);
+        self.floor_previous = Some(now);
+        Some([[before[0], now[0]], [before[1], now[1]]])
     }
 
     /// The continuous yaw at this record (the wrapped yaw itself at the start of a segment).
@@ -80,14 +107,23 @@ impl Framer {
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
         let yaw = self.continuous_yaw(rec);
+        let fresh = self.floor_previous.is_none();
+        let bases = (fresh || rec.step.is_multiple_of(frames3d::BASES_EVERY))
+            .then(|| [rigid(rec.gt), rigid(rec.odo)]);
+        let detail = self
+            .floor_segments(rec)
+            .map(|segments| (rigid(rec.odo), segments));
         Frame {
             t: rec.t,
             step: rec.step as i64,
-            series: Series::ALL.map(|s| s.value(rec, yaw)),
+            series: Series::ALL.map(|s| s.value(rec)),
+            yaw_unwrapped: [yaw.odo.to_degrees(), yaw.gt.to_degrees()],
             offset: [offset.x, offset.y],
             segments,
             arrows,
             yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
+            bases,
+            detail,
             offset_arrow: (
                 Track::E2.drawn_point(rec).map(|v| v as f32),
                 [offset.x as f32, offset.y as f32],

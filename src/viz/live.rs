@@ -1,18 +1,26 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
-use super::frame::Frame;
+use super::frame::{Frame, Rigid};
 use super::paths::{
-    OFFSET, OFFSET_ARROW, PerTrack, Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
+    BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW, PerTrack,
+    Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS, YAW_UNWRAPPED,
 };
-use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
+use rerun::{
+    Arrows2D, EntityPath, LineStrips2D, LineStrips3D, Quaternion, RecordingStream, Scalars,
+    Transform3D,
+};
 
 /// Logs frames one row at a time, with entity paths parsed once.
 pub struct RowWriter {
     series: Vec<EntityPath>,
     offset: EntityPath,
+    yaw_unwrapped: EntityPath,
     offset_arrow: EntityPath,
     paths: PerTrack<EntityPath>,
     poses: PerTrack<EntityPath>,
+    bases: [EntityPath; 2],
+    chain_ends: [EntityPath; 2],
+    floor_paths: [EntityPath; 2],
 }
 
 impl Default for RowWriter {
@@ -23,9 +31,13 @@ impl Default for RowWriter {
                 .map(|s| EntityPath::from(s.path()))
                 .collect(),
             offset: EntityPath::from(OFFSET),
+            yaw_unwrapped: EntityPath::from(YAW_UNWRAPPED),
             offset_arrow: EntityPath::from(OFFSET_ARROW),
             paths: PerTrack::from_fn(|t| EntityPath::from(t.path())),
             poses: PerTrack::from_fn(|t| EntityPath::from(t.pose())),
+            bases: BASE_FRAMES.map(EntityPath::from),
+            chain_ends: CHAIN_ENDS.map(EntityPath::from),
+            floor_paths: [FRAMES_PATH_GT, FRAMES_PATH_ODO].map(EntityPath::from),
         }
     }
 }
@@ -38,6 +50,7 @@ impl RowWriter {
             rec.log(path.clone(), &Scalars::single(v))?;
         }
         rec.log(self.offset.clone(), &Scalars::new(f.offset))?;
+        rec.log(self.yaw_unwrapped.clone(), &Scalars::new(f.yaw_unwrapped))?;
         for (track, path) in self.paths.iter() {
             rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
             let (origin, vector) = f.arrows[track];
@@ -53,6 +66,24 @@ impl RowWriter {
         )?;
         if f.yaw_limits {
             log_yaw_limits(rec)?;
+        }
+        let pose = |(translation, q): Rigid| {
+            Transform3D::update_fields()
+                .with_translation(translation)
+                .with_quaternion(Quaternion::from_xyzw(q))
+        };
+        if let Some(bases) = f.bases {
+            for (path, base) in self.bases.iter().zip(bases) {
+                rec.log(path.clone(), &pose(base))?;
+            }
+        }
+        if let Some((end, segments)) = f.detail {
+            for path in &self.chain_ends {
+                rec.log(path.clone(), &pose(end))?;
+            }
+            for (path, segment) in self.floor_paths.iter().zip(segments) {
+                rec.log(path.clone(), &LineStrips3D::new([segment]))?;
+            }
         }
         Ok(())
     }

@@ -6,6 +6,7 @@ pub mod columns;
 pub mod diagnostics;
 pub mod experiment_doc;
 pub mod frame;
+pub mod frames3d;
 pub mod live;
 pub mod outputs;
 pub mod paths;

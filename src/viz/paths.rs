@@ -13,10 +13,10 @@ pub const Y_ODO: &str = "plots/y/odo";
 pub const Y_GT: &str = "plots/y/gt";
 pub const YAW_ODO: &str = "plots/yaw/odo";
 pub const YAW_GT: &str = "plots/yaw/gt";
-/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees: a
-/// robot that turns past 180° keeps climbing instead of jumping by 360°.
-pub const YAW_UNWRAPPED_ODO: &str = "plots/yaw_unwrapped/odo";
-pub const YAW_UNWRAPPED_GT: &str = "plots/yaw_unwrapped/gt";
+/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees, two
+/// scalars (ODO, GT) in one entity like `plots/offset`: a robot that turns past 180° keeps
+/// climbing instead of jumping by 360°.
+pub const YAW_UNWRAPPED: &str = "plots/yaw_unwrapped";
 /// Two flat lines at +180° and −180°, where the wrapped yaw jumps (the plots' own ticks are at
 /// multiples of 50 or 100): logged every [`YAW_LIMITS_EVERY`] steps and at the end.
 pub const YAW_LIMITS: &str = "plots/yaw/wrap_limits";
@@ -63,6 +63,34 @@ pub const GRID_FAR: &str = "world/grid/far";
 pub const VECTOR_T: &str = "world/vectors/t";
 pub const VECTOR_RT: &str = "world/vectors/rt";
 pub const VECTOR_R_MINUS_I_T: &str = "world/vectors/r_minus_i_t";
+
+/// Tab 5's frames in 3D, rerun's transform tree (see `frames3d`): the world W (z up), {0} in W,
+/// the GT base {B} (with the P3DX model) and the ODO base in {0}, the arena and the paths on
+/// the floor, and the two chains {0}·T·R·p (E2) and {0}·R·T·p (E3).
+pub const FRAMES: &str = "frames";
+pub const FRAMES_INITIAL: &str = "frames/initial";
+pub const FRAMES_GT_BASE: &str = "frames/initial/gt_base";
+pub const FRAMES_GT_MODEL: &str = "frames/initial/gt_base/model";
+pub const FRAMES_ODO_BASE: &str = "frames/initial/odo_base";
+pub const FRAMES_ARENA: &str = "frames/initial/arena";
+pub const FRAMES_PATH_GT: &str = "frames/initial/paths/gt";
+pub const FRAMES_PATH_ODO: &str = "frames/initial/paths/odo";
+pub const FRAMES_TR: &str = "frames/initial/t_r";
+pub const FRAMES_TR_T: &str = "frames/initial/t_r/T";
+pub const FRAMES_TR_R: &str = "frames/initial/t_r/T/R";
+pub const FRAMES_TR_P: &str = "frames/initial/t_r/T/R/p";
+pub const FRAMES_RT: &str = "frames/initial/r_t";
+pub const FRAMES_RT_R: &str = "frames/initial/r_t/R";
+pub const FRAMES_RT_T: &str = "frames/initial/r_t/R/T";
+pub const FRAMES_RT_P: &str = "frames/initial/r_t/R/T/p";
+
+/// The static text of tab 5: what each triad is (markdown).
+pub const FRAMES_DOC: &str = "experiment/frames";
+
+/// The base frames that move with the robot (GT, ODO), and the ends of both chains (at the ODO
+/// pose): a transform each every few steps (see `frames3d`).
+pub const BASE_FRAMES: [&str; 2] = [FRAMES_GT_BASE, FRAMES_ODO_BASE];
+pub const CHAIN_ENDS: [&str; 2] = [FRAMES_TR_P, FRAMES_RT_P];
 
 /// The five planar paths, in drawing order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,8 +185,6 @@ pub enum Series {
     YGt,
     YawOdo,
     YawGt,
-    YawUnwrappedOdo,
-    YawUnwrappedGt,
     ErrorX,
     ErrorY,
     ErrorYaw,
@@ -167,15 +193,13 @@ pub enum Series {
 }
 
 impl Series {
-    pub const ALL: [Series; 13] = [
+    pub const ALL: [Series; 11] = [
         Series::XOdo,
         Series::XGt,
         Series::YOdo,
         Series::YGt,
         Series::YawOdo,
         Series::YawGt,
-        Series::YawUnwrappedOdo,
-        Series::YawUnwrappedGt,
         Series::ErrorX,
         Series::ErrorY,
         Series::ErrorYaw,
@@ -191,8 +215,6 @@ impl Series {
             Series::YGt => Y_GT,
             Series::YawOdo => YAW_ODO,
             Series::YawGt => YAW_GT,
-            Series::YawUnwrappedOdo => YAW_UNWRAPPED_ODO,
-            Series::YawUnwrappedGt => YAW_UNWRAPPED_GT,
             Series::ErrorX => ERROR_X,
             Series::ErrorY => ERROR_Y,
             Series::ErrorYaw => ERROR_YAW,
@@ -207,7 +229,7 @@ pub fn per_step_entities() -> Vec<&'static str> {
     Series::ALL
         .iter()
         .map(|s| s.path())
-        .chain(std::iter::once(OFFSET))
+        .chain([OFFSET, YAW_UNWRAPPED])
         .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
         .chain(std::iter::once(OFFSET_ARROW))
         .collect()

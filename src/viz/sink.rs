@@ -11,7 +11,7 @@ use super::paths::{
     TIMELINE_STEP, Track,
 };
 use super::scenery::{Rect, Scenery, track_bounds};
-use super::{blueprint, reference, style};
+use super::{blueprint, frames3d, reference, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
@@ -181,6 +181,7 @@ impl RerunSink {
             }
             // The grids and axes come with the first record, which tells where the world is.
             reference::log_start(rec)?;
+            frames3d::log_static(rec, &run.geometry, scenery.map_or(&[][..], |s| &s.outlines))?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
         let mut file = outputs.file.map(|(rec, path)| FileOutput {
@@ -223,6 +224,7 @@ impl RerunSink {
             rec.set_time_sequence(TIMELINE_STEP, step as i64);
             style::log_experiment_transforms(rec, &self.run.estimator.experiments)?;
             reference::log_vectors(rec, &self.run.estimator.experiments)?;
+            frames3d::log_chains(rec, &self.run.estimator.experiments)?;
         }
         Ok(())
     }
@@ -270,6 +272,7 @@ impl Sink for RerunSink {
             let bounds = self.bounds.map(|(b, _)| b);
             for stream in self.streams() {
                 reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
+                frames3d::log_initial(stream, rec.initial_world)?;
             }
             self.transforms_logged = true;
         }

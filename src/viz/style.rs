@@ -139,8 +139,6 @@ impl Series {
             Series::YGt => "GT y [m]",
             Series::YawOdo => "ODO yaw [deg]",
             Series::YawGt => "GT yaw [deg]",
-            Series::YawUnwrappedOdo => "ODO yaw, continuous [deg]",
-            Series::YawUnwrappedGt => "GT yaw, continuous [deg]",
             Series::ErrorX => "e_x = x_odo − x_gt [m]",
             Series::ErrorY => "e_y = y_odo − y_gt [m]",
             Series::ErrorYaw => "e_yaw [deg]",
@@ -151,17 +149,16 @@ impl Series {
 
     pub fn color(self) -> [u8; 3] {
         match self {
-            Series::XOdo | Series::YOdo | Series::YawOdo | Series::YawUnwrappedOdo => ODO_COLOR,
-            Series::XGt | Series::YGt | Series::YawGt | Series::YawUnwrappedGt => GT_COLOR,
+            Series::XOdo | Series::YOdo | Series::YawOdo => ODO_COLOR,
+            Series::XGt | Series::YGt | Series::YawGt => GT_COLOR,
             Series::ErrorX | Series::ErrorY | Series::ErrorYaw => ERROR_COLOR,
             Series::WheelLeft => WHEEL_LEFT_COLOR,
             Series::WheelRight => WHEEL_RIGHT_COLOR,
         }
     }
 
-    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment);
-    /// `yaw`: the continuous yaw of ODO and GT at this step (see `frame::YawUnwrapper`).
-    pub fn value(self, rec: &StepRecord, yaw: ContinuousYaw) -> f64 {
+    /// The plotted value at a step (yaw and e_yaw in degrees, as the reference experiment).
+    pub fn value(self, rec: &StepRecord) -> f64 {
         match self {
             Series::XOdo => rec.odo.x,
             Series::XGt => rec.gt.x,
@@ -169,8 +166,6 @@ impl Series {
             Series::YGt => rec.gt.y,
             Series::YawOdo => rec.odo.yaw.to_degrees(),
             Series::YawGt => rec.gt.yaw.to_degrees(),
-            Series::YawUnwrappedOdo => yaw.odo.to_degrees(),
-            Series::YawUnwrappedGt => yaw.gt.to_degrees(),
             Series::ErrorX => rec.error.x,
             Series::ErrorY => rec.error.y,
             Series::ErrorYaw => rec.error.yaw.to_degrees(),
@@ -224,6 +219,13 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
                 .with_widths([SERIES_WIDTH]),
         )?;
     }
+    rec.log_static(
+        super::paths::YAW_UNWRAPPED,
+        &SeriesLines::new()
+            .with_names(["ODO yaw, continuous [deg]", "GT yaw, continuous [deg]"])
+            .with_colors([rgb(ODO_COLOR), rgb(GT_COLOR)])
+            .with_widths([SERIES_WIDTH, SERIES_WIDTH]),
+    )?;
     rec.log_static(
         super::paths::YAW_LIMITS,
         &SeriesLines::new()
