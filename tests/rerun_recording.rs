@@ -51,10 +51,17 @@ fn record(args: &[&str]) -> (tempfile::TempDir, rrd::Contents) {
 fn every_entity_has_one_row_per_step() {
     let (_dir, c) = record(&[]);
     let rows = rrd::rows_per_entity(&c.recording);
+    // The markers' entities also hold their labels' places, every 4th step (0, 4, …, 600).
+    let labelled: Vec<&str> = Track::ALL
+        .iter()
+        .map(|t| t.pose())
+        .chain([paths::OFFSET_ARROW])
+        .collect();
     for entity in paths::per_step_entities() {
+        let labels = if labelled.contains(&entity) { 151 } else { 0 };
         assert_eq!(
             rows.get(&format!("/{entity}")),
-            Some(&STEPS),
+            Some(&(STEPS + labels)),
             "{entity}: {rows:?}"
         );
     }
@@ -76,16 +83,16 @@ fn every_entity_has_one_row_per_step() {
         Some(&8),
         "{rows:?}"
     );
-    // Tab 5: the base frames every 2nd step (0, 2, …, 600), the chains' ends and the floor paths
-    // every 4th (0, 4, …, 600); the chains' links once (R·T's R twice: its transform and its
-    // arrow along t).
+    // Tab 5: the base frames every 5th step (0, 5, …, 600), the chains' ends and the floor
+    // paths every 10th (0, 10, …, 600); the chains' links once (R·T's R twice: its transform and
+    // its arrow along t).
     let tab5 = [
-        (paths::FRAMES_GT_BASE, 301),
-        (paths::FRAMES_ODO_BASE, 301),
-        (paths::FRAMES_TR_P, 151),
-        (paths::FRAMES_RT_P, 151),
-        (paths::FRAMES_PATH_GT, 151),
-        (paths::FRAMES_PATH_ODO, 151),
+        (paths::FRAMES_GT_BASE, 121),
+        (paths::FRAMES_ODO_BASE, 121),
+        (paths::FRAMES_TR_P, 61),
+        (paths::FRAMES_RT_P, 61),
+        (paths::FRAMES_PATH_GT, 61),
+        (paths::FRAMES_PATH_ODO, 61),
         (paths::FRAMES_TR, 1),
         (paths::FRAMES_TR_T, 1),
         (paths::FRAMES_TR_R, 1),
@@ -634,7 +641,7 @@ fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
         &entities[&format!("{view}/EyeControls3D")],
         EyeControls3D::descriptor_tracking_entity().component,
     );
-    assert_eq!(tracked[0].0.as_str(), paths::FRAMES_GT_BASE);
+    assert_eq!(tracked[0].0.as_str(), format!("/{}", paths::FRAMES_GT_BASE));
     assert!(entities.contains_key(&format!("{view}/LineGrid3D")));
 
     // {B} and the ODO base frame carry tab 1's poses: translation (x, y, 0) and a rotation by
@@ -671,7 +678,7 @@ fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
             rerun::Transform3D::descriptor_quaternion().component,
         );
         assert!(
-            t.len() > 100 && t.len() == q.len(),
+            t.len() > 50 && t.len() == q.len(),
             "{frame}: {} {}",
             t.len(),
             q.len()
@@ -716,4 +723,105 @@ fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
     assert!((link(paths::FRAMES_TR_R).1 - s15).abs() < 1e-6);
     assert!((link(paths::FRAMES_RT_R).1 - s15).abs() < 1e-6);
     assert_eq!(link(paths::FRAMES_RT_T), ([1.0, 2.0, 0.0], 0.0));
+}
+
+/// The rectangle of a blueprint's visual bounds, in the initial frame (the view's y is mirrored).
+fn rect_of(r: rerun::datatypes::Range2D) -> odolab::viz::scenery::Rect {
+    odolab::viz::scenery::Rect {
+        min: glam::DVec2::new(r.x_range.0[0], -r.y_range.0[1]),
+        max: glam::DVec2::new(r.x_range.0[1], -r.y_range.0[0]),
+    }
+}
+
+#[test]
+fn the_labels_at_the_current_pose_never_cover_each_other() {
+    use odolab::viz::labels;
+    use odolab::viz::style::OFFSET_ARROW_LABEL;
+    // Every built-in scene, with the ROT_DEG values and translations up to ±20 m.
+    for (scene, rot, tx, ty) in [
+        ("arena", 0.0, 2.0, 3.0),
+        ("square-cw", 45.0, 20.0, -15.0),
+        ("square-ccw", 90.0, -20.0, 20.0),
+        ("circle", 180.0, 0.5, 0.0),
+        ("figure8", -90.0, 0.0, -20.0),
+    ] {
+        let (_dir, c) = record(&[
+            "--scene",
+            scene,
+            "--rot-deg",
+            &rot.to_string(),
+            "--tx",
+            &tx.to_string(),
+            "--ty",
+            &ty.to_string(),
+        ]);
+        let bounds = visual_bounds(&c);
+        let view = |prefix: &str| {
+            rect_of(
+                bounds
+                    .iter()
+                    .find(|(n, _)| n.starts_with(prefix))
+                    .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
+                    .1,
+            )
+        };
+        let scale = labels::scale_of_views([view("XY path"), view("E2 = T·R·p"), view("Overlay")]);
+        let ex = odolab::frames::Experiments::new(rot, tx, ty);
+        let places = |entity: &str| {
+            rrd::by_step::<Position2D>(
+                &c.recording,
+                entity,
+                rerun::Points2D::descriptor_positions().component,
+            )
+        };
+        let per_track: Vec<_> = Track::ALL.iter().map(|t| places(t.pose())).collect();
+        let offset = places(paths::OFFSET_ARROW);
+        assert_eq!(offset.len(), 151, "{scene}");
+        let texts: Vec<&str> = Track::ALL
+            .iter()
+            .map(|t| t.label())
+            .chain([OFFSET_ARROW_LABEL])
+            .collect();
+        let sizes: Vec<glam::DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
+        for k in 0..offset.len() {
+            // Where each label is drawn: E1–E3's are logged before their transform.
+            let mut centres: Vec<glam::DVec2> = Vec::new();
+            for (track, places) in Track::ALL.iter().zip(&per_track) {
+                assert_eq!(places[k].0, offset[k].0);
+                let p =
+                    glam::DVec2::new(f64::from(places[k].1[0].x()), f64::from(places[k].1[0].y()));
+                let drawn = ex.apply(p);
+                centres.push(match track {
+                    Track::Gt | Track::Odo => p,
+                    Track::E1 => drawn.e1.into(),
+                    Track::E2 => drawn.e2.into(),
+                    Track::E3 => drawn.e3.into(),
+                });
+            }
+            centres.push(glam::DVec2::new(
+                f64::from(offset[k].1[0].x()),
+                f64::from(offset[k].1[0].y()),
+            ));
+            for i in 0..centres.len() {
+                for j in i + 1..centres.len() {
+                    // f32 on the wire: a micrometre of slack.
+                    let shrink = glam::DVec2::splat(1e-5);
+                    assert!(
+                        !labels::boxes_overlap(
+                            centres[i],
+                            sizes[i] - shrink,
+                            centres[j],
+                            sizes[j] - shrink
+                        ),
+                        "{scene} step {}: {} and {} overlap at {:?}, {:?} (scale {scale})",
+                        offset[k].0,
+                        texts[i],
+                        texts[j],
+                        centres[i],
+                        centres[j]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -535,7 +535,9 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         format!("{base}/EyeControls3D"),
                         &EyeControls3D::new()
                             .with_kind(Eye3DKind::Orbital)
-                            .with_tracking_entity(*track),
+                            .with_position([-4.5, -4.5, 4.0])
+                            .with_look_target([0.0, 0.0, 0.0])
+                            .with_tracking_entity(format!("/{track}").as_str()),
                     )?;
                     for path in paths {
                         rec.log(

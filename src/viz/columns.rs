@@ -2,15 +2,15 @@
 //! few thousand steps (or every few seconds when paced), which keeps an `.rrd` near the raw data
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
-use super::frame::{Frame, Rigid};
+use super::frame::{Frame, Labels, Rigid};
 use super::live::YAW_LIMIT_VALUES;
 use super::paths::{
     BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW, PerTrack,
-    Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS, YAW_UNWRAPPED,
+    Series, TIMELINE_SIM_TIME, TIMELINE_STEP, Track, YAW_LIMITS, YAW_UNWRAPPED,
 };
 use rerun::{
-    Arrows2D, LineStrips2D, LineStrips3D, Quaternion, RecordingStream, Scalars, TimeColumn,
-    Transform3D,
+    Arrows2D, LineStrips2D, LineStrips3D, Points2D, Quaternion, RecordingStream, Scalars,
+    TimeColumn, Transform3D,
 };
 
 /// Buffered frames, column by column.
@@ -24,6 +24,7 @@ pub struct ColumnBuffer {
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
     offset_arrows: Vec<([f32; 2], [f32; 2])>,
+    labels: Sparse<Labels>,
     /// Times and steps of the few rows of the ±180° lines.
     limits: Sparse<()>,
     /// Tab 5's base frames (GT, ODO), and its chains' end with the floor segments (GT, ODO).
@@ -107,6 +108,7 @@ impl ColumnBuffer {
             arrows.push(f.arrows[track]);
         }
         self.offset_arrows.push(f.offset_arrow);
+        self.labels.push(f, f.labels.clone());
         self.limits.push(f, f.yaw_limits.then_some(()));
         self.bases.push(f, f.bases);
         self.detail.push(f, f.detail);
@@ -163,6 +165,23 @@ impl ColumnBuffer {
                 .with_origins(self.offset_arrows.iter().map(|a| a.0))
                 .columns_of_unit_batches()?,
         )?;
+        // The labels' places, on the markers' own entities (fewer rows than the markers).
+        if !self.labels.values.is_empty() {
+            for track in Track::ALL {
+                let column = self.labels.values.iter().map(|l| l.tracks[track]);
+                rec.send_columns(
+                    track.pose(),
+                    self.labels.time_columns(),
+                    Points2D::new(column).columns_of_unit_batches()?,
+                )?;
+            }
+            let column = self.labels.values.iter().map(|l| l.offset);
+            rec.send_columns(
+                OFFSET_ARROW,
+                self.labels.time_columns(),
+                Points2D::new(column).columns_of_unit_batches()?,
+            )?;
+        }
         // Tab 5 and the ±180° lines have rows at some steps only: none in a short chunk, perhaps.
         for (i, path) in BASE_FRAMES.into_iter().enumerate() {
             if self.bases.values.is_empty() {

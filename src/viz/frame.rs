@@ -3,10 +3,12 @@
 //! writers, so both always log the same thing.
 
 use super::frames3d::{self, rigid};
+use super::labels;
 use super::paths::{PerTrack, Series, Track, YAW_LIMITS_EVERY};
 use super::style::{ContinuousYaw, POSE_ARROW_LENGTH};
 use crate::estimator::StepRecord;
 use crate::frames::wrap_pi;
+use glam::{DMat2, DVec2};
 
 /// One step, ready to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +27,9 @@ pub struct Frame {
     pub arrows: PerTrack<([f32; 2], [f32; 2])>,
     /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
     pub offset_arrow: ([f32; 2], [f32; 2]),
+    /// Every [`LABELS_EVERY`] steps: where each track's label goes (in its logged coordinates,
+    /// like its arrow), and the E2 → E3 arrow's, apart from each other (see `labels`).
+    pub labels: Option<Labels>,
     /// Whether the ±180° lines of the yaw plots get a point at this step.
     pub yaw_limits: bool,
     /// Tab 5: the GT and ODO base frames' poses, every [`frames3d::BASES_EVERY`] steps.
@@ -34,18 +39,49 @@ pub struct Frame {
     pub detail: Option<(Rigid, [[[f32; 3]; 2]; 2])>,
 }
 
+/// The labels' places: one per track, and the E2 → E3 arrow's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Labels {
+    pub tracks: PerTrack<[f32; 2]>,
+    pub offset: [f32; 2],
+}
+
+/// The labels move every this many steps (0.2 s at dt = 50 ms; they sit beside the markers, so
+/// the lag does not show, and the file stays small).
+pub const LABELS_EVERY: u64 = 4;
+
 /// A translation and a rotation (quaternion x, y, z, w), f32 as logged.
 pub type Rigid = ([f32; 3], [f32; 4]);
 
 /// Turns records into frames, remembering where each path was at the previous step and the
 /// continuous yaw so far.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Framer {
     previous: Option<PerTrack<[f32; 2]>>,
     yaw: Option<ContinuousYaw>,
     /// Where tab 5's GT and ODO floor paths last got a point.
     floor_previous: Option<[[f32; 3]; 2]>,
+    /// Metres per pixel of the most crowded view, for the labels' sizes.
+    label_scale: f64,
+    /// ROT_DEG in radians: E1–E3's labels are logged before their transform, so their offsets
+    /// are turned back by R.
+    rotation: f64,
 }
+
+impl Default for Framer {
+    fn default() -> Self {
+        Self {
+            previous: None,
+            yaw: None,
+            floor_previous: None,
+            label_scale: DEFAULT_LABEL_SCALE,
+            rotation: 0.0,
+        }
+    }
+}
+
+/// Metres per pixel before anything is known of the framing: an arena-sized view.
+pub const DEFAULT_LABEL_SCALE: f64 = 0.012;
 
 /// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
 /// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.
@@ -54,6 +90,48 @@ pub fn unwrap_after(previous: f64, wrapped: f64) -> f64 {
 }
 
 impl Framer {
+    /// The labels' scale (metres per pixel of the most crowded view) and ROT_DEG, from now on.
+    pub fn set_labels(&mut self, m_per_px: f64, rot_deg: f64) {
+        self.label_scale = m_per_px;
+        self.rotation = rot_deg.to_radians();
+    }
+
+    /// The labels' places at this record: GT, ODO, E1, E2, E3, then the E2 → E3 arrow's (at
+    /// its middle), each in the coordinates its entity logs.
+    fn labels(&self, rec: &StepRecord) -> Labels {
+        let drawn = PerTrack::from_fn(|t| DVec2::from(t.drawn_point(rec)));
+        let offset_mid = (drawn[Track::E2] + drawn[Track::E3]) / 2.0;
+        let points: Vec<DVec2> = Track::ALL
+            .iter()
+            .map(|&t| drawn[t])
+            .chain([offset_mid])
+            .collect();
+        let sizes: Vec<DVec2> = Track::ALL
+            .iter()
+            .map(|t| t.label())
+            .chain([super::style::OFFSET_ARROW_LABEL])
+            .map(|text| labels::label_size(text, self.label_scale))
+            .collect();
+        let centres = labels::place(&points, &sizes);
+        let back = DMat2::from_angle(-self.rotation);
+        let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
+        let logged = PerTrack::from_fn(|t| {
+            let i = t as usize;
+            match t {
+                Track::Gt | Track::Odo => f32x2(centres[i]),
+                // Logged as the ODO point under R, T·R or R·T: the same offset, turned back.
+                Track::E1 | Track::E2 | Track::E3 => {
+                    let odo = DVec2::new(rec.odo.x, rec.odo.y);
+                    f32x2(odo + back * (centres[i] - drawn[t]))
+                }
+            }
+        });
+        Labels {
+            tracks: logged,
+            offset: f32x2(centres[5]),
+        }
+    }
+
     /// The next path segment starts afresh (after a simulator restart), and so does the
     /// continuous yaw (odometry starts again at 0).
     pub fn break_paths(&mut self) {
@@ -107,6 +185,8 @@ impl Framer {
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
         let yaw = self.continuous_yaw(rec);
+        let labels = (self.floor_previous.is_none() || rec.step.is_multiple_of(LABELS_EVERY))
+            .then(|| self.labels(rec));
         let fresh = self.floor_previous.is_none();
         let bases = (fresh || rec.step.is_multiple_of(frames3d::BASES_EVERY))
             .then(|| [rigid(rec.gt), rigid(rec.odo)]);
@@ -121,6 +201,7 @@ impl Framer {
             offset: [offset.x, offset.y],
             segments,
             arrows,
+            labels,
             yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
             bases,
             detail,

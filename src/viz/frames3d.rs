@@ -13,8 +13,8 @@
 //! ```
 //! Triads are `TransformAxes3D`; their names are static `Points3D` labels on the same entity.
 //! To keep this tab's share of a recording small (the headless figure stays under 800 B/step),
-//! the base frames move every [`BASES_EVERY`] steps (10 Hz at dt = 50 ms), the chains' ends and
-//! the paths on the floor every [`DETAIL_EVERY`] (5 Hz; path points 8 cm apart at 0.4 m/s).
+//! the base frames move every [`BASES_EVERY`] steps (4 Hz at dt = 50 ms), the chains' ends and
+//! the paths on the floor every [`DETAIL_EVERY`] (2 Hz; path points 20 cm apart at 0.4 m/s).
 
 use super::paths::{
     FRAMES, FRAMES_ARENA, FRAMES_DOC, FRAMES_GT_BASE, FRAMES_GT_MODEL, FRAMES_INITIAL,
@@ -32,9 +32,9 @@ use rerun::{
 };
 
 /// The GT and ODO base frames get a pose every this many steps…
-pub const BASES_EVERY: u64 = 2;
+pub const BASES_EVERY: u64 = 5;
 /// …the chains' ends and the floor paths every this many.
-pub const DETAIL_EVERY: u64 = 4;
+pub const DETAIL_EVERY: u64 = 10;
 
 /// Triad lengths, metres: the world and {0} long, the moving frames shorter.
 pub const BIG_AXES: f32 = 1.0;

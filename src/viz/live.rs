@@ -6,8 +6,8 @@ use super::paths::{
     Series, TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS, YAW_UNWRAPPED,
 };
 use rerun::{
-    Arrows2D, EntityPath, LineStrips2D, LineStrips3D, Quaternion, RecordingStream, Scalars,
-    Transform3D,
+    Arrows2D, EntityPath, LineStrips2D, LineStrips3D, Points2D, Quaternion, RecordingStream,
+    Scalars, Transform3D,
 };
 
 /// Logs frames one row at a time, with entity paths parsed once.
@@ -64,6 +64,12 @@ impl RowWriter {
             self.offset_arrow.clone(),
             &Arrows2D::from_vectors([vector]).with_origins([origin]),
         )?;
+        if let Some(labels) = &f.labels {
+            for (track, path) in self.poses.iter() {
+                rec.log(path.clone(), &Points2D::new([labels.tracks[track]]))?;
+            }
+            rec.log(self.offset_arrow.clone(), &Points2D::new([labels.offset]))?;
+        }
         if f.yaw_limits {
             log_yaw_limits(rec)?;
         }

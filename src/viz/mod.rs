@@ -7,6 +7,7 @@ pub mod diagnostics;
 pub mod experiment_doc;
 pub mod frame;
 pub mod frames3d;
+pub mod labels;
 pub mod live;
 pub mod outputs;
 pub mod paths;

@@ -124,9 +124,15 @@ pub fn log_grid(
         format!("{root}/x_labels"),
         &label_points(&vertical, &|x| DVec2::new(x, bottom)),
     )?;
+    // Not at the corner where the bottom row of x labels already is.
+    let rows: Vec<GridLine> = horizontal
+        .iter()
+        .filter(|(y, _)| (y - bottom).abs() > spacing / 2.0)
+        .cloned()
+        .collect();
     rec.log_static(
         format!("{root}/y_labels"),
-        &label_points(&horizontal, &|y| DVec2::new(left, y)),
+        &label_points(&rows, &|y| DVec2::new(left, y)),
     )?;
     Ok(())
 }

@@ -11,7 +11,7 @@ use super::paths::{
     TIMELINE_STEP, Track,
 };
 use super::scenery::{Rect, Scenery, track_bounds};
-use super::{blueprint, frames3d, reference, style};
+use super::{blueprint, frames3d, labels, reference, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
@@ -202,7 +202,21 @@ impl RerunSink {
             transforms_logged: false,
             initial_world: None,
             last: None,
-            framer: Framer::default(),
+            framer: {
+                let mut framer = Framer::default();
+                if let Some(s) = scenery {
+                    framer.set_labels(
+                        labels::scale(&s.bounds),
+                        run.estimator.experiments.params.rot_deg,
+                    );
+                } else {
+                    framer.set_labels(
+                        super::frame::DEFAULT_LABEL_SCALE,
+                        run.estimator.experiments.params.rot_deg,
+                    );
+                }
+                framer
+            },
             rows: RowWriter::default(),
             live: outputs.live,
             file,
@@ -251,6 +265,9 @@ impl RerunSink {
     }
 }
 
+/// Without an arena, the labels' scale is recomputed from the paths' extents this often (steps).
+const LABEL_RESCALE_EVERY: u64 = 100;
+
 /// Margin around the paths when framing from data, metres.
 const DATA_FRAME_MARGIN: f64 = 0.3;
 
@@ -282,6 +299,14 @@ impl Sink for RerunSink {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));
                 *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
+            }
+            // Without an arena the labels' scale follows where the paths went.
+            if rec.step.is_multiple_of(LABEL_RESCALE_EVERY)
+                && let Some(bounds) = framing(extents)
+            {
+                let scale = labels::scale(&bounds).max(super::frame::DEFAULT_LABEL_SCALE);
+                let rot = self.run.estimator.experiments.params.rot_deg;
+                self.framer.set_labels(scale, rot);
             }
         }
         if let Some(live) = &self.live {
@@ -347,6 +372,11 @@ impl Sink for RerunSink {
             }
         }
         let bounds = self.bounds.map(|(b, _)| b);
+        let scale = bounds
+            .as_ref()
+            .or(self.extents.as_ref().and_then(framing).as_ref())
+            .map_or(super::frame::DEFAULT_LABEL_SCALE, labels::scale);
+        self.framer.set_labels(scale, params.rot_deg);
         self.send_layout(bounds.as_ref())
     }
 

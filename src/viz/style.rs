@@ -199,6 +199,18 @@ pub fn log_arena(
     )
 }
 
+/// A marker's label: an invisible point (no radius) on the marker's own entity, which every step
+/// places where it covers no other label (see `labels`); the arrow itself has no label, since
+/// rerun puts an arrow's label at its middle, where GT's and ODO's sit on each other.
+fn label_style(text: &str, color: [u8; 3]) -> rerun::Points2D {
+    rerun::Points2D::update_fields()
+        .with_labels([text])
+        .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
+        .with_radii([Radius::new_ui_points(0.0)])
+        .with_show_labels(true)
+        .with_draw_order(11.0)
+}
+
 /// Logs every entity's styling once, as static data: series names, colours and widths, path
 /// colours and widths, pose marker colours and labels.
 pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult<()> {
@@ -253,19 +265,20 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
             t.pose(),
             &Arrows2D::update_fields()
                 .with_colors([rgb(t.color())])
-                .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)])
-                .with_labels([t.label()])
-                .with_show_labels(true),
+                .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)]),
         )?;
+        rec.log_static(t.pose(), &label_style(t.label(), t.color()))?;
     }
     rec.log_static(
         super::paths::OFFSET_ARROW,
         &Arrows2D::update_fields()
             .with_colors([rgb(OFFSET_ARROW_COLOR)])
             .with_radii([Radius::new_ui_points(OFFSET_ARROW_RADIUS_UI)])
-            .with_labels([OFFSET_ARROW_LABEL])
-            .with_show_labels(true)
             .with_draw_order(10.0),
+    )?;
+    rec.log_static(
+        super::paths::OFFSET_ARROW,
+        &label_style(OFFSET_ARROW_LABEL, OFFSET_ARROW_COLOR),
     )?;
     Ok(())
 }

@@ -1,0 +1,160 @@
+//! Where the labels of the current poses go, so that none covers another: GT and ODO sit on top
+//! of each other most of a run, E2, E3 and the E2 → E3 arrow's label crowd when (R − I)·t is
+//! short. Each label is placed in turn at the first spot around its point where its box meets no
+//! box placed before (below, above, right, left, the diagonals, then twice as far).
+//!
+//! Sizes are in metres: a label's on-screen size times the scale of the most crowded view that
+//! shows it (metres per pixel), so the boxes are never smaller than what the viewer draws.
+
+use super::paths::{PerTrack, Track};
+use super::scenery::Rect;
+use glam::DVec2;
+
+/// The top views at a 1600×1000 window, pixels, with the tracks each frames: tab 1's XY view,
+/// one of tab 3's three panels, tab 4's overlay.
+const VIEWS: [([f64; 2], &[Track]); 3] = [
+    ([800.0, 780.0], &[Track::Gt, Track::Odo]),
+    (
+        [530.0, 640.0],
+        &[Track::Odo, Track::E1, Track::E2, Track::E3],
+    ),
+    ([1060.0, 880.0], &Track::ALL),
+];
+
+/// Metres per pixel of the most crowded top view, for these track bounds (a larger window
+/// only makes the labels' boxes smaller than assumed: still apart).
+pub fn scale(bounds: &PerTrack<Rect>) -> f64 {
+    scale_of_views(VIEWS.map(|(_, tracks)| {
+        tracks
+            .iter()
+            .map(|&t| bounds[t])
+            .reduce(Rect::union)
+            .expect("tracks")
+    }))
+}
+
+/// The same from the rectangles the three top views frame (tab 1's XY, a tab 3 panel, tab 4's
+/// overlay), as their blueprint's visual bounds say.
+pub fn scale_of_views(rects: [Rect; 3]) -> f64 {
+    VIEWS
+        .iter()
+        .zip(rects)
+        .map(|((px, _), r)| {
+            let size = r.max - r.min;
+            (size.x / px[0]).max(size.y / px[1])
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Whether two labels' boxes (centres and sizes, metres) overlap.
+pub fn boxes_overlap(a: DVec2, a_size: DVec2, b: DVec2, b_size: DVec2) -> bool {
+    overlap(a, a_size, b, b_size)
+}
+
+/// A label's box on screen, pixels: rerun's 2D labels are about this tall, and this wide per
+/// character plus padding.
+pub const LABEL_HEIGHT_PX: f64 = 22.0;
+pub const LABEL_CHAR_PX: f64 = 8.0;
+pub const LABEL_PADDING_PX: f64 = 16.0;
+
+/// The size of a label of `text` at `m_per_px`, metres.
+pub fn label_size(text: &str, m_per_px: f64) -> DVec2 {
+    let chars = text.chars().count() as f64;
+    DVec2::new(chars * LABEL_CHAR_PX + LABEL_PADDING_PX, LABEL_HEIGHT_PX) * m_per_px
+}
+
+/// Whether two centred boxes overlap.
+fn overlap(a: DVec2, a_size: DVec2, b: DVec2, b_size: DVec2) -> bool {
+    let d = (a - b).abs();
+    let reach = (a_size + b_size) / 2.0;
+    d.x < reach.x && d.y < reach.y
+}
+
+/// The centre of each label (points and sizes in the same order), none overlapping another.
+pub fn place(points: &[DVec2], sizes: &[DVec2]) -> Vec<DVec2> {
+    let mut placed: Vec<(DVec2, DVec2)> = Vec::with_capacity(points.len());
+    for (&p, &size) in points.iter().zip(sizes) {
+        // Clear of the marker itself: half a box away in y (or x), plus a little.
+        let (dx, dy) = (size.x / 2.0 + size.y * 0.3, size.y * 0.8);
+        let candidates = [1.0, 2.0, 3.0, 4.0].into_iter().flat_map(|k| {
+            [
+                DVec2::new(0.0, -dy),
+                DVec2::new(0.0, dy),
+                DVec2::new(dx, 0.0),
+                DVec2::new(-dx, 0.0),
+                DVec2::new(dx, -dy),
+                DVec2::new(-dx, -dy),
+                DVec2::new(dx, dy),
+                DVec2::new(-dx, dy),
+            ]
+            .map(move |o| p + o * k)
+        });
+        let mut spot = None;
+        let mut last = p;
+        for c in candidates {
+            last = c;
+            if placed.iter().all(|&(q, s)| !overlap(c, size, q, s)) {
+                spot = Some(c);
+                break;
+            }
+        }
+        // Crowded beyond every candidate (dozens of labels in one place): the farthest one.
+        let spot = spot.unwrap_or(last);
+        placed.push((spot, size));
+    }
+    placed.into_iter().map(|(c, _)| c).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_overlaps(centres: &[DVec2], sizes: &[DVec2]) -> bool {
+        (0..centres.len()).all(|i| {
+            (i + 1..centres.len()).all(|j| !overlap(centres[i], sizes[i], centres[j], sizes[j]))
+        })
+    }
+
+    #[test]
+    fn labels_at_one_point_are_spread_apart() {
+        let sizes: Vec<DVec2> = ["GT", "ODO", "E1 = R·p", "E2 = T·R·p", "E3 = R·T·p"]
+            .iter()
+            .map(|t| label_size(t, 0.01))
+            .collect();
+        let points = vec![DVec2::new(1.0, 2.0); 5];
+        let centres = place(&points, &sizes);
+        assert!(no_overlaps(&centres, &sizes), "{centres:?}");
+        // The first goes just below its point: 0.8 label heights.
+        assert!((centres[0] - DVec2::new(1.0, 2.0 - 0.8 * 0.22)).length() < 1e-12);
+    }
+
+    #[test]
+    fn a_label_alone_stays_next_to_its_point() {
+        let sizes = [label_size("GT", 0.01), label_size("ODO", 0.01)];
+        let points = [DVec2::ZERO, DVec2::new(5.0, 0.0)];
+        let centres = place(&points, &sizes);
+        assert_eq!(centres[1], DVec2::new(5.0, -0.8 * 0.22));
+    }
+
+    #[test]
+    fn labels_of_points_in_a_crowded_pattern_never_overlap() {
+        // Points on a 0.1 m lattice around the origin, labels 0.3 m wide: every arrangement of six
+        // of them (like GT, ODO, E1–E3 and the offset's label in the overlay).
+        let sizes: Vec<DVec2> = (0..6).map(|_| label_size("E2 = T·R·p", 0.003)).collect();
+        for seed in 0..500u64 {
+            let points: Vec<DVec2> = (0..6)
+                .map(|i| {
+                    let h = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(i * 1442695040888963407);
+                    DVec2::new(((h >> 20) % 7) as f64 * 0.1, ((h >> 40) % 7) as f64 * 0.1)
+                })
+                .collect();
+            let centres = place(&points, &sizes);
+            assert!(
+                no_overlaps(&centres, &sizes),
+                "seed {seed}: {points:?} → {centres:?}"
+            );
+        }
+    }
+}
