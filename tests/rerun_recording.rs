@@ -76,13 +76,20 @@ fn every_entity_has_one_row_per_step() {
     for entity in &once {
         assert_eq!(rows.get(&format!("/{entity}")), Some(&1), "{rows:?}");
     }
-    // The ±180° lines of the yaw plots: a point every 100 steps (0, 100, …, 600) and one at the
-    // end (step 600 again).
+    // The ±180° lines of the yaw plots: a point every 100 steps (0, 100, …, 600), one at the
+    // end (step 600 again) and one 3 % of the run later (18 steps), which gives every plot's time
+    // axis room after the last step.
     assert_eq!(
         rows.get(&format!("/{}", paths::YAW_LIMITS)),
-        Some(&8),
+        Some(&9),
         "{rows:?}"
     );
+    let limits = rrd::by_step::<Scalar>(
+        &c.recording,
+        paths::YAW_LIMITS,
+        Scalars::descriptor_scalars().component,
+    );
+    assert_eq!(limits.last().unwrap().0, 618);
     // Tab 5: the base frames every 5th step (0, 5, …, 600), the chains' ends and the floor
     // paths every 10th (0, 10, …, 600); the chains' links once (R·T's R twice: its transform and
     // its arrow along t).

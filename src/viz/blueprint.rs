@@ -321,14 +321,16 @@ fn tab_experiments() -> Node {
     )
 }
 
-/// Tab 4: every path together, the experiment text and the wheel speeds.
+/// Tab 4: every path together; beside it the experiment's text, the run summary (at the end of
+/// the run) and the wheel speeds, each in a view of its own so that the text needs no scrolling
+/// at 1600×1000.
 fn tab_overlay() -> Node {
     use ContainerKind::{Horizontal, Vertical};
     container(
         40,
         Horizontal,
         TAB_NAMES[3],
-        &[2.0, 1.0],
+        &[3.0, 2.0],
         vec![
             with(
                 xy(
@@ -343,7 +345,7 @@ fn tab_overlay() -> Node {
                 42,
                 Vertical,
                 "about this run",
-                &[2.0, 1.0],
+                &[4.0, 3.6],
                 vec![
                     Node::View(ViewSpec {
                         id: id(43),
@@ -351,7 +353,21 @@ fn tab_overlay() -> Node {
                         name: "The experiment",
                         contents: include(&[paths::EXPERIMENT_DOC]),
                     }),
-                    series(44, "wheel speeds [rad/s]", &["wheels"]),
+                    container(
+                        46,
+                        Horizontal,
+                        "summary and wheels",
+                        &[1.8, 1.0],
+                        vec![
+                            Node::View(ViewSpec {
+                                id: id(45),
+                                kind: ViewKind::Text,
+                                name: "Run summary",
+                                contents: include(&[paths::EXPERIMENT_SUMMARY]),
+                            }),
+                            series(44, "wheel speeds [rad/s]", &["wheels"]),
+                        ],
+                    ),
                 ],
             ),
         ],

@@ -15,22 +15,30 @@ pub struct RunDescription {
     pub estimator: EstimatorConfig,
 }
 
-/// A 4×4 matrix as a markdown code block, rows as printed in a textbook.
-fn matrix(name: &str, m: &DMat4) -> String {
-    let rows = (0..4)
-        .map(|r| {
-            let row = m.row(r);
-            format!(
-                "  [ {:>7.3} {:>7.3} {:>7.3} {:>7.3} ]",
-                clean(row.x),
-                clean(row.y),
-                clean(row.z),
-                clean(row.w)
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    format!("{name} =\n{rows}")
+/// The rows of a 4×4 matrix as printed in a textbook.
+fn rows(m: &DMat4) -> [String; 4] {
+    [0, 1, 2, 3].map(|r| {
+        let row = m.row(r);
+        format!(
+            "[ {:>7.3} {:>7.3} {:>7.3} {:>7.3} ]",
+            clean(row.x),
+            clean(row.y),
+            clean(row.z),
+            clean(row.w)
+        )
+    })
+}
+
+/// Two matrices side by side, each under its name: half the height of one below the other, so
+/// the four fit tab 4's text view at 1600×1000 without scrolling.
+fn pair(a: (&str, &DMat4), b: (&str, &DMat4)) -> String {
+    let (ra, rb) = (rows(a.1), rows(b.1));
+    let width = ra[0].chars().count();
+    let mut out = format!("{:<width$}   {}\n", a.0, b.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        out.push_str(&format!("{x}   {y}\n"));
+    }
+    out
 }
 
 /// Shows −0.000 (and 6e-17 from cos 90°) as 0.
@@ -45,26 +53,23 @@ pub fn describe(run: &RunDescription) -> String {
     let off = ex.predicted_offset();
     let g = &run.geometry;
     format!(
-        "# odolab — odometry vs ground truth, and why order matters\n\n\
-         **Source:** {source}\n\n\
-         **Geometry read from the simulator:** wheel radius R = {r} m, half-track L_half = {l} m, \
+        "**odolab** — odometry vs ground truth, and why order matters. \
+         **Source:** {source}. \
+         **Geometry read:** wheel radius R = {r} m, half-track L_half = {l} m, \
          step dt = {dt} s.\n\n\
          **Odometry:** integrator `{integ}`, input `{input}`: v = R·(ω_r + ω_l)/2, \
-         ω = R·(ω_r − ω_l)/(2·L_half), integrated with each step's own Δt. \
-         Ground truth is expressed in the robot's initial frame, so both start at (0, 0, 0).\n\n\
-         ## The transforms (ROT_DEG = {rot}°, TX = {tx} m, TY = {ty} m)\n\n\
-         Applied to every odometry point p = [x y 0 1]^T:\n\n\
-         - **E1 = R·p** — rotate the path about the origin by ROT_DEG.\n\
-         - **E2 = T·R·p** — rotate, then translate by t = (TX, TY).\n\
-         - **E3 = R·T·p** — translate, then rotate: the translation is rotated too.\n\n\
-         ```\n{mr}\n\n{mt}\n\n{mtr}\n\n{mrt}\n```\n\n\
-         ## Why E3 − E2 is constant\n\n\
-         E3 − E2 = R·T·p − T·R·p = (R·p + R·t) − (R·p + t) = **(R − I)·t**: the p terms cancel, \
-         so every point of the path is shifted by the same vector. Here R·t = ({rtx:.4}, {rty:.4}) \
-         and **(R − I)·t = ({ox:.4}, {oy:.4}) m**, zero only if t = 0 or R = I. \
-         The window *3 Experiments* plots the measured E3 − E2 at every step: two flat lines; \
-         in *4 Overlay* the teal arrow from the current E2 pose to the current E3 pose is that \
-         vector, the same length and direction all run long.\n",
+         ω = R·(ω_r − ω_l)/(2·L_half), integrated with each step's own Δt; ground truth in the \
+         robot's initial frame {{0}}, so both start at (0, 0, 0).\n\n\
+         **The transforms** (ROT_DEG = {rot}°, TX = {tx} m, TY = {ty} m), on every odometry \
+         point p = [x y 0 1]^T: **E1 = R·p** rotates the path about the origin; \
+         **E2 = T·R·p** rotates, then translates by t = (TX, TY); **E3 = R·T·p** translates, \
+         then rotates: the translation is rotated too.\n\n\
+         ```\n{m1}\n{m2}```\n\n\
+         **Why E3 − E2 is constant:** R·T·p − T·R·p = (R·p + R·t) − (R·p + t) = **(R − I)·t**: \
+         the p terms cancel, so every point is shifted by the same vector. Here \
+         R·t = ({rtx:.4}, {rty:.4}) and **(R − I)·t = ({ox:.4}, {oy:.4}) m**, zero only if \
+         t = 0 or R = I: the two flat lines of *3 Experiments*, the teal arrow from E2 to E3 \
+         in the overlay.\n",
         source = run.source,
         r = g.wheel_radius,
         l = g.half_track,
@@ -74,10 +79,8 @@ pub fn describe(run: &RunDescription) -> String {
         rot = ex.params.rot_deg,
         tx = ex.params.tx,
         ty = ex.params.ty,
-        mr = matrix("R = Rz(ROT_DEG)", &ex.r),
-        mt = matrix("T = T(TX, TY, 0)", &ex.t),
-        mtr = matrix("T·R (E2)", &ex.tr),
-        mrt = matrix("R·T (E3)", &ex.rt),
+        m1 = pair(("R = Rz(ROT_DEG) =", &ex.r), ("T = T(TX, TY, 0) =", &ex.t)),
+        m2 = pair(("T·R (E2) =", &ex.tr), ("R·T (E3) =", &ex.rt)),
         rtx = clean(rt.x),
         rty = clean(rt.y),
         ox = clean(off.x),
@@ -113,9 +116,11 @@ mod tests {
             "dt = 0.05 s",
             "(R − I)·t = (-5.0000, -1.0000) m",
             "R·t = (-3.0000, 2.0000)",
-            // Rz(90°) first row: [0 −1 0 0]; R·T's last column: R·t = (−3, 2).
-            "[   0.000  -1.000   0.000   0.000 ]",
-            "[   0.000  -1.000   0.000  -3.000 ]",
+            // Rz(90°) first row: [0 −1 0 0] next to T's [1 0 0 2]; T·R's first row
+            // [0 −1 0 2] next to R·T's, whose last column is R·t = (−3, 2).
+            "[   0.000  -1.000   0.000   0.000 ]   [   1.000   0.000   0.000   2.000 ]",
+            "[   0.000  -1.000   0.000   2.000 ]   [   0.000  -1.000   0.000  -3.000 ]",
+            "T·R (E2) =",
         ] {
             assert!(doc.contains(needle), "{needle} missing from\n{doc}");
         }

@@ -112,6 +112,8 @@ pub fn log_grid(
     // ones at the view's edge.
     let bottom = (rect.min.y / spacing).ceil() * spacing;
     let left = (rect.min.x / spacing).ceil() * spacing;
+    // A third of a cell inside, so a line on the view's edge does not cut its labels in half.
+    let inset = spacing / 3.0;
     let label_points = |marks: &[GridLine], at: &dyn Fn(f64) -> DVec2| {
         Points2D::new(marks.iter().map(|(v, _)| f32x2(at(*v))))
             .with_labels(marks.iter().map(|(v, _)| metres(*v)))
@@ -122,7 +124,7 @@ pub fn log_grid(
     };
     rec.log_static(
         format!("{root}/x_labels"),
-        &label_points(&vertical, &|x| DVec2::new(x, bottom)),
+        &label_points(&vertical, &|x| DVec2::new(x, bottom + inset)),
     )?;
     // Not at the corner where the bottom row of x labels already is.
     let rows: Vec<GridLine> = horizontal
@@ -132,7 +134,7 @@ pub fn log_grid(
         .collect();
     rec.log_static(
         format!("{root}/y_labels"),
-        &label_points(&rows, &|y| DVec2::new(left, y)),
+        &label_points(&rows, &|y| DVec2::new(left + inset, y)),
     )?;
     Ok(())
 }

@@ -21,6 +21,10 @@ use rerun::{RecordingStream, TextDocument, TextLog};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+/// What the summary view says until the run ends.
+const SUMMARY_PENDING: &str =
+    "*The run summary (errors, drift, E3 − E2) appears here when the run ends.*";
+
 /// A file chunk is written after this many steps…
 pub const FILE_CHUNK_STEPS: usize = 4096;
 /// …or once its first buffered step is this old (paced runs: bounds what a crash could lose).
@@ -183,6 +187,10 @@ impl RerunSink {
             reference::log_start(rec)?;
             frames3d::log_static(rec, &run.geometry, scenery.map_or(&[][..], |s| &s.outlines))?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
+            rec.log_static(
+                EXPERIMENT_SUMMARY,
+                &TextDocument::from_markdown(SUMMARY_PENDING),
+            )?;
         }
         let mut file = outputs.file.map(|(rec, path)| FileOutput {
             rec,
@@ -263,6 +271,13 @@ impl RerunSink {
     pub fn saved_file(&self) -> Option<&SavedFile> {
         self.saved.as_ref()
     }
+}
+
+/// Room after the last step on both timelines: 3 % of the run (at least one step).
+fn end_with_room(t: f64, step: u64) -> (f64, i64) {
+    let room = (step as f64 * 0.03).ceil().max(1.0);
+    let dt = if step > 0 { t / step as f64 } else { 0.0 };
+    (t + room * dt, step as i64 + room as i64)
 }
 
 /// Without an arena, the labels' scale is recomputed from the paths' extents this often (steps).
@@ -388,27 +403,29 @@ impl Sink for RerunSink {
         {
             self.send_layout(Some(&bounds))?;
         }
-        // The ±180° lines reach the end of the run.
+        // The ±180° lines reach the end of the run, and a little beyond: the plots show the
+        // whole timeline, and without room after the last step the time axis's last label
+        // (+1m, +2m …) is cut in half at the plot's edge.
         if let Some((t, step)) = self.last {
+            let (t_end, step_end) = end_with_room(t, step);
             for rec in self.streams() {
                 rec.set_duration_secs(TIMELINE_SIM_TIME, t);
                 rec.set_time_sequence(TIMELINE_STEP, step as i64);
                 super::live::log_yaw_limits(rec)?;
+                rec.set_duration_secs(TIMELINE_SIM_TIME, t_end);
+                rec.set_time_sequence(TIMELINE_STEP, step_end);
+                super::live::log_yaw_limits(rec)?;
             }
         }
-        let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
-        let table = TextDocument::from_markdown(table_md.clone());
-        // The experiment document, now with the summary at its end (one document per view).
-        let doc = TextDocument::from_markdown(format!("{}\n{table_md}", describe(&self.run)));
+        // The summary has a view of its own in tab 4, next to the experiment's text.
+        let table = TextDocument::from_markdown(summary.to_markdown());
         if let Some(live) = &self.live {
             live.log_static(EXPERIMENT_SUMMARY, &table)?;
-            live.log_static(EXPERIMENT_DOC, &doc)?;
             // A viewer that went away must not hold the run: bounded wait.
             let _ = live.flush_with_timeout(Duration::from_secs(5));
         }
         if let Some(file) = &self.file {
             file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
-            file.rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
         write_chunk_or_abandon(&mut self.file, Wait::ForWriter)?;
         if let Some(file) = self.file.take() {
