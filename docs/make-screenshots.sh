@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Regenerates docs/tab{1..4}-*.png: a 120 s run of the default arena, shown by the real Rerun
-# viewer (headless, software Vulkan), one screenshot per tab.
+# Regenerates docs/tab{1..5}-*.png: a 120 s run of the default arena, and the same tabs for
+# `--rot-deg 45 --tx 20 --ty -15 --scene circle` (docs/tab{1..5}-*-circle.png), shown by the real
+# Rerun viewer (headless, software Vulkan), one screenshot per tab.
 # Needs: apt-get install -y mesa-vulkan-drivers libvulkan1 (done here if missing, as root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,10 +16,16 @@ odolab="${CARGO_TARGET_DIR:-target}/debug/odolab"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$odolab" run --duration 120 --save "$work/run.rrd" > /dev/null
-names=(odo-vs-gt error experiments overlay)
-for tab in 1 2 3 4; do
+"$odolab" run --duration 120 --rot-deg 45 --tx 20 --ty -15 --scene circle \
+    --save "$work/circle.rrd" > /dev/null
+names=(odo-vs-gt error experiments overlay frames)
+for tab in 1 2 3 4 5; do
     "$odolab" blueprint --out "$work/tab$tab.rbl" --tab "$tab" > /dev/null
-    SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
-        "$work/run.rrd" "docs/tab$tab-${names[$((tab - 1))]}.png" "$work/tab$tab.rbl"
+    for run in run circle; do
+        suffix=""
+        [ "$run" = circle ] && suffix="-circle"
+        SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
+            "$work/$run.rrd" "docs/tab$tab-${names[$((tab - 1))]}$suffix.png" "$work/tab$tab.rbl"
+    done
 done
 rm -f docs/*.png.log

@@ -99,7 +99,7 @@ pub fn log_static(
     rec.log_static(FRAMES_INITIAL, &name("{0} initial", 0.3, WHITE))?;
     for (path, label, height, color) in [
         (FRAMES_GT_BASE, "{B} GT base", 0.55, GT_COLOR),
-        (FRAMES_ODO_BASE, "ODO base", 0.75, ODO_COLOR),
+        (FRAMES_ODO_BASE, "ODO base", 1.05, ODO_COLOR),
         (FRAMES_TR_T, "{0}·T", 0.3, E2_COLOR),
         (FRAMES_TR_R, "{0}·T·R", 0.5, E2_COLOR),
         (FRAMES_TR_P, "E2 = {0}·T·R·p", 0.3, E2_COLOR),

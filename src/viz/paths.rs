@@ -54,7 +54,7 @@ pub const START: &str = "world/reference/start";
 /// The metric grids (static, replaced when the framing grows): `near` for the views of GT and
 /// ODO, `far` for the views that hold E1–E3 too. Each has `lines`, `x_labels`, `y_labels`, and
 /// the axes one grid spacing long of {0} at the origin (`initial_axes`: x red, y green) and of
-/// the world frame (`world_axes`).
+/// the world frame (`world_axes`), and the start marker's label (`start_label`).
 pub const GRID_NEAR: &str = "world/grid/near";
 pub const GRID_FAR: &str = "world/grid/far";
 

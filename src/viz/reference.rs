@@ -208,6 +208,16 @@ fn log_axes(
             [AXIS_X_COLOR, AXIS_Y_COLOR],
         ),
     )?;
+    // "start" in the quadrant no axis label uses (the axes' labels sit at their middles).
+    rec.log_static(
+        format!("{root}/start_label"),
+        &Points2D::new([f32x2(DVec2::splat(-0.45 * spacing))])
+            .with_labels(["start"])
+            .with_colors([rgb(START_COLOR)])
+            .with_radii([Radius::new_ui_points(0.0)])
+            .with_show_labels(true)
+            .with_draw_order(4.0),
+    )?;
     if let Some(initial_world) = initial_world {
         rec.log_static(
             format!("{root}/world_axes"),
@@ -222,15 +232,14 @@ fn log_axes(
     Ok(())
 }
 
-/// Where the robot started (the origin of {0}), statically.
+/// Where the robot started (the origin of {0}), statically: a white dot (its label is logged
+/// with each grid's axes, beside them).
 pub fn log_start(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
     rec.log_static(
         START,
         &Points2D::new([[0.0f32, 0.0]])
             .with_colors([rgb(START_COLOR)])
             .with_radii([Radius::new_ui_points(4.0)])
-            .with_labels(["start"])
-            .with_show_labels(true)
             .with_draw_order(4.0),
     )
 }
