@@ -199,8 +199,8 @@ pub fn log_arena(
     )
 }
 
-/// A marker's label: an invisible point (no radius) on the marker's own entity, which every step
-/// places where it covers no other label (see `labels`); the arrow itself has no label, since
+/// A marker's label: an invisible point (no radius) on the marker's own entity, placed every 4th
+/// step where it covers no other label (see `labels`); the arrow itself has no label, since
 /// rerun puts an arrow's label at its middle, where GT's and ODO's sit on each other.
 fn label_style(text: &str, color: [u8; 3]) -> rerun::Points2D {
     rerun::Points2D::update_fields()
