@@ -51,20 +51,26 @@ fn record(args: &[&str]) -> (tempfile::TempDir, rrd::Contents) {
 fn every_entity_has_one_row_per_step() {
     let (_dir, c) = record(&[]);
     let rows = rrd::rows_per_entity(&c.recording);
-    // The markers' entities also hold their labels' places, every 4th step (0, 4, …, 600).
-    let labelled: Vec<&str> = Track::ALL
-        .iter()
-        .map(|t| t.pose())
-        .chain([paths::OFFSET_ARROW])
-        .collect();
     for entity in paths::per_step_entities() {
-        let labels = if labelled.contains(&entity) { 151 } else { 0 };
         assert_eq!(
             rows.get(&format!("/{entity}")),
-            Some(&(STEPS + labels)),
+            Some(&STEPS),
             "{entity}: {rows:?}"
         );
     }
+    // The markers' entities also hold their labels' places, every 4th step (0, 4, …, 600).
+    let labels = rrd::label_rows_per_entity(&c.recording);
+    let labelled: Vec<String> = Track::ALL
+        .iter()
+        .map(|t| t.pose())
+        .chain([paths::OFFSET_ARROW])
+        .map(|e| format!("/{e}"))
+        .collect();
+    assert_eq!(
+        labels,
+        labelled.into_iter().map(|e| (e, 151)).collect(),
+        "{labels:?}"
+    );
     // Besides, only the experiment tracks' transforms and the lesson's vectors are temporal
     // (one row: no live change), so that a live change of ROT_DEG, TX, TY can replace them;
     // the rest is static.

@@ -45,10 +45,32 @@ pub fn from_messages(messages: Vec<LogMsg>) -> Contents {
     c
 }
 
-/// Temporal rows per entity path (static rows not counted).
+/// Whether a chunk holds nothing but label places: the `Points2D` positions logged every few
+/// steps on a marker's own entity (`world/<track>/pose`), which are not the marker's rows.
+pub fn is_label_places(c: &Chunk) -> bool {
+    let label = rerun::Points2D::descriptor_positions().component;
+    c.components().iter().all(|(id, _)| *id == label)
+}
+
+/// Rows of label places per entity path (see [`is_label_places`]).
+pub fn label_rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
+    let mut rows = BTreeMap::new();
+    for c in chunks
+        .iter()
+        .filter(|c| !c.is_static() && is_label_places(c))
+    {
+        *rows.entry(c.entity_path().to_string()).or_default() += c.num_rows();
+    }
+    rows
+}
+
+/// Temporal rows per entity path (static rows and label places not counted).
 pub fn rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
     let mut rows = BTreeMap::new();
-    for c in chunks.iter().filter(|c| !c.is_static()) {
+    for c in chunks
+        .iter()
+        .filter(|c| !c.is_static() && !is_label_places(c))
+    {
         *rows.entry(c.entity_path().to_string()).or_default() += c.num_rows();
     }
     rows

@@ -2,9 +2,10 @@
 """Independent check of an odolab recording with rerun-sdk's own reader (rerun 0.36.3).
 
 Usage: check_rrd.py RECORDING.rrd EXPECTED_STEPS [LAYOUT.rbl]
-Checks: every per-step entity has EXPECTED_STEPS rows on the sim_time timeline; the blueprint
-(embedded, and in LAYOUT.rbl if given) is a Tabs container whose tabs are, in order, the four
-windows. Exits non-zero with a message on the first failure."""
+Checks: every per-step entity has EXPECTED_STEPS rows on the sim_time timeline (the label
+places a marker's entity also holds every few steps, a Points2D of their own, not counted); the
+blueprint (embedded, and in LAYOUT.rbl if given) is a Tabs container whose tabs are, in order, the
+four windows and "5 Frames". Exits non-zero with a message on the first failure."""
 import sys
 from collections import Counter
 
@@ -12,12 +13,13 @@ from rerun.experimental import RrdReader
 
 PER_STEP = [
     "/plots/x/odo", "/plots/x/gt", "/plots/y/odo", "/plots/y/gt", "/plots/yaw/odo", "/plots/yaw/gt",
-    "/plots/error/x", "/plots/error/y", "/plots/error/yaw", "/plots/offset",
+    "/plots/error/x", "/plots/error/y", "/plots/error/yaw", "/plots/offset", "/plots/yaw_unwrapped",
     "/wheels/left", "/wheels/right",
 ] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")] + [
     "/world/e3_minus_e2",
 ]
-TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay"]
+TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay", "5 Frames"]
+NOT_COMPONENTS = {"rerun.controls.RowId", "sim_time", "step"}
 
 
 def fail(msg):
@@ -53,7 +55,8 @@ def main():
     rows = Counter()
     for chunk in reader.stream():
         batch = chunk.to_record_batch()
-        if "sim_time" in batch.schema.names:
+        components = [n for n in batch.schema.names if n not in NOT_COMPONENTS]
+        if "sim_time" in batch.schema.names and components != ["Points2D:positions"]:
             rows[chunk.entity_path] += batch.num_rows
     for entity in PER_STEP:
         if rows[entity] != steps:
