@@ -1,5 +1,5 @@
-//! The four windows of the reference experiment as one Rerun blueprint, the same for every sink
-//! (saved `.rrd`, native viewer, web viewer) and for the `.rbl` file.
+//! The layout as one Rerun blueprint — the reference experiment's four windows plus tab 5, the frames
+//! in 3D — the same for every sink (saved `.rrd`, native viewer, web viewer) and for the `.rbl` file.
 //!
 //! rerun 0.36's high-level blueprint API cannot set view properties, and without a visible time
 //! range a 2D view shows only the latest path segment. So the blueprint archetypes are logged

@@ -1,4 +1,4 @@
-//! Everything Rerun: entity paths, styling, the four-window blueprint, and the sink that streams
+//! Everything Rerun: entity paths, styling, the five-tab blueprint, and the sink that streams
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
