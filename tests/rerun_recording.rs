@@ -747,7 +747,7 @@ fn rect_of(r: rerun::datatypes::Range2D) -> odolab::viz::scenery::Rect {
 }
 
 #[test]
-fn the_labels_at_the_current_pose_never_cover_each_other() {
+fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
     use odolab::viz::labels;
     use odolab::viz::style::OFFSET_ARROW_LABEL;
     // Every built-in scene, with the ROT_DEG values and translations up to ±20 m.
@@ -788,6 +788,25 @@ fn the_labels_at_the_current_pose_never_cover_each_other() {
             )
         };
         let per_track: Vec<_> = Track::ALL.iter().map(|t| places(t.pose())).collect();
+        // The markers: each track's arrow origin at every step (E1–E3 before their transform).
+        let origins: Vec<std::collections::BTreeMap<i64, glam::DVec2>> = Track::ALL
+            .iter()
+            .map(|t| {
+                rrd::by_step::<Position2D>(
+                    &c.recording,
+                    t.pose(),
+                    Arrows2D::descriptor_origins().component,
+                )
+                .into_iter()
+                .map(|(k, v)| {
+                    (
+                        k,
+                        glam::DVec2::new(f64::from(v[0].x()), f64::from(v[0].y())),
+                    )
+                })
+                .collect()
+            })
+            .collect();
         let offset = places(paths::OFFSET_ARROW);
         assert_eq!(offset.len(), 151, "{scene}");
         let texts: Vec<&str> = Track::ALL
@@ -815,6 +834,27 @@ fn the_labels_at_the_current_pose_never_cover_each_other() {
                 f64::from(offset[k].1[0].x()),
                 f64::from(offset[k].1[0].y()),
             ));
+            // No label hides a pose marker (its arrow, whatever the heading, and a margin).
+            let step = offset[k].0;
+            for (track, o) in Track::ALL.iter().zip(&origins) {
+                let p = o[&step];
+                let drawn = ex.apply(p);
+                let m = match track {
+                    Track::Gt | Track::Odo => p,
+                    Track::E1 => drawn.e1.into(),
+                    Track::E2 => drawn.e2.into(),
+                    Track::E3 => drawn.e3.into(),
+                };
+                let (mc, ms) = labels::marker_box(m, odolab::viz::style::POSE_ARROW_LENGTH, scale);
+                for (i, c) in centres.iter().enumerate() {
+                    let shrink = glam::DVec2::splat(1e-5);
+                    assert!(
+                        !labels::boxes_overlap(*c, sizes[i] - shrink, mc, ms - shrink),
+                        "{scene} step {step}: the label {} covers {track:?}'s marker",
+                        texts[i]
+                    );
+                }
+            }
             for i in 0..centres.len() {
                 for j in i + 1..centres.len() {
                     // f32 on the wire: a micrometre of slack.

@@ -112,7 +112,12 @@ impl Framer {
             .chain([super::style::OFFSET_ARROW_LABEL])
             .map(|text| labels::label_size(text, self.label_scale))
             .collect();
-        let centres = labels::place(&points, &sizes);
+        // The pose markers, which no label may hide.
+        let markers: Vec<_> = Track::ALL
+            .iter()
+            .map(|&t| labels::marker_box(drawn[t], POSE_ARROW_LENGTH, self.label_scale))
+            .collect();
+        let centres = labels::place(&points, &sizes, &markers);
         let back = DMat2::from_angle(-self.rotation);
         let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
         let logged = PerTrack::from_fn(|t| {

@@ -1,7 +1,8 @@
 //! Where the labels of the current poses go, so that none covers another: GT and ODO sit on top
 //! of each other most of a run, E2, E3 and the E2 → E3 arrow's label crowd when (R − I)·t is
 //! short. Each label is placed in turn at the first spot around its point where its box meets no
-//! box placed before (below, above, right, left, the diagonals, then twice as far).
+//! label placed before and no pose marker (below, above, right, left, the diagonals, then farther
+//! out), so the markers stay visible too.
 //!
 //! Sizes are in metres: a label's on-screen size times the scale of the most crowded view that
 //! shows it (metres per pixel), so the boxes are never smaller than what the viewer draws.
@@ -70,13 +71,23 @@ fn overlap(a: DVec2, a_size: DVec2, b: DVec2, b_size: DVec2) -> bool {
     d.x < reach.x && d.y < reach.y
 }
 
-/// The centre of each label (points and sizes in the same order), none overlapping another.
-pub fn place(points: &[DVec2], sizes: &[DVec2]) -> Vec<DVec2> {
+/// Room kept around a pose marker, pixels, beyond its arrow's length.
+pub const MARKER_MARGIN_PX: f64 = 6.0;
+
+/// The box a pose marker can cover whatever its heading: its arrow's length (metres) and a margin
+/// all around its origin.
+pub fn marker_box(origin: DVec2, arrow_length: f64, m_per_px: f64) -> (DVec2, DVec2) {
+    let half = arrow_length + MARKER_MARGIN_PX * m_per_px;
+    (origin, DVec2::splat(2.0 * half))
+}
+
+/// The centre of each label (points and sizes in the same order), none overlapping another nor
+/// any of the `obstacles` (centred boxes: the pose markers, so a label never hides one).
+pub fn place(points: &[DVec2], sizes: &[DVec2], obstacles: &[(DVec2, DVec2)]) -> Vec<DVec2> {
     let mut placed: Vec<(DVec2, DVec2)> = Vec::with_capacity(points.len());
     for (&p, &size) in points.iter().zip(sizes) {
-        // Clear of the marker itself: half a box away in y (or x), plus a little.
         let (dx, dy) = (size.x / 2.0 + size.y * 0.3, size.y * 0.8);
-        let candidates = [1.0, 2.0, 3.0, 4.0].into_iter().flat_map(|k| {
+        let candidates = [1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
             [
                 DVec2::new(0.0, -dy),
                 DVec2::new(0.0, dy),
@@ -89,17 +100,23 @@ pub fn place(points: &[DVec2], sizes: &[DVec2]) -> Vec<DVec2> {
             ]
             .map(move |o| p + o * k)
         });
+        let free = |c: DVec2, against: &[(DVec2, DVec2)]| {
+            against.iter().all(|&(q, s)| !overlap(c, size, q, s))
+        };
+        let mut first_apart = None;
         let mut spot = None;
-        let mut last = p;
         for c in candidates {
-            last = c;
-            if placed.iter().all(|&(q, s)| !overlap(c, size, q, s)) {
-                spot = Some(c);
-                break;
+            if free(c, &placed) {
+                first_apart.get_or_insert(c);
+                if free(c, obstacles) {
+                    spot = Some(c);
+                    break;
+                }
             }
         }
-        // Crowded beyond every candidate (dozens of labels in one place): the farthest one.
-        let spot = spot.unwrap_or(last);
+        // Labels never cover each other; when every spot near enough covers some marker (dozens
+        // of markers in one place), the first spot apart from the other labels.
+        let spot = spot.or(first_apart).unwrap_or(p);
         placed.push((spot, size));
     }
     placed.into_iter().map(|(c, _)| c).collect()
@@ -122,17 +139,33 @@ mod tests {
             .map(|t| label_size(t, 0.01))
             .collect();
         let points = vec![DVec2::new(1.0, 2.0); 5];
-        let centres = place(&points, &sizes);
+        let centres = place(&points, &sizes, &[]);
         assert!(no_overlaps(&centres, &sizes), "{centres:?}");
         // The first goes just below its point: 0.8 label heights.
         assert!((centres[0] - DVec2::new(1.0, 2.0 - 0.8 * 0.22)).length() < 1e-12);
     }
 
     #[test]
+    fn a_label_steps_aside_from_its_own_marker() {
+        // An arrow 0.35 m long at 0.01 m/px: the box is ±(0.35 + 0.06) m; the label (0.22 m tall)
+        // goes below it, at the first multiple of 0.8 heights that clears it: k = 3.
+        let size = label_size("GT", 0.01);
+        let centres = place(
+            &[DVec2::ZERO],
+            &[size],
+            &[marker_box(DVec2::ZERO, 0.35, 0.01)],
+        );
+        assert!(
+            (centres[0] - DVec2::new(0.0, -3.0 * 0.8 * 0.22)).length() < 1e-12,
+            "{centres:?}"
+        );
+    }
+
+    #[test]
     fn a_label_alone_stays_next_to_its_point() {
         let sizes = [label_size("GT", 0.01), label_size("ODO", 0.01)];
         let points = [DVec2::ZERO, DVec2::new(5.0, 0.0)];
-        let centres = place(&points, &sizes);
+        let centres = place(&points, &sizes, &[]);
         assert_eq!(centres[1], DVec2::new(5.0, -0.8 * 0.22));
     }
 
@@ -150,11 +183,18 @@ mod tests {
                     DVec2::new(((h >> 20) % 7) as f64 * 0.1, ((h >> 40) % 7) as f64 * 0.1)
                 })
                 .collect();
-            let centres = place(&points, &sizes);
+            let markers: Vec<_> = points.iter().map(|&p| marker_box(p, 0.05, 0.003)).collect();
+            let centres = place(&points, &sizes, &markers);
             assert!(
                 no_overlaps(&centres, &sizes),
                 "seed {seed}: {points:?} → {centres:?}"
             );
+            // And none covers a marker (here there is room for that).
+            for (c, s) in centres.iter().zip(&sizes) {
+                for (m, ms) in &markers {
+                    assert!(!overlap(*c, *s, *m, *ms), "seed {seed}: {c} covers {m}");
+                }
+            }
         }
     }
 }
