@@ -40,7 +40,7 @@ pub enum Command {
     /// Serve the built-in simulator as a CoppeliaSim ZMQ Remote API (v2) server, for
     /// CoppeliaSim Python programs and `odolab run --sim coppelia` without CoppeliaSim.
     ServeSim(ServeSimArgs),
-    /// Write the four-window layout as a Rerun blueprint file (.rbl).
+    /// Write the five-tab layout as a Rerun blueprint file (.rbl).
     Blueprint(BlueprintArgs),
     /// Run a recording again: its measurements through the estimator with the same or other
     /// settings (integrator, input, geometry, ROT_DEG, TX, TY), to the same outputs as `run`.
@@ -193,7 +193,7 @@ pub struct BlueprintArgs {
     )]
     pub out: PathBuf,
 
-    /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay)
+    /// The tab the layout opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames)
     #[arg(long, value_name = "N", default_value = "1", value_parser = Tab::parse)]
     pub tab: Tab,
 }
@@ -263,7 +263,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub export: Option<PathBuf>,
 
-    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the four windows
+    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the five tabs
     /// [default when no other output is chosen: odolab.rrd]
     #[arg(
         long,
@@ -315,7 +315,8 @@ pub struct RunArgs {
     )]
     pub grpc_port: Option<u16>,
 
-    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay) [default: 1]
+    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames)
+    /// [default: 1]
     #[arg(
         long,
         value_name = "N",

@@ -209,11 +209,10 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     if steps.is_empty() {
         return Err(not_ours("it holds no complete step"));
     }
-    // The summary is the last thing a run logs: without it the run did not end normally (the
-    // decoder itself stops quietly at a message cut in the middle).
-    let finished = chunks
-        .iter()
-        .any(|c| c.is_static() && c.entity_path().to_string() == format!("/{EXPERIMENT_SUMMARY}"));
+    // The summary is the last thing a run logs: while its view still shows the placeholder the
+    // run did not end normally (the decoder itself stops quietly at a message cut in the middle).
+    let finished = static_text(&chunks, EXPERIMENT_SUMMARY)
+        .is_some_and(|text| text != crate::viz::sink::SUMMARY_PENDING);
     let cut_short = cut_short.or_else(|| {
         (!finished).then(|| "the run's summary is missing: it did not end normally".to_owned())
     });

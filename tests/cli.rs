@@ -27,6 +27,7 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--wheel-radius-left", "0"],
         &["run", "--half-track", "nan"],
         &["run", "--geometry", "/no/such/geometry.toml"],
+        &["blueprint", "--tab", "6"],
     ]);
     let err = stderr(&odolab(&["run", "--half-track", "-1"]));
     assert!(

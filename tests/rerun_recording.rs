@@ -58,6 +58,19 @@ fn every_entity_has_one_row_per_step() {
             "{entity}: {rows:?}"
         );
     }
+    // The markers' entities also hold their labels' places, every 4th step (0, 4, …, 600).
+    let labels = rrd::label_rows_per_entity(&c.recording);
+    let labelled: Vec<String> = Track::ALL
+        .iter()
+        .map(|t| t.pose())
+        .chain([paths::OFFSET_ARROW])
+        .map(|e| format!("/{e}"))
+        .collect();
+    assert_eq!(
+        labels,
+        labelled.into_iter().map(|e| (e, 151)).collect(),
+        "{labels:?}"
+    );
     // Besides, only the experiment tracks' transforms and the lesson's vectors are temporal
     // (one row: no live change), so that a live change of ROT_DEG, TX, TY can replace them;
     // the rest is static.
@@ -69,11 +82,12 @@ fn every_entity_has_one_row_per_step() {
     for entity in &once {
         assert_eq!(rows.get(&format!("/{entity}")), Some(&1), "{rows:?}");
     }
-    // The ±180° lines of the yaw plots: a point every 100 steps (0, 100, …, 600) and one at the
-    // end (step 600 again).
+    // The ±180° lines of the yaw plots: a point every 100 steps (0, 100, …, 600), one at the
+    // end (step 600 again) and one 3 % of the run later (18 steps), which gives every plot's time
+    // axis room after the last step.
     assert_eq!(
         rows.get(&format!("/{}", paths::YAW_LIMITS)),
-        Some(&8),
+        Some(&9),
         "{rows:?}"
     );
     // And odometry's ellipses: every ELLIPSE_EVERY steps, and the trail as it grows (a 2 m
@@ -86,11 +100,40 @@ fn every_entity_has_one_row_per_step() {
     );
     let trail = rows[&format!("/{}", paths::UNCERTAINTY_TRAIL)];
     assert!((1..10).contains(&trail), "{rows:?}");
-    // Nothing else is temporal: the per-step entities, the once-logged ones, the yaw lines and
-    // the two ellipse entities.
+    let limits = rrd::by_step::<Scalar>(
+        &c.recording,
+        paths::YAW_LIMITS,
+        Scalars::descriptor_scalars().component,
+    );
+    assert_eq!(limits.last().unwrap().0, 618);
+    // Tab 5: the base frames every 5th step (0, 5, …, 600), the chains' ends and the floor
+    // paths every 10th (0, 10, …, 600); the chains' links once (R·T's R twice: its transform and
+    // its arrow along t).
+    let tab5 = [
+        (paths::FRAMES_GT_BASE, 121),
+        (paths::FRAMES_ODO_BASE, 121),
+        (paths::FRAMES_TR_P, 61),
+        (paths::FRAMES_RT_P, 61),
+        (paths::FRAMES_PATH_GT, 61),
+        (paths::FRAMES_PATH_ODO, 61),
+        (paths::FRAMES_TR, 1),
+        (paths::FRAMES_TR_T, 1),
+        (paths::FRAMES_TR_R, 1),
+        (paths::FRAMES_RT_R, 2),
+        (paths::FRAMES_RT_T, 1),
+    ];
+    for (entity, n) in &tab5 {
+        assert_eq!(
+            rows.get(&format!("/{entity}")),
+            Some(n),
+            "{entity}: {rows:?}"
+        );
+    }
     assert_eq!(
         rows.len(),
-        paths::per_step_entities().len() + once.len() + 3,
+        // Nothing else is temporal: the per-step entities, the once-logged ones, the yaw lines,
+        // the two ellipse entities and tab 5's.
+        paths::per_step_entities().len() + once.len() + 3 + tab5.len(),
         "{rows:?}"
     );
 }
@@ -571,22 +614,21 @@ fn the_three_experiment_panels_share_one_framing_that_holds_every_path_and_vecto
 fn the_continuous_yaw_never_jumps_and_wraps_to_the_plotted_yaw() {
     // square-cw turns clockwise through −180° within half a minute.
     let (_dir, c) = record(&["--scene", "square-cw"]);
-    let series = |entity: &str| -> Vec<f64> {
+    let series = |entity: &str, i: usize| -> Vec<f64> {
         rrd::by_step::<Scalar>(
             &c.recording,
             entity,
             Scalars::descriptor_scalars().component,
         )
         .into_iter()
-        .map(|(_, v)| v[0].0.0)
+        .map(|(_, v)| v[i].0.0)
         .collect()
     };
     let mut wrapped_series = 0;
-    for (wrapped, unwrapped) in [
-        (paths::YAW_ODO, paths::YAW_UNWRAPPED_ODO),
-        (paths::YAW_GT, paths::YAW_UNWRAPPED_GT),
-    ] {
-        let (w, u) = (series(wrapped), series(unwrapped));
+    // plots/yaw_unwrapped holds (ODO, GT).
+    for (wrapped, i) in [(paths::YAW_ODO, 0), (paths::YAW_GT, 1)] {
+        let unwrapped = format!("{} [{i}]", paths::YAW_UNWRAPPED);
+        let (w, u) = (series(wrapped, 0), series(paths::YAW_UNWRAPPED, i));
         assert_eq!((w.len(), u.len()), (STEPS, STEPS));
         let mut jumps_of_the_wrapped = 0;
         for k in 0..STEPS {
@@ -618,4 +660,259 @@ fn the_continuous_yaw_never_jumps_and_wraps_to_the_plotted_yaw() {
         }
     }
     assert!(wrapped_series > 0, "no yaw wrapped: the test shows nothing");
+}
+
+#[test]
+fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
+    let (_dir, c) = record(&["--rot-deg", "30", "--tx", "1", "--ty", "2"]);
+    let entities = rrd::blueprint_entities(&c.blueprint);
+    // The 3D view: contents, a floor grid, a camera that follows the GT base.
+    let view = entities
+        .iter()
+        .find(|(_, chunks)| {
+            rrd::values::<ViewClass>(
+                chunks,
+                ViewBlueprint::descriptor_class_identifier().component,
+            )
+            .first()
+            .is_some_and(|c| c.0.as_str() == "3D")
+        })
+        .map(|(p, _)| p.clone())
+        .expect("a 3D view");
+    let contents: Vec<String> = rrd::values::<QueryExpression>(
+        &entities[&format!("{view}/ViewContents")],
+        ViewContents::descriptor_query().component,
+    )
+    .iter()
+    .map(|q| q.0.to_string())
+    .collect();
+    assert_eq!(contents, ["+ /frames/**"]);
+    use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
+    let tracked: Vec<rerun::components::EntityPath> = rrd::values(
+        &entities[&format!("{view}/EyeControls3D")],
+        EyeControls3D::descriptor_tracking_entity().component,
+    );
+    assert_eq!(tracked[0].0.as_str(), format!("/{}", paths::FRAMES_GT_BASE));
+    assert!(entities.contains_key(&format!("{view}/LineGrid3D")));
+
+    // {B} and the ODO base frame carry tab 1's poses: translation (x, y, 0) and a rotation by
+    // yaw about z, at every step they are logged.
+    let scalar = |e: &str| -> std::collections::BTreeMap<i64, f64> {
+        rrd::by_step::<Scalar>(&c.recording, e, Scalars::descriptor_scalars().component)
+            .into_iter()
+            .map(|(k, v)| (k, v[0].0.0))
+            .collect()
+    };
+    for (frame, (x, y, yaw)) in [
+        (
+            paths::FRAMES_GT_BASE,
+            (paths::X_GT, paths::Y_GT, paths::YAW_GT),
+        ),
+        (
+            paths::FRAMES_ODO_BASE,
+            (paths::X_ODO, paths::Y_ODO, paths::YAW_ODO),
+        ),
+        (
+            paths::FRAMES_TR_P,
+            (paths::X_ODO, paths::Y_ODO, paths::YAW_ODO),
+        ),
+    ] {
+        let (xs, ys, yaws) = (scalar(x), scalar(y), scalar(yaw));
+        let t = rrd::by_step::<rerun::components::Translation3D>(
+            &c.recording,
+            frame,
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        let q = rrd::by_step::<rerun::components::RotationQuat>(
+            &c.recording,
+            frame,
+            rerun::Transform3D::descriptor_quaternion().component,
+        );
+        assert!(
+            t.len() > 50 && t.len() == q.len(),
+            "{frame}: {} {}",
+            t.len(),
+            q.len()
+        );
+        for ((step, t), (_, q)) in t.iter().zip(&q) {
+            let [tx, ty, tz] = t[0].0.0;
+            let [qx, qy, qz, qw] = q[0].0.0;
+            assert!(
+                (f64::from(tx) - xs[step]).abs() < 1e-5
+                    && (f64::from(ty) - ys[step]).abs() < 1e-5
+                    && tz == 0.0,
+                "{frame} step {step}"
+            );
+            // A rotation about z by yaw: (0, 0, sin(yaw/2), cos(yaw/2)).
+            let half = yaws[step].to_radians() / 2.0;
+            assert!(qx == 0.0 && qy == 0.0, "{frame} step {step}");
+            assert!(
+                (f64::from(qz) - half.sin()).abs() < 1e-5
+                    && (f64::from(qw) - half.cos()).abs() < 1e-5,
+                "{frame} step {step}: {q:?} vs yaw {}",
+                yaws[step]
+            );
+        }
+    }
+    // The chains' links: {0}·T·R is T then R, {0}·R·T is R then T (t = (1, 2), 30°).
+    let link = |e: &str| {
+        let t = rrd::by_step::<rerun::components::Translation3D>(
+            &c.recording,
+            e,
+            rerun::Transform3D::descriptor_translation().component,
+        );
+        let q = rrd::by_step::<rerun::components::RotationQuat>(
+            &c.recording,
+            e,
+            rerun::Transform3D::descriptor_quaternion().component,
+        );
+        (t[0].1[0].0.0, q[0].1[0].0.0[2])
+    };
+    let s15 = 15f64.to_radians().sin() as f32;
+    assert_eq!(link(paths::FRAMES_TR_T), ([1.0, 2.0, 0.0], 0.0));
+    assert_eq!(link(paths::FRAMES_TR_R).0, [0.0; 3]);
+    assert!((link(paths::FRAMES_TR_R).1 - s15).abs() < 1e-6);
+    assert!((link(paths::FRAMES_RT_R).1 - s15).abs() < 1e-6);
+    assert_eq!(link(paths::FRAMES_RT_T), ([1.0, 2.0, 0.0], 0.0));
+}
+
+/// The rectangle of a blueprint's visual bounds, in the initial frame (the view's y is mirrored).
+fn rect_of(r: rerun::datatypes::Range2D) -> odolab::viz::scenery::Rect {
+    odolab::viz::scenery::Rect {
+        min: glam::DVec2::new(r.x_range.0[0], -r.y_range.0[1]),
+        max: glam::DVec2::new(r.x_range.0[1], -r.y_range.0[0]),
+    }
+}
+
+#[test]
+fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
+    use odolab::viz::labels;
+    use odolab::viz::style::OFFSET_ARROW_LABEL;
+    // Every built-in scene, with the issue's ROT_DEG values and translations up to ±20 m.
+    for (scene, rot, tx, ty) in [
+        ("arena", 0.0, 2.0, 3.0),
+        ("square-cw", 45.0, 20.0, -15.0),
+        ("square-ccw", 90.0, -20.0, 20.0),
+        ("circle", 180.0, 0.5, 0.0),
+        ("figure8", -90.0, 0.0, -20.0),
+    ] {
+        let (_dir, c) = record(&[
+            "--scene",
+            scene,
+            "--rot-deg",
+            &rot.to_string(),
+            "--tx",
+            &tx.to_string(),
+            "--ty",
+            &ty.to_string(),
+        ]);
+        let bounds = visual_bounds(&c);
+        let view = |prefix: &str| {
+            rect_of(
+                bounds
+                    .iter()
+                    .find(|(n, _)| n.starts_with(prefix))
+                    .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
+                    .1,
+            )
+        };
+        let scale = labels::scale_of_views([view("XY path"), view("E2 = T·R·p"), view("Overlay")]);
+        let ex = odolab::frames::Experiments::new(rot, tx, ty);
+        let places = |entity: &str| {
+            rrd::by_step::<Position2D>(
+                &c.recording,
+                entity,
+                rerun::Points2D::descriptor_positions().component,
+            )
+        };
+        let per_track: Vec<_> = Track::ALL.iter().map(|t| places(t.pose())).collect();
+        // The markers: each track's arrow origin at every step (E1–E3 before their transform).
+        let origins: Vec<std::collections::BTreeMap<i64, glam::DVec2>> = Track::ALL
+            .iter()
+            .map(|t| {
+                rrd::by_step::<Position2D>(
+                    &c.recording,
+                    t.pose(),
+                    Arrows2D::descriptor_origins().component,
+                )
+                .into_iter()
+                .map(|(k, v)| {
+                    (
+                        k,
+                        glam::DVec2::new(f64::from(v[0].x()), f64::from(v[0].y())),
+                    )
+                })
+                .collect()
+            })
+            .collect();
+        let offset = places(paths::OFFSET_ARROW);
+        assert_eq!(offset.len(), 151, "{scene}");
+        let texts: Vec<&str> = Track::ALL
+            .iter()
+            .map(|t| t.label())
+            .chain([OFFSET_ARROW_LABEL])
+            .collect();
+        let sizes: Vec<glam::DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
+        for k in 0..offset.len() {
+            // Where each label is drawn: E1–E3's are logged before their transform.
+            let mut centres: Vec<glam::DVec2> = Vec::new();
+            for (track, places) in Track::ALL.iter().zip(&per_track) {
+                assert_eq!(places[k].0, offset[k].0);
+                let p =
+                    glam::DVec2::new(f64::from(places[k].1[0].x()), f64::from(places[k].1[0].y()));
+                let drawn = ex.apply(p);
+                centres.push(match track {
+                    Track::Gt | Track::Odo => p,
+                    Track::E1 => drawn.e1.into(),
+                    Track::E2 => drawn.e2.into(),
+                    Track::E3 => drawn.e3.into(),
+                });
+            }
+            centres.push(glam::DVec2::new(
+                f64::from(offset[k].1[0].x()),
+                f64::from(offset[k].1[0].y()),
+            ));
+            // No label hides a pose marker (its arrow, whatever the heading, and a margin).
+            let step = offset[k].0;
+            for (track, o) in Track::ALL.iter().zip(&origins) {
+                let p = o[&step];
+                let drawn = ex.apply(p);
+                let m = match track {
+                    Track::Gt | Track::Odo => p,
+                    Track::E1 => drawn.e1.into(),
+                    Track::E2 => drawn.e2.into(),
+                    Track::E3 => drawn.e3.into(),
+                };
+                let (mc, ms) = labels::marker_box(m, odolab::viz::style::POSE_ARROW_LENGTH, scale);
+                for (i, c) in centres.iter().enumerate() {
+                    let shrink = glam::DVec2::splat(1e-5);
+                    assert!(
+                        !labels::boxes_overlap(*c, sizes[i] - shrink, mc, ms - shrink),
+                        "{scene} step {step}: the label {} covers {track:?}'s marker",
+                        texts[i]
+                    );
+                }
+            }
+            for i in 0..centres.len() {
+                for j in i + 1..centres.len() {
+                    // f32 on the wire: a micrometre of slack.
+                    let shrink = glam::DVec2::splat(1e-5);
+                    assert!(
+                        !labels::boxes_overlap(
+                            centres[i],
+                            sizes[i] - shrink,
+                            centres[j],
+                            sizes[j] - shrink
+                        ),
+                        "{scene} step {}: {} and {} overlap at {:?}, {:?} (scale {scale})",
+                        offset[k].0,
+                        texts[i],
+                        texts[j],
+                        centres[i],
+                        centres[j]
+                    );
+                }
+            }
+        }
+    }
 }

@@ -2,12 +2,14 @@
 //! and its pose arrow. Computed once per step and shared by the live (row) and file (column)
 //! writers, so both always log the same thing.
 
+use super::frames3d::{self, rigid};
+use super::labels;
 use super::paths::{PerTrack, Series, Track, YAW_LIMITS_EVERY};
 use super::style::{ContinuousYaw, POSE_ARROW_LENGTH};
 use crate::estimator::StepRecord;
-use crate::frames::ExperimentParams;
-use crate::frames::wrap_pi;
+use crate::frames::{ExperimentParams, wrap_pi};
 use crate::metrics::standard::LiveMetrics;
+use glam::{DMat2, DVec2};
 
 /// One step, ready to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,6 +18,8 @@ pub struct Frame {
     pub step: i64,
     /// In the order of [`Series::ALL`].
     pub series: [f64; Series::ALL.len()],
+    /// Continuous yaw (ODO, GT), degrees.
+    pub yaw_unwrapped: [f64; 2],
     /// Measured E3 − E2 (x, y), metres.
     pub offset: [f64; 2],
     /// Per track: the segment from the previous point to this one.
@@ -30,9 +34,31 @@ pub struct Frame {
     /// The raw measurement (see `paths::RAW_SAMPLE`) and the run's state (`paths::RAW_RUN`).
     pub raw: [f64; 8],
     pub run: [f64; 4],
+    /// Every [`LABELS_EVERY`] steps: where each track's label goes (in its logged coordinates,
+    /// like its arrow), and the E2 → E3 arrow's, apart from each other (see `labels`).
+    pub labels: Option<Labels>,
     /// Whether the ±180° lines of the yaw plots get a point at this step.
     pub yaw_limits: bool,
+    /// Tab 5: the GT and ODO base frames' poses, every [`frames3d::BASES_EVERY`] steps.
+    pub bases: Option<[Rigid; 2]>,
+    /// Tab 5: the ODO pose at the end of both chains and the GT and ODO floor paths' new
+    /// segments, every [`frames3d::DETAIL_EVERY`] steps.
+    pub detail: Option<(Rigid, [[[f32; 3]; 2]; 2])>,
 }
+
+/// The labels' places: one per track, and the E2 → E3 arrow's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Labels {
+    pub tracks: PerTrack<[f32; 2]>,
+    pub offset: [f32; 2],
+}
+
+/// The labels move every this many steps (0.2 s at dt = 50 ms; they sit beside the markers, so
+/// the lag does not show, and the file stays small).
+pub const LABELS_EVERY: u64 = 4;
+
+/// A translation and a rotation (quaternion x, y, z, w), f32 as logged.
+pub type Rigid = ([f32; 3], [f32; 4]);
 
 /// Turns records into frames, remembering where each path was at the previous step, the
 /// segment, the parameters in force, the live metrics and the continuous yaw so far.
@@ -43,12 +69,13 @@ pub struct Framer {
     params: ExperimentParams,
     metrics: LiveMetrics,
     yaw: Option<ContinuousYaw>,
-}
-
-/// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
-/// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.
-pub fn unwrap_after(previous: f64, wrapped: f64) -> f64 {
-    previous + wrap_pi(wrapped - previous)
+    /// Where tab 5's GT and ODO floor paths last got a point.
+    floor_previous: Option<[[f32; 3]; 2]>,
+    /// Metres per pixel of the most crowded view, for the labels' sizes.
+    label_scale: f64,
+    /// ROT_DEG in radians: E1–E3's labels are logged before their transform, so their offsets
+    /// are turned back by R.
+    rotation: f64,
 }
 
 impl Framer {
@@ -59,6 +86,72 @@ impl Framer {
             params,
             metrics: LiveMetrics::default(),
             yaw: None,
+            floor_previous: None,
+            label_scale: DEFAULT_LABEL_SCALE,
+            rotation: 0.0,
+        }
+    }
+}
+
+/// Metres per pixel before anything is known of the framing: an arena-sized view.
+pub const DEFAULT_LABEL_SCALE: f64 = 0.012;
+
+/// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
+/// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.
+pub fn unwrap_after(previous: f64, wrapped: f64) -> f64 {
+    previous + wrap_pi(wrapped - previous)
+}
+
+impl Framer {
+    /// The records from the next one on are computed with these parameters.
+    pub fn set_params(&mut self, params: ExperimentParams) {
+        self.params = params;
+    }
+
+    /// The labels' scale (metres per pixel of the most crowded view) and ROT_DEG, from now on.
+    pub fn set_labels(&mut self, m_per_px: f64, rot_deg: f64) {
+        self.label_scale = m_per_px;
+        self.rotation = rot_deg.to_radians();
+    }
+
+    /// The labels' places at this record: GT, ODO, E1, E2, E3, then the E2 → E3 arrow's (at
+    /// its middle), each in the coordinates its entity logs.
+    fn labels(&self, rec: &StepRecord) -> Labels {
+        let drawn = PerTrack::from_fn(|t| DVec2::from(t.drawn_point(rec)));
+        let offset_mid = (drawn[Track::E2] + drawn[Track::E3]) / 2.0;
+        let points: Vec<DVec2> = Track::ALL
+            .iter()
+            .map(|&t| drawn[t])
+            .chain([offset_mid])
+            .collect();
+        let sizes: Vec<DVec2> = Track::ALL
+            .iter()
+            .map(|t| t.label())
+            .chain([super::style::OFFSET_ARROW_LABEL])
+            .map(|text| labels::label_size(text, self.label_scale))
+            .collect();
+        // The pose markers, which no label may hide.
+        let markers: Vec<_> = Track::ALL
+            .iter()
+            .map(|&t| labels::marker_box(drawn[t], POSE_ARROW_LENGTH, self.label_scale))
+            .collect();
+        let centres = labels::place(&points, &sizes, &markers);
+        let back = DMat2::from_angle(-self.rotation);
+        let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
+        let logged = PerTrack::from_fn(|t| {
+            let i = t as usize;
+            match t {
+                Track::Gt | Track::Odo => f32x2(centres[i]),
+                // Logged as the ODO point under R, T·R or R·T: the same offset, turned back.
+                Track::E1 | Track::E2 | Track::E3 => {
+                    let odo = DVec2::new(rec.odo.x, rec.odo.y);
+                    f32x2(odo + back * (centres[i] - drawn[t]))
+                }
+            }
+        });
+        Labels {
+            tracks: logged,
+            offset: f32x2(centres[5]),
         }
     }
 
@@ -69,6 +162,20 @@ impl Framer {
         self.segment += 1;
         self.metrics.restart();
         self.yaw = None;
+        self.floor_previous = None;
+    }
+
+    /// Tab 5's floor path segments, every [`frames3d::DETAIL_EVERY`] steps (and at a
+    /// segment's start, from the point to itself).
+    fn floor_segments(&mut self, rec: &StepRecord) -> Option<[[[f32; 3]; 2]; 2]> {
+        let fresh = self.floor_previous.is_none();
+        if !fresh && !rec.step.is_multiple_of(frames3d::DETAIL_EVERY) {
+            return None;
+        }
+        let now = [rec.gt, rec.odo].map(|p| [p.x as f32, p.y as f32, 0.0]);
+        let before = self.floor_previous.unwrap_or(now);
+        self.floor_previous = Some(now);
+        Some([[before[0], now[0]], [before[1], now[1]]])
     }
 
     /// The continuous yaw at this record (the wrapped yaw itself at the start of a segment).
@@ -87,11 +194,6 @@ impl Framer {
         yaw
     }
 
-    /// The records from the next one on are computed with these parameters.
-    pub fn set_params(&mut self, params: ExperimentParams) {
-        self.params = params;
-    }
-
     pub fn frame(&mut self, rec: &StepRecord) -> Frame {
         let poses = PerTrack::from_fn(|track| track.logged_pose(rec));
         let points = poses.map(|(p, _)| [p[0] as f32, p[1] as f32]);
@@ -107,9 +209,17 @@ impl Framer {
         let segments = PerTrack::from_fn(|track| [previous[track], points[track]]);
         self.previous = Some(points);
         let offset = rec.experiments.e3_minus_e2();
+        let yaw = self.continuous_yaw(rec);
         let (ape, rpe) = self.metrics.add(rec);
         let s = &rec.sample;
-        let yaw = self.continuous_yaw(rec);
+        let labels = (self.floor_previous.is_none() || rec.step.is_multiple_of(LABELS_EVERY))
+            .then(|| self.labels(rec));
+        let fresh = self.floor_previous.is_none();
+        let bases = (fresh || rec.step.is_multiple_of(frames3d::BASES_EVERY))
+            .then(|| [rigid(rec.gt), rigid(rec.odo)]);
+        let detail = self
+            .floor_segments(rec)
+            .map(|segments| (rigid(rec.odo), segments));
         Frame {
             ape,
             rpe,
@@ -131,11 +241,15 @@ impl Framer {
             ],
             t: rec.t,
             step: rec.step as i64,
-            series: Series::ALL.map(|s| s.value(rec, yaw)),
+            series: Series::ALL.map(|s| s.value(rec)),
+            yaw_unwrapped: [yaw.odo.to_degrees(), yaw.gt.to_degrees()],
             offset: [offset.x, offset.y],
             segments,
             arrows,
+            labels,
             yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
+            bases,
+            detail,
             offset_arrow: (
                 Track::E2.drawn_point(rec).map(|v| v as f32),
                 [offset.x as f32, offset.y as f32],

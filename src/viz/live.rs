@@ -1,21 +1,29 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
-use super::frame::Frame;
+use super::frame::{Frame, Rigid};
 use super::paths::{
-    APE_NOW, OFFSET, OFFSET_ARROW, PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series,
-    TIMELINE_SIM_TIME, TIMELINE_STEP, YAW_LIMITS,
+    APE_NOW, BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW,
+    PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series, TIMELINE_SIM_TIME, TIMELINE_STEP,
+    YAW_LIMITS, YAW_UNWRAPPED,
 };
-use rerun::{Arrows2D, EntityPath, LineStrips2D, RecordingStream, Scalars};
+use rerun::{
+    Arrows2D, EntityPath, LineStrips2D, LineStrips3D, Points2D, Quaternion, RecordingStream,
+    Scalars, Transform3D,
+};
 
 /// Logs frames one row at a time, with entity paths parsed once.
 pub struct RowWriter {
     series: Vec<EntityPath>,
     offset: EntityPath,
-    offset_arrow: EntityPath,
+    yaw_unwrapped: EntityPath,
     /// APE now, RPE running, raw sample, raw run.
     extra: [EntityPath; 4],
+    offset_arrow: EntityPath,
     paths: PerTrack<EntityPath>,
     poses: PerTrack<EntityPath>,
+    bases: [EntityPath; 2],
+    chain_ends: [EntityPath; 2],
+    floor_paths: [EntityPath; 2],
 }
 
 impl Default for RowWriter {
@@ -26,10 +34,14 @@ impl Default for RowWriter {
                 .map(|s| EntityPath::from(s.path()))
                 .collect(),
             offset: EntityPath::from(OFFSET),
-            offset_arrow: EntityPath::from(OFFSET_ARROW),
+            yaw_unwrapped: EntityPath::from(YAW_UNWRAPPED),
             extra: [APE_NOW, RPE_RUNNING, RAW_SAMPLE, RAW_RUN].map(EntityPath::from),
+            offset_arrow: EntityPath::from(OFFSET_ARROW),
             paths: PerTrack::from_fn(|t| EntityPath::from(t.path())),
             poses: PerTrack::from_fn(|t| EntityPath::from(t.pose())),
+            bases: BASE_FRAMES.map(EntityPath::from),
+            chain_ends: CHAIN_ENDS.map(EntityPath::from),
+            floor_paths: [FRAMES_PATH_GT, FRAMES_PATH_ODO].map(EntityPath::from),
         }
     }
 }
@@ -42,6 +54,7 @@ impl RowWriter {
             rec.log(path.clone(), &Scalars::single(v))?;
         }
         rec.log(self.offset.clone(), &Scalars::new(f.offset))?;
+        rec.log(self.yaw_unwrapped.clone(), &Scalars::new(f.yaw_unwrapped))?;
         let [ape, rpe, raw, run] = &self.extra;
         rec.log(ape.clone(), &Scalars::single(f.ape))?;
         rec.log(rpe.clone(), &Scalars::single(f.rpe))?;
@@ -60,8 +73,32 @@ impl RowWriter {
             self.offset_arrow.clone(),
             &Arrows2D::from_vectors([vector]).with_origins([origin]),
         )?;
+        if let Some(labels) = &f.labels {
+            for (track, path) in self.poses.iter() {
+                rec.log(path.clone(), &Points2D::new([labels.tracks[track]]))?;
+            }
+            rec.log(self.offset_arrow.clone(), &Points2D::new([labels.offset]))?;
+        }
         if f.yaw_limits {
             log_yaw_limits(rec)?;
+        }
+        let pose = |(translation, q): Rigid| {
+            Transform3D::update_fields()
+                .with_translation(translation)
+                .with_quaternion(Quaternion::from_xyzw(q))
+        };
+        if let Some(bases) = f.bases {
+            for (path, base) in self.bases.iter().zip(bases) {
+                rec.log(path.clone(), &pose(base))?;
+            }
+        }
+        if let Some((end, segments)) = f.detail {
+            for path in &self.chain_ends {
+                rec.log(path.clone(), &pose(end))?;
+            }
+            for (path, segment) in self.floor_paths.iter().zip(segments) {
+                rec.log(path.clone(), &LineStrips3D::new([segment]))?;
+            }
         }
         Ok(())
     }

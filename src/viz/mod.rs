@@ -1,4 +1,4 @@
-//! Everything Rerun: entity paths, styling, the four-window blueprint, and the sink that streams
+//! Everything Rerun: entity paths, styling, the five-tab blueprint, and the sink that streams
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
@@ -8,6 +8,8 @@ pub mod compare;
 pub mod diagnostics;
 pub mod experiment_doc;
 pub mod frame;
+pub mod frames3d;
+pub mod labels;
 pub mod live;
 pub mod outputs;
 pub mod paths;

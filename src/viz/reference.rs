@@ -112,6 +112,8 @@ pub fn log_grid(
     // ones at the view's edge.
     let bottom = (rect.min.y / spacing).ceil() * spacing;
     let left = (rect.min.x / spacing).ceil() * spacing;
+    // A third of a cell inside, so a line on the view's edge does not cut its labels in half.
+    let inset = spacing / 3.0;
     let label_points = |marks: &[GridLine], at: &dyn Fn(f64) -> DVec2| {
         Points2D::new(marks.iter().map(|(v, _)| f32x2(at(*v))))
             .with_labels(marks.iter().map(|(v, _)| metres(*v)))
@@ -122,11 +124,17 @@ pub fn log_grid(
     };
     rec.log_static(
         format!("{root}/x_labels"),
-        &label_points(&vertical, &|x| DVec2::new(x, bottom)),
+        &label_points(&vertical, &|x| DVec2::new(x, bottom + inset)),
     )?;
+    // Not at the corner where the bottom row of x labels already is.
+    let rows: Vec<GridLine> = horizontal
+        .iter()
+        .filter(|(y, _)| (y - bottom).abs() > spacing / 2.0)
+        .cloned()
+        .collect();
     rec.log_static(
         format!("{root}/y_labels"),
-        &label_points(&horizontal, &|y| DVec2::new(left, y)),
+        &label_points(&rows, &|y| DVec2::new(left + inset, y)),
     )?;
     Ok(())
 }
@@ -200,6 +208,16 @@ fn log_axes(
             [AXIS_X_COLOR, AXIS_Y_COLOR],
         ),
     )?;
+    // "start" in the quadrant no axis label uses (the axes' labels sit at their middles).
+    rec.log_static(
+        format!("{root}/start_label"),
+        &Points2D::new([f32x2(DVec2::splat(-0.45 * spacing))])
+            .with_labels(["start"])
+            .with_colors([rgb(START_COLOR)])
+            .with_radii([Radius::new_ui_points(0.0)])
+            .with_show_labels(true)
+            .with_draw_order(4.0),
+    )?;
     if let Some(initial_world) = initial_world {
         rec.log_static(
             format!("{root}/world_axes"),
@@ -214,15 +232,14 @@ fn log_axes(
     Ok(())
 }
 
-/// Where the robot started (the origin of {0}), statically.
+/// Where the robot started (the origin of {0}), statically: a white dot (its label is logged
+/// with each grid's axes, beside them).
 pub fn log_start(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
     rec.log_static(
         START,
         &Points2D::new([[0.0f32, 0.0]])
             .with_colors([rgb(START_COLOR)])
             .with_radii([Radius::new_ui_points(4.0)])
-            .with_labels(["start"])
-            .with_show_labels(true)
             .with_draw_order(4.0),
     )
 }

@@ -12,7 +12,7 @@ use super::paths::{
 };
 use super::scenery::{Rect, Scenery, track_bounds};
 use super::uncertainty::{self, UncertaintyColumns, UncertaintyLayer};
-use super::{blueprint, reference, style};
+use super::{blueprint, frames3d, labels, reference, style};
 use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, homogeneous};
 use crate::metrics::RunSummary;
@@ -21,6 +21,11 @@ use crate::steering::Position;
 use rerun::{RecordingStream, TextDocument, TextLog};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+
+/// What the summary view says until the run ends (a recording that still says it did not end
+/// normally: `recording::read_raw_run`).
+pub const SUMMARY_PENDING: &str =
+    "*The run summary (errors, drift, E3 − E2) appears here when the run ends.*";
 
 /// A file chunk is written after this many steps…
 pub const FILE_CHUNK_STEPS: usize = 4096;
@@ -189,8 +194,13 @@ impl RerunSink {
             }
             // The grids and axes come with the first record, which tells where the world is.
             reference::log_start(rec)?;
+            frames3d::log_static(rec, &run.geometry, scenery.map_or(&[][..], |s| &s.outlines))?;
             rec.log_static(EXPERIMENT_DOC, &doc)?;
             style::log_raw_settings(rec, run)?;
+            rec.log_static(
+                EXPERIMENT_SUMMARY,
+                &TextDocument::from_markdown(SUMMARY_PENDING),
+            )?;
         }
         let mut file = outputs.file.map(|(rec, path)| FileOutput {
             rec,
@@ -211,7 +221,15 @@ impl RerunSink {
             transforms_logged: false,
             initial_world: None,
             last: None,
-            framer: Framer::new(run.estimator.experiments.params),
+            framer: {
+                let params = run.estimator.experiments.params;
+                let mut framer = Framer::new(params);
+                let scale = scenery.map_or(super::frame::DEFAULT_LABEL_SCALE, |s| {
+                    labels::scale(&s.bounds)
+                });
+                framer.set_labels(scale, params.rot_deg);
+                framer
+            },
             uncertainty: UncertaintyLayer::default(),
             rows: RowWriter::default(),
             live: outputs.live,
@@ -234,6 +252,7 @@ impl RerunSink {
             rec.set_time_sequence(TIMELINE_STEP, step as i64);
             style::log_experiment_transforms(rec, &self.run.estimator.experiments)?;
             reference::log_vectors(rec, &self.run.estimator.experiments)?;
+            frames3d::log_chains(rec, &self.run.estimator.experiments)?;
         }
         Ok(())
     }
@@ -267,6 +286,16 @@ impl RerunSink {
     }
 }
 
+/// Room after the last step on both timelines: 3 % of the run (at least one step).
+fn end_with_room(t: f64, step: u64) -> (f64, i64) {
+    let room = (step as f64 * 0.03).ceil().max(1.0);
+    let dt = if step > 0 { t / step as f64 } else { 0.0 };
+    (t + room * dt, step as i64 + room as i64)
+}
+
+/// Without an arena, the labels' scale is recomputed from the paths' extents this often (steps).
+const LABEL_RESCALE_EVERY: u64 = 100;
+
 /// Margin around the paths when framing from data, metres.
 const DATA_FRAME_MARGIN: f64 = 0.3;
 
@@ -288,6 +317,7 @@ impl Sink for RerunSink {
             let bounds = self.bounds.map(|(b, _)| b);
             for stream in self.streams() {
                 reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
+                frames3d::log_initial(stream, rec.initial_world)?;
             }
             self.transforms_logged = true;
         }
@@ -298,6 +328,14 @@ impl Sink for RerunSink {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));
                 *extent = Some(extent.map_or(Rect::point(p), |r| r.include(p)));
+            }
+            // Without an arena the labels' scale follows where the paths went.
+            if rec.step.is_multiple_of(LABEL_RESCALE_EVERY)
+                && let Some(bounds) = framing(extents)
+            {
+                let scale = labels::scale(&bounds).max(super::frame::DEFAULT_LABEL_SCALE);
+                let rot = self.run.estimator.experiments.params.rot_deg;
+                self.framer.set_labels(scale, rot);
             }
         }
         if let Some(live) = &self.live {
@@ -367,6 +405,11 @@ impl Sink for RerunSink {
             }
         }
         let bounds = self.bounds.map(|(b, _)| b);
+        let scale = bounds
+            .as_ref()
+            .or(self.extents.as_ref().and_then(framing).as_ref())
+            .map_or(super::frame::DEFAULT_LABEL_SCALE, labels::scale);
+        self.framer.set_labels(scale, params.rot_deg);
         self.send_layout(bounds.as_ref())
     }
 
@@ -378,27 +421,29 @@ impl Sink for RerunSink {
         {
             self.send_layout(Some(&bounds))?;
         }
-        // The ±180° lines reach the end of the run.
+        // The ±180° lines reach the end of the run, and a little beyond: the plots show the
+        // whole timeline, and without room after the last step the time axis's last label
+        // (+1m, +2m …) is cut in half at the plot's edge.
         if let Some((t, step)) = self.last {
+            let (t_end, step_end) = end_with_room(t, step);
             for rec in self.streams() {
                 rec.set_duration_secs(TIMELINE_SIM_TIME, t);
                 rec.set_time_sequence(TIMELINE_STEP, step as i64);
                 super::live::log_yaw_limits(rec)?;
+                rec.set_duration_secs(TIMELINE_SIM_TIME, t_end);
+                rec.set_time_sequence(TIMELINE_STEP, step_end);
+                super::live::log_yaw_limits(rec)?;
             }
         }
-        let table_md = format!("## Run summary\n\n{}", summary.to_markdown());
-        let table = TextDocument::from_markdown(table_md.clone());
-        // The experiment document, now with the summary at its end (one document per view).
-        let doc = TextDocument::from_markdown(format!("{}\n{table_md}", describe(&self.run)));
+        // The summary has a view of its own in tab 4, next to the experiment's text.
+        let table = TextDocument::from_markdown(summary.to_markdown());
         if let Some(live) = &self.live {
             live.log_static(EXPERIMENT_SUMMARY, &table)?;
-            live.log_static(EXPERIMENT_DOC, &doc)?;
             // A viewer that went away must not hold the run: bounded wait.
             let _ = live.flush_with_timeout(Duration::from_secs(5));
         }
         if let Some(file) = &self.file {
             file.rec.log_static(EXPERIMENT_SUMMARY, &table)?;
-            file.rec.log_static(EXPERIMENT_DOC, &doc)?;
         }
         write_chunk_or_abandon(&mut self.file, Wait::ForWriter)?;
         if let Some(file) = self.file.take() {
