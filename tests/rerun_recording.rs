@@ -853,6 +853,47 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
             .chain([OFFSET_ARROW_LABEL])
             .collect();
         let sizes: Vec<glam::DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
+        // The views' static labels, as the file has them: the axes' (rerun draws an arrow's
+        // label at its middle) and "start".
+        let mut fixed: Vec<(glam::DVec2, String)> = Vec::new();
+        let v2 = |p: &Position2D| glam::DVec2::new(f64::from(p.x()), f64::from(p.y()));
+        for root in [paths::GRID_NEAR, paths::GRID_FAR] {
+            for axes in ["initial_axes", "world_axes"] {
+                let entity = format!("{root}/{axes}");
+                let Some(origins) = rrd::static_value::<Position2D>(
+                    &c.recording,
+                    &entity,
+                    Arrows2D::descriptor_origins().component,
+                ) else {
+                    continue;
+                };
+                let vectors = rrd::static_value::<rerun::components::Vector2D>(
+                    &c.recording,
+                    &entity,
+                    Arrows2D::descriptor_vectors().component,
+                )
+                .unwrap();
+                let names = rrd::static_value::<rerun::components::Text>(
+                    &c.recording,
+                    &entity,
+                    Arrows2D::descriptor_labels().component,
+                )
+                .unwrap();
+                for ((o, v), name) in origins.iter().zip(&vectors).zip(&names) {
+                    let middle = v2(o) + glam::DVec2::new(f64::from(v.x()), f64::from(v.y())) / 2.0;
+                    fixed.push((middle, name.as_str().to_owned()));
+                }
+            }
+            let entity = format!("{root}/start_label");
+            let at = rrd::static_value::<Position2D>(
+                &c.recording,
+                &entity,
+                rerun::Points2D::descriptor_positions().component,
+            )
+            .unwrap();
+            fixed.push((v2(&at[0]), "start".to_owned()));
+        }
+        assert_eq!(fixed.len(), 10, "{scene}: {fixed:?}");
         for k in 0..offset.len() {
             // Where each label is drawn: E1–E3's are logged before their transform.
             let mut centres: Vec<glam::DVec2> = Vec::new();
@@ -872,6 +913,19 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
                 f64::from(offset[k].1[0].x()),
                 f64::from(offset[k].1[0].y()),
             ));
+            // No current pose's label under or over a static one.
+            for (i, c) in centres.iter().enumerate() {
+                for (at, name) in &fixed {
+                    let shrink = glam::DVec2::splat(1e-5);
+                    let size = labels::label_size(name, scale);
+                    assert!(
+                        !labels::boxes_overlap(*c, sizes[i] - shrink, *at, size - shrink),
+                        "{scene} step {}: the label {} meets the static label {name}",
+                        offset[k].0,
+                        texts[i]
+                    );
+                }
+            }
             // No label hides a pose marker (its arrow, whatever the heading, and a margin).
             let step = offset[k].0;
             for (track, o) in Track::ALL.iter().zip(&origins) {

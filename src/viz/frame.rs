@@ -76,6 +76,9 @@ pub struct Framer {
     /// ROT_DEG in radians: E1–E3's labels are logged before their transform, so their offsets
     /// are turned back by R.
     rotation: f64,
+    /// The static labels of the views (the axes', "start"), which the current poses' labels
+    /// keep clear of: where and what (`reference::axis_label_places`).
+    static_labels: Vec<(DVec2, String)>,
 }
 
 impl Framer {
@@ -89,6 +92,7 @@ impl Framer {
             floor_previous: None,
             label_scale: DEFAULT_LABEL_SCALE,
             rotation: 0.0,
+            static_labels: Vec::new(),
         }
     }
 }
@@ -106,6 +110,12 @@ impl Framer {
     /// The records from the next one on are computed with these parameters.
     pub fn set_params(&mut self, params: ExperimentParams) {
         self.params = params;
+    }
+
+    /// The views' static labels from now on (where and what), for the current poses' labels to
+    /// keep clear of.
+    pub fn set_static_labels(&mut self, labels: Vec<(DVec2, String)>) {
+        self.static_labels = labels;
     }
 
     /// The labels' scale (metres per pixel of the most crowded view) and ROT_DEG, from now on.
@@ -130,12 +140,18 @@ impl Framer {
             .chain([super::style::OFFSET_ARROW_LABEL])
             .map(|text| labels::label_size(text, self.label_scale))
             .collect();
-        // The pose markers, which no label may hide.
-        let markers: Vec<_> = Track::ALL
+        // The pose markers, which no label may hide,
+        let mut obstacles: Vec<_> = Track::ALL
             .iter()
             .map(|&t| labels::marker_box(drawn[t], POSE_ARROW_LENGTH, self.label_scale))
             .collect();
-        let centres = labels::place(&points, &sizes, &markers);
+        // And the views' static labels, which would hide a label under them (or show above it).
+        obstacles.extend(
+            self.static_labels
+                .iter()
+                .map(|(p, text)| (*p, labels::label_size(text, self.label_scale))),
+        );
+        let centres = labels::place(&points, &sizes, &obstacles);
         let back = DMat2::from_angle(-self.rotation);
         let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
         let logged = PerTrack::from_fn(|t| {

@@ -151,6 +151,14 @@ pub fn log_grids(
     bounds: Option<&PerTrack<Rect>>,
     initial_world: Option<Pose2>,
 ) -> rerun::RecordingStreamResult<()> {
+    for (root, rect) in grid_rects(bounds) {
+        log_grid(rec, root, rect, initial_world)?;
+    }
+    Ok(())
+}
+
+/// Each grid's root and the rectangle it covers, for these track bounds (see [`log_grids`]).
+fn grid_rects(bounds: Option<&PerTrack<Rect>>) -> [(&'static str, Rect); 2] {
     let default = Rect::point(DVec2::ZERO).grow(DEFAULT_GRID_HALF_SIZE);
     let union = |tracks: &[Track]| {
         bounds.map_or(default, |b| {
@@ -160,13 +168,36 @@ pub fn log_grids(
                 .fold(Rect::point(DVec2::ZERO), Rect::union)
         })
     };
-    log_grid(
-        rec,
-        GRID_NEAR,
-        union(&[Track::Gt, Track::Odo]),
-        initial_world,
-    )?;
-    log_grid(rec, GRID_FAR, union(&Track::ALL), initial_world)
+    [
+        (GRID_NEAR, union(&[Track::Gt, Track::Odo])),
+        (GRID_FAR, union(&Track::ALL)),
+    ]
+}
+
+/// Where the static labels of [`log_grids`]' axes are (rerun draws an arrow's label at its
+/// middle) and what they say, in the initial frame: the current poses' labels keep clear of
+/// them (`frame::Framer`), or the robot driving out along x₀ would drive its label under "x₀".
+pub fn axis_label_places(
+    bounds: Option<&PerTrack<Rect>>,
+    initial_world: Option<Pose2>,
+) -> Vec<(DVec2, String)> {
+    let mut places = Vec::new();
+    for (_, rect) in grid_rects(bounds) {
+        let spacing = grid_spacing(rect);
+        let half = spacing / 2.0;
+        let len = metres(spacing);
+        places.push((DVec2::new(half, 0.0), format!("x₀ ({len})")));
+        places.push((DVec2::new(0.0, half), "y₀".to_owned()));
+        places.push((DVec2::splat(-0.45 * spacing), "start".to_owned()));
+        if let Some(initial_world) = initial_world {
+            let w = world_in_initial(initial_world);
+            let (s, c) = w.yaw.sin_cos();
+            let origin = w.position();
+            places.push((origin + DVec2::new(c, s) * half, "x_W (world)".to_owned()));
+            places.push((origin + DVec2::new(-s, c) * half, "y_W".to_owned()));
+        }
+    }
+    places
 }
 
 /// The axes of a frame with this pose (in the initial frame), `length` long, labelled.

@@ -259,7 +259,9 @@ impl RerunSink {
 
     /// The layout's framing again, for every path and offset seen or possible so far, and the
     /// grids to go with it.
-    fn send_layout(&self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
+    fn send_layout(&mut self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
+        self.framer
+            .set_static_labels(reference::axis_label_places(tracks, self.initial_world));
         for rec in self.streams() {
             reference::log_grids(rec, tracks, self.initial_world)?;
             blueprint::send_framing(
@@ -319,6 +321,10 @@ impl Sink for RerunSink {
                 reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
                 frames3d::log_initial(stream, rec.initial_world)?;
             }
+            self.framer.set_static_labels(reference::axis_label_places(
+                bounds.as_ref(),
+                self.initial_world,
+            ));
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
