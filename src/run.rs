@@ -91,7 +91,16 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
         .wheel_radius_right
         .take()
         .or(Some((w.wheel_radius_right, recorded.clone())));
-    g.half_track = g.half_track.take().or(Some((w.half_track, recorded)));
+    g.half_track = g
+        .half_track
+        .take()
+        .or(Some((w.half_track, recorded.clone())));
+    // And its error model's constants, so the covariance (ellipses, band, NEES) is the same.
+    g.noise_k_left = g
+        .noise_k_left
+        .take()
+        .or(Some((raw.noise.k_l, recorded.clone())));
+    g.noise_k_right = g.noise_k_right.take().or(Some((raw.noise.k_r, recorded)));
     let stop = install_ctrl_c()?;
     let sim = Box::new(Replay::new(
         raw,

@@ -152,7 +152,7 @@ pub fn assert_every_step_kept(path: &std::path::Path, steps: u64) {
 pub type Rows = Vec<(i64, Vec<u64>)>;
 
 /// Every scalar entity logged per step (the plots, E3 − E2, the live metrics, the raw
-/// measurements), each value as its bits, by step: for bit-for-bit comparisons.
+/// measurements, the yaw's 3σ band), each value as its bits, by step: for bit-for-bit comparisons.
 pub fn scalar_bits(path: &std::path::Path) -> Vec<(String, Rows)> {
     use odolab::viz::paths;
     let chunks = read(path).recording;
@@ -162,6 +162,7 @@ pub fn scalar_bits(path: &std::path::Path) -> Vec<(String, Rows)> {
         paths::RPE_RUNNING,
         paths::RAW_SAMPLE,
         paths::RAW_RUN,
+        paths::YAW_BAND,
     ]);
     entities
         .map(|e| {
