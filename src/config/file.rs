@@ -55,8 +55,19 @@ pub fn read_keys<T: DeserializeOwned>(path: &Path, what: &str, keys: &str) -> an
             )));
         }
     }
-    serde_path_to_error::deserialize(toml::Value::Table(normalized)).map_err(|e| {
-        let key = e.path().to_string();
+    serde_path_to_error::deserialize(toml::Value::Table(normalized.clone())).map_err(|e| {
+        let mut key = e.path().to_string();
+        if key == "." {
+            // A key of a flattened struct (`GeometryArgs` in `RunArgs`): serde buffers those and
+            // loses their path, so find the key that fails on its own (every key is optional).
+            key = normalized
+                .iter()
+                .find(|(k, v)| {
+                    let alone = toml::Table::from_iter([((*k).clone(), (*v).clone())]);
+                    T::deserialize(toml::Value::Table(alone)).is_err()
+                })
+                .map_or(key, |(k, _)| k.clone());
+        }
         fail(reword(&key, &e.into_inner().to_string(), keys))
     })
 }
@@ -149,6 +160,9 @@ mod tests {
             ("spawn = \"yes\"\n", "`spawn`", "a boolean"),
             ("scene = 5\n", "`scene`", "a string"),
             ("bind = \"everywhere\"\n", "`bind`", "IP address"),
+            // Keys of the flattened geometry settings: serde loses their path.
+            ("half-track = -1\n", "`half-track`", "metres > 0"),
+            ("tx = 1\nnoise_k = 2\n", "`noise-k`", "from 0 to 1"),
             (
                 "speling = 1\n",
                 "`speling`",
