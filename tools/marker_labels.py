@@ -24,6 +24,18 @@ TRACK_COLOURS = {
 }
 # Every labelled marker: the tracks' and the E2 → E3 arrow in its teal.
 COLOURS = {**TRACK_COLOURS, "E3 − E2": (0, 150, 136)}
+# The views' other labels (src/viz/reference.rs): the axes of {0} and of the world, the vectors
+# t and R·t. Told apart from the markers' so that x₀'s red, whose blend with the grey box passes
+# near E3's red, is not counted as E3. (The grid's numbers are grey: no colour at all, see
+# `text_colour`.)
+OTHER_LABEL_COLOURS = {
+    "x₀": (230, 40, 40),
+    "y₀": (40, 200, 40),
+    "x_W": (150, 45, 45),
+    "y_W": (45, 130, 45),
+    "t": (250, 220, 80),
+    "R·t": (77, 208, 225),
+}
 # Label box colour by the view's background: light theme (web viewer), dark theme (native).
 LABEL_BACKGROUNDS = {(255, 255, 255): (239, 239, 239), (0, 0, 0): (22, 22, 22)}
 
@@ -48,15 +60,18 @@ def find_labels(png, region=(0.0, 0.06, 0.6, 0.95)):
             continue
         if grey[ys, xs].mean() < 0.4:
             continue
-        name, text_pixels = text_colour(view[ys, xs], background)
+        # Only the box itself: a path may run past it inside its bounding rectangle.
+        inside = boxes[ys, xs] == index
+        name, text_pixels = text_colour(view[ys, xs][inside], background)
         if name is not None:
             centre = (x0 + (xs.start + xs.stop) // 2, y0 + (ys.start + ys.stop) // 2)
             found.append((name, centre, text_pixels))
     return found
 
 
-# Pixels of a label's text in its exact colour; even "GT" has more than 20.
+# Pixels of a label's text within CORE_DISTANCE of its exact colour; even "GT" has more than 15.
 MIN_CORE_PIXELS = 8
+CORE_DISTANCE = 25
 
 
 def label_background(view):
@@ -70,27 +85,26 @@ def label_background(view):
 
 
 def text_colour(box, background):
-    """The track whose colour the text in `box` is written in, and how many pixels say so.
+    """The track whose colour the text in `box` (its pixels) is written in, and how many pixels
+    say so.
 
-    Anti-aliased text blends the colour with the grey background: a pixel p is counted for a
-    colour c when p ≈ g + a·(c − g) with a clearly above 0 (g the background)."""
+    Anti-aliased text blends the colour with the grey background; what tells the colour is the
+    strokes' middles, the pixels close to the colour itself."""
     pixels = box.reshape(-1, 3)
-    pixels = pixels[np.abs(pixels - background).max(axis=1) > 25]
+    # Only coloured pixels: not the box, nor grey text and lines (the grid's) seen through it.
+    chroma = pixels.max(axis=1) - pixels.min(axis=1)
+    pixels = pixels[(np.abs(pixels - background).max(axis=1) > 25) & (chroma > 40)]
     if len(pixels) == 0:
         return None, 0
-    votes, cores = {}, {}
-    for name, colour in COLOURS.items():
-        direction = np.array(colour, dtype=float) - background
-        a = (pixels - background) @ direction / (direction @ direction)
-        residual = np.linalg.norm(pixels - background - np.outer(a, direction), axis=1)
-        on_line = residual < 18
-        votes[name] = int(np.sum(on_line & (a > 0.35) & (a < 1.15)))
-        # The strokes' middles are the colour itself: text of another shade (the axes' labels)
-        # blends through this colour's line at the edges only.
-        cores[name] = int(np.sum(on_line & (a > 0.8) & (a < 1.15)))
-    ranked = sorted(votes.items(), key=lambda kv: -kv[1])
+    # The strokes' middles are the colour itself; the axes' labels are other shades (x₀'s red
+    # is 59 away from E3's), whose anti-aliased edges may blend through this colour's line.
+    cores = {
+        name: int(np.sum(np.linalg.norm(pixels - np.array(colour), axis=1) < CORE_DISTANCE))
+        for name, colour in {**COLOURS, **OTHER_LABEL_COLOURS}.items()
+    }
+    ranked = sorted(cores.items(), key=lambda kv: -kv[1])
     (best, n), (_, second) = ranked[0], ranked[1]
-    if n >= 12 and n >= 2 * second and cores[best] >= MIN_CORE_PIXELS:
+    if best in COLOURS and n >= MIN_CORE_PIXELS and n >= 2 * second:
         return best, n
     return None, 0
 
