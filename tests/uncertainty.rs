@@ -4,6 +4,7 @@
 mod common;
 
 use common::{odolab, rrd, stderr};
+use odolab::viz::paths;
 use odolab::viz::uncertainty::{ELLIPSE, ELLIPSE_EVERY, TRAIL, YAW_BAND};
 use rerun::components::{LineStrip2D, Scalar};
 use rerun::{LineStrips2D, Scalars};
@@ -60,7 +61,8 @@ fn the_recording_carries_the_ellipses_and_the_yaw_band() {
     let contents = rrd::read(&path);
     let scalars = Scalars::descriptor_scalars().component;
     let band = rrd::by_step::<Scalar>(&contents.recording, YAW_BAND, scalars);
-    let yaw = rrd::by_step::<Scalar>(&contents.recording, "plots/yaw/odo", scalars);
+    // Around the continuous yaw (ODO's is the first of the two), not the wrapped one.
+    let yaw = rrd::by_step::<Scalar>(&contents.recording, paths::YAW_UNWRAPPED, scalars);
     assert_eq!(band.len(), 401);
     assert_eq!(band.len(), yaw.len());
     for ((step, b), (_, y)) in band.iter().zip(&yaw) {

@@ -90,15 +90,12 @@ impl Framer {
             metrics: LiveMetrics::default(),
             yaw: None,
             floor_previous: None,
-            label_scale: DEFAULT_LABEL_SCALE,
+            label_scale: labels::default_scale(),
             rotation: 0.0,
             static_labels: Vec::new(),
         }
     }
 }
-
-/// Metres per pixel before anything is known of the framing: an arena-sized view.
-pub const DEFAULT_LABEL_SCALE: f64 = 0.012;
 
 /// The continuous angle after `previous` that has the wrapped value `wrapped`: the previous
 /// one plus the wrapped change, so a turn through ±180° goes on instead of jumping by 360°.

@@ -34,6 +34,14 @@ pub fn scale(bounds: &PerTrack<Rect>) -> f64 {
     }))
 }
 
+/// Metres per pixel before anything is known of the paths (CoppeliaSim: no arena), when the
+/// viewer frames the views on the default grids (`reference::default_grid_rect`) by itself.
+pub fn default_scale() -> f64 {
+    scale(&PerTrack::from_fn(|_| {
+        super::reference::default_grid_rect()
+    }))
+}
+
 /// The same from the rectangles the three top views frame (tab 1's XY, a tab 3 panel, tab 4's
 /// overlay), as their blueprint's visual bounds say.
 pub fn scale_of_views(rects: [Rect; 3]) -> f64 {

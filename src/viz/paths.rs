@@ -66,7 +66,7 @@ pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
 /// ODO yaw ± 3σ_yaw band (two scalars per step, degrees).
 pub const UNCERTAINTY_ELLIPSE: &str = "world/odo/uncertainty/ellipse";
 pub const UNCERTAINTY_TRAIL: &str = "world/odo/uncertainty/trail";
-pub const YAW_BAND: &str = "plots/yaw/odo_3sigma";
+pub const YAW_BAND: &str = "plots/yaw_unwrapped/odo_3sigma";
 
 /// The root of the planar paths (carries the y-up transform for 2D views).
 pub const WORLD: &str = "world";

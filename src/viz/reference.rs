@@ -143,6 +143,11 @@ pub fn log_grid(
 /// around the origin.
 pub const DEFAULT_GRID_HALF_SIZE: f64 = 5.0;
 
+/// What the grids cover before anything is known of the paths.
+pub fn default_grid_rect() -> Rect {
+    Rect::point(DVec2::ZERO).grow(DEFAULT_GRID_HALF_SIZE)
+}
+
 /// The grids of every view, for these track bounds: `near` around GT and ODO (tab 1), `far`
 /// around everything (tabs 3 and 4); around the origin without bounds. With each, the axes of
 /// {0} and (once the first record told where it is) of the world frame.
@@ -159,7 +164,7 @@ pub fn log_grids(
 
 /// Each grid's root and the rectangle it covers, for these track bounds (see [`log_grids`]).
 fn grid_rects(bounds: Option<&PerTrack<Rect>>) -> [(&'static str, Rect); 2] {
-    let default = Rect::point(DVec2::ZERO).grow(DEFAULT_GRID_HALF_SIZE);
+    let default = default_grid_rect();
     let union = |tracks: &[Track]| {
         bounds.map_or(default, |b| {
             tracks

@@ -224,9 +224,7 @@ impl RerunSink {
             framer: {
                 let params = run.estimator.experiments.params;
                 let mut framer = Framer::new(params);
-                let scale = scenery.map_or(super::frame::DEFAULT_LABEL_SCALE, |s| {
-                    labels::scale(&s.bounds)
-                });
+                let scale = scenery.map_or(labels::default_scale(), |s| labels::scale(&s.bounds));
                 framer.set_labels(scale, params.rot_deg);
                 framer
             },
@@ -339,7 +337,7 @@ impl Sink for RerunSink {
             if rec.step.is_multiple_of(LABEL_RESCALE_EVERY)
                 && let Some(bounds) = framing(extents)
             {
-                let scale = labels::scale(&bounds).max(super::frame::DEFAULT_LABEL_SCALE);
+                let scale = labels::scale(&bounds).max(labels::default_scale());
                 let rot = self.run.estimator.experiments.params.rot_deg;
                 self.framer.set_labels(scale, rot);
             }
@@ -414,7 +412,7 @@ impl Sink for RerunSink {
         let scale = bounds
             .as_ref()
             .or(self.extents.as_ref().and_then(framing).as_ref())
-            .map_or(super::frame::DEFAULT_LABEL_SCALE, labels::scale);
+            .map_or(labels::default_scale(), labels::scale);
         self.framer.set_labels(scale, params.rot_deg);
         self.send_layout(bounds.as_ref())
     }

@@ -7,12 +7,13 @@
 //! current ellipses are drawn every [`ELLIPSE_EVERY`] steps; the trail is re-logged whole (at most
 //! [`TRAIL_MAX`] ellipses) when it grows, so the viewer's "latest at the cursor" shows all of it.
 
+use super::frame::unwrap_after;
 use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
 use super::style::ODO_COLOR;
 use crate::estimator::StepRecord;
 use crate::uncertainty::ellipse_points;
 use glam::DVec2;
-use rerun::{Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TimeColumn};
+use rerun::{Color, LineStrips2D, Radius, RecordingStream, Scalars, SeriesLines, TimeColumn};
 use std::collections::VecDeque;
 
 pub use super::paths::{UNCERTAINTY_ELLIPSE as ELLIPSE, UNCERTAINTY_TRAIL as TRAIL, YAW_BAND};
@@ -31,7 +32,8 @@ const ELLIPSE_POINTS: usize = 36;
 pub struct UncertaintyFrame {
     pub t: f64,
     pub step: i64,
-    /// ODO yaw + 3σ and − 3σ, degrees.
+    /// ODO's continuous yaw + 3σ and − 3σ, degrees (around the yaw plot without the ±180°
+    /// jump: on the wrapped one the band would jump with it).
     pub band: [f64; 2],
     /// The 1σ and 3σ ellipses, on the steps they are redrawn.
     pub ellipses: Option<[Vec<[f32; 2]>; 2]>,
@@ -43,6 +45,8 @@ pub struct UncertaintyFrame {
 #[derive(Debug, Clone, Default)]
 pub struct UncertaintyLayer {
     last: Option<DVec2>,
+    /// ODO's continuous yaw so far (as `frame::Framer` unwraps it for its plot).
+    yaw: Option<f64>,
     since_trail: f64,
     trail: VecDeque<Vec<[f32; 2]>>,
 }
@@ -58,6 +62,7 @@ impl UncertaintyLayer {
     /// A restart: the path starts afresh (the trail so far stays).
     pub fn break_paths(&mut self) {
         self.last = None;
+        self.yaw = None;
     }
 
     pub fn frame(&mut self, rec: &StepRecord) -> UncertaintyFrame {
@@ -66,7 +71,11 @@ impl UncertaintyLayer {
         self.since_trail += self.last.map_or(0.0, |q| q.distance(p));
         self.last = Some(p);
         let sigma_deg = 3.0 * cov.sigma_yaw().to_degrees();
-        let yaw = rec.odo.yaw.to_degrees();
+        let yaw = self
+            .yaw
+            .map_or(rec.odo.yaw, |previous| unwrap_after(previous, rec.odo.yaw));
+        self.yaw = Some(yaw);
+        let yaw = yaw.to_degrees();
         let ellipses = rec
             .step
             .is_multiple_of(ELLIPSE_EVERY)
@@ -108,13 +117,14 @@ pub fn log_styling(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
         ELLIPSE,
         &LineStrips2D::update_fields()
             .with_colors([odo(255), odo(150)])
-            .with_radii([0.008f32, 0.006]),
+            // UI points, like every other line: visible at any framing (TX = 20 m too).
+            .with_radii([Radius::new_ui_points(1.0), Radius::new_ui_points(0.75)]),
     )?;
     rec.log_static(
         TRAIL,
         &LineStrips2D::update_fields()
             .with_colors([odo(70)])
-            .with_radii([0.005f32]),
+            .with_radii([Radius::new_ui_points(0.6)]),
     )
 }
 

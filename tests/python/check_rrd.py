@@ -16,7 +16,7 @@ PER_STEP = [
     "/plots/error/x", "/plots/error/y", "/plots/error/yaw", "/plots/offset", "/plots/yaw_unwrapped",
     "/wheels/left", "/wheels/right",
 ] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")] + [
-    "/world/e3_minus_e2", "/plots/yaw/odo_3sigma",
+    "/world/e3_minus_e2", "/plots/yaw_unwrapped/odo_3sigma",
 ]
 TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay", "5 Frames"]
 NOT_COMPONENTS = {"rerun.controls.RowId", "sim_time", "step"}
