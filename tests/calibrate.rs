@@ -121,6 +121,8 @@ fn bad_input_exits_2_with_one_line() {
         &["calibrate", "--turn-speed", "0"],
         &["calibrate", "--drive-speed", "50"],
         &["calibrate", "--scene-cw", "no-such-scene"],
+        &["calibrate", "--noise-k", "1e-6"],
+        &["calibrate", "--noise-k-right", "1e-6"],
     ]);
     let err = stderr(&odolab(&["calibrate", "--side", "10"]));
     assert!(

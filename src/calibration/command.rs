@@ -144,6 +144,15 @@ pub enum SimChoice {
 
 impl Settings {
     pub fn resolve(args: &CalibrateArgs) -> anyhow::Result<Settings> {
+        // The laps' k does not change what is fitted (the NEES is linear in k): a k given here
+        // would be ignored, so it is refused rather than silently dropped.
+        let g = &args.geometry;
+        if g.noise_k.is_some() || g.noise_k_left.is_some() || g.noise_k_right.is_some() {
+            return Err(bad_input(
+                "calibrate fits the error model's k itself and writes it to the geometry file; \
+                 --noise-k, --noise-k-left and --noise-k-right are for run and replay",
+            ));
+        }
         let drive = SquareDrive {
             side: args.side.map_or(DEFAULT_SIDE, |v| v.0),
             speed: args.drive_speed.map_or(DEFAULT_DRIVE_SPEED, |v| v.0),
