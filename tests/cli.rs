@@ -203,28 +203,8 @@ fn the_geometry_odometry_uses_is_printed_and_the_true_one_tracks_better() {
     )
     .unwrap();
     let final_error = |extra: &[&str]| {
-        let json = dir.path().join("s.json");
-        let rrd = dir.path().join("r.rrd");
-        let mut args = vec![
-            "run",
-            "--scene",
-            "circle",
-            "--duration",
-            "30",
-            "--save",
-            rrd.to_str().unwrap(),
-            "--summary",
-            json.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = odolab(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        (
-            String::from_utf8_lossy(&o.stdout).into_owned(),
-            v["final_position_error_m"].as_f64().unwrap(),
-        )
+        let (out, v, _) = common::run_with_summary(dir.path(), "circle", "30", extra);
+        (out, v["final_position_error_m"].as_f64().unwrap())
     };
     let (out, nominal) = final_error(&[]);
     assert!(

@@ -3,29 +3,14 @@
 
 mod common;
 
-use common::{odolab, rrd, stderr};
+use common::rrd;
 use odolab::viz::paths;
 use odolab::viz::uncertainty::{ELLIPSE, ELLIPSE_EVERY, TRAIL, YAW_BAND};
 use rerun::components::{LineStrip2D, Scalar};
 use rerun::{LineStrips2D, Scalars};
 
 fn run(dir: &std::path::Path, extra: &[&str]) -> (serde_json::Value, std::path::PathBuf) {
-    let (json, rrd) = (dir.join("s.json"), dir.join("r.rrd"));
-    let mut args = vec![
-        "run",
-        "--scene",
-        "circle",
-        "--duration",
-        "20",
-        "--save",
-        rrd.to_str().unwrap(),
-        "--summary",
-        json.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    let o = odolab(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (_, v, rrd) = common::run_with_summary(dir, "circle", "20", extra);
     (v, rrd)
 }
 

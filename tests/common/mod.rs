@@ -399,6 +399,33 @@ pub fn ret1(value: Value) -> Vec<u8> {
     codec::encode_ret(&[value])
 }
 
+/// `odolab run --scene SCENE --duration SECONDS --save DIR/r.rrd --summary DIR/s.json EXTRA…`,
+/// which must succeed: its printed report, the summary JSON and the recording's path.
+pub fn run_with_summary(
+    dir: &std::path::Path,
+    scene: &str,
+    seconds: &str,
+    extra: &[&str],
+) -> (String, serde_json::Value, std::path::PathBuf) {
+    let (json, rrd) = (dir.join("s.json"), dir.join("r.rrd"));
+    let mut args = vec![
+        "run",
+        "--scene",
+        scene,
+        "--duration",
+        seconds,
+        "--save",
+        rrd.to_str().unwrap(),
+        "--summary",
+        json.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = odolab(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    (String::from_utf8_lossy(&o.stdout).into_owned(), v, rrd)
+}
+
 /// The step count in a printed run summary ("steps (after the initial state)  N").
 pub fn summary_steps(stdout: &str) -> Option<u64> {
     stdout.lines().find_map(|l| {
