@@ -66,5 +66,9 @@ fn ctrl_c_keeps_every_acquired_step_and_exits_130() {
         rerun::TextDocument::descriptor_text().component,
     )
     .expect("a summary document");
-    assert!(summary[0].as_str().contains("RMS position error"));
+    assert!(
+        summary[0].as_str().contains("APE rmse (evo)"),
+        "{}",
+        summary[0].as_str()
+    );
 }

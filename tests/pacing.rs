@@ -39,7 +39,11 @@ fn assert_closed_with_summary(path: &std::path::Path) {
         rerun::TextDocument::descriptor_text().component,
     )
     .expect("the summary, written when the file is closed");
-    assert!(summary[0].as_str().contains("RMS position error"));
+    assert!(
+        summary[0].as_str().contains("APE rmse (evo)"),
+        "{}",
+        summary[0].as_str()
+    );
 }
 
 #[test]

@@ -332,10 +332,100 @@ impl RunSummary {
     /// The summary as a markdown table.
     pub fn to_markdown(&self) -> String {
         let mut s = String::from("| quantity | value |\n|---|---|\n");
-        for (k, v) in self.rows() {
+        for (k, v) in self.viewer_rows() {
             s.push_str(&format!("| {k} | {v} |\n"));
         }
+        s.push_str("\n*Every statistic: the printed summary and `--summary` JSON.*\n");
         s
+    }
+
+    /// The rows the viewer's summary view shows: the figures a lesson talks about, short enough
+    /// that the table fits its view at 1600×1000 (the printed summary has every statistic).
+    fn viewer_rows(&self) -> Vec<(String, String)> {
+        let m = &self.metrics;
+        let rmse = |s: Option<super::stats::Stats>, unit: &str| {
+            s.map_or_else(
+                || "none".to_owned(),
+                |s| format!("{} {unit}", figure(s.rmse)),
+            )
+        };
+        let drift = |f: &dyn Fn(&super::drift::Drift) -> Option<String>| {
+            m.drift
+                .iter()
+                .map(|d| f(d).unwrap_or_else(|| "–".to_owned()))
+                .collect::<Vec<_>>()
+                .join(" / ")
+        };
+        let lengths = m
+            .drift
+            .iter()
+            .map(|d| d.length_m.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let v2 = |v: [f64; 2]| format!("({:+.4}, {:+.4}) m", clean(v[0]), clean(v[1]));
+        let c = &self.consistency;
+        [
+            (
+                "steps, sim time, distance (GT)".to_owned(),
+                format!(
+                    "{}, {:.2} s, {:.3} m",
+                    self.steps, self.sim_time_s, self.distance_m
+                ),
+            ),
+            (
+                "final error: position, yaw".to_owned(),
+                format!(
+                    "{:.3} m ({:.2} %), {:+.1}°",
+                    self.final_position_error_m,
+                    self.final_error_pct_of_distance,
+                    self.final_error_yaw_deg
+                ),
+            ),
+            ("APE rmse (evo)".to_owned(), rmse(m.ape_trans, "m")),
+            ("APE yaw rmse".to_owned(), rmse(m.ape_yaw, "°")),
+            ("RPE rmse, 1 frame".to_owned(), rmse(m.rpe_trans, "m")),
+            ("RPE rot rmse, 1 frame".to_owned(), rmse(m.rpe_rot, "°")),
+            ("RPE rmse, 1 m".to_owned(), rmse(m.rpe_1m_trans, "m")),
+            (
+                format!("drift over {lengths} m"),
+                drift(&|d| d.trans_pct.map(|v| format!("{v:.2}"))) + " %",
+            ),
+            (
+                format!("heading drift over {lengths} m"),
+                drift(&|d| d.rot_deg_per_m.map(|v| format!("{v:.2}"))) + " °/m",
+            ),
+            (
+                "GT in 3σ, NEES (ideal 98.9 %, 2)".to_owned(),
+                format!(
+                    "{:.1} %, {:.2}",
+                    100.0 * c.fraction_within_3sigma,
+                    c.nees_mean
+                ),
+            ),
+            (
+                "ROT_DEG, TX, TY (live changes)".to_owned(),
+                format!(
+                    "{}°, {} m, {} m ({})",
+                    self.rot_deg,
+                    self.tx,
+                    self.ty,
+                    self.parameter_changes.len()
+                ),
+            ),
+            (
+                "predicted E3 − E2 = (R − I)t".to_owned(),
+                v2(self.predicted_offset),
+            ),
+            (
+                "measured E3 − E2 (mean)".to_owned(),
+                v2(self.measured_offset_mean),
+            ),
+            (
+                "measured E3 − E2, max deviation".to_owned(),
+                deviation(self.measured_offset_max_deviation_m),
+            ),
+        ]
+        .into()
     }
 }
 
@@ -468,11 +558,18 @@ mod tests {
         ] {
             assert!(table.contains(label), "{label} missing from\n{table}");
         }
-        assert!(
-            acc.summary()
-                .to_markdown()
-                .starts_with("| quantity | value |")
-        );
+        let markdown = acc.summary().to_markdown();
+        assert!(markdown.starts_with("| quantity | value |"), "{markdown}");
+        // The viewer's table: the lesson's figures, short enough for its view.
+        for label in [
+            "APE rmse (evo)",
+            "RPE rmse, 1 frame",
+            "drift over 1, 2, 5, 10 m",
+            "predicted E3 − E2",
+        ] {
+            assert!(markdown.contains(label), "{label} missing from\n{markdown}");
+        }
+        assert!(markdown.lines().count() <= 18, "{markdown}");
     }
 
     #[test]
