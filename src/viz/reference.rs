@@ -189,18 +189,14 @@ pub fn axis_label_places(
     let mut places = Vec::new();
     for (_, rect) in grid_rects(bounds) {
         let spacing = grid_spacing(rect);
-        let half = spacing / 2.0;
-        let len = metres(spacing);
-        places.push((DVec2::new(half, 0.0), format!("x₀ ({len})")));
-        places.push((DVec2::new(0.0, half), "y₀".to_owned()));
-        places.push((DVec2::splat(-0.45 * spacing), "start".to_owned()));
-        if let Some(initial_world) = initial_world {
-            let w = world_in_initial(initial_world);
-            let (s, c) = w.yaw.sin_cos();
-            let origin = w.position();
-            places.push((origin + DVec2::new(c, s) * half, "x_W (world)".to_owned()));
-            places.push((origin + DVec2::new(-s, c) * half, "y_W".to_owned()));
+        for a in frame_axes(spacing, initial_world) {
+            let (s, c) = a.pose.yaw.sin_cos();
+            let half = spacing / 2.0;
+            let [x, y] = a.labels;
+            places.push((a.pose.position() + DVec2::new(c, s) * half, x));
+            places.push((a.pose.position() + DVec2::new(-s, c) * half, y));
         }
+        places.push((start_label_place(spacing), "start".to_owned()));
     }
     places
 }
@@ -225,46 +221,63 @@ pub fn world_in_initial(initial_world: Pose2) -> Pose2 {
     Pose2::new(origin.x, origin.y, -initial_world.yaw)
 }
 
+/// A frame's axes as the top views draw them.
+struct FrameAxes {
+    /// Under the grid's root: `root/initial_axes`, `root/world_axes`.
+    entity: &'static str,
+    pose: Pose2,
+    labels: [String; 2],
+    colors: [[u8; 3]; 2],
+}
+
 /// The axes of {0} at the origin and of the world frame where it is (once known), one grid
-/// spacing long (1 m in an arena; longer when the view is large, or they would vanish), under
-/// the grid's root: `root/initial_axes`, `root/world_axes`.
+/// spacing long (1 m in an arena; longer when the view is large, or they would vanish).
+fn frame_axes(spacing: f64, initial_world: Option<Pose2>) -> Vec<FrameAxes> {
+    let mut axes = vec![FrameAxes {
+        entity: "initial_axes",
+        pose: Pose2::ORIGIN,
+        labels: [format!("x₀ ({})", metres(spacing)), "y₀".to_owned()],
+        colors: [AXIS_X_COLOR, AXIS_Y_COLOR],
+    }];
+    if let Some(initial_world) = initial_world {
+        axes.push(FrameAxes {
+            entity: "world_axes",
+            pose: world_in_initial(initial_world),
+            labels: ["x_W (world)".to_owned(), "y_W".to_owned()],
+            colors: [WORLD_X_COLOR, WORLD_Y_COLOR],
+        });
+    }
+    axes
+}
+
+/// Where "start" is written: in the quadrant no axis label uses (they sit at their middles).
+fn start_label_place(spacing: f64) -> DVec2 {
+    DVec2::splat(-0.45 * spacing)
+}
+
+/// Logs [`frame_axes`] and the "start" label under the grid's root.
 fn log_axes(
     rec: &RecordingStream,
     root: &str,
     spacing: f64,
     initial_world: Option<Pose2>,
 ) -> rerun::RecordingStreamResult<()> {
-    let len = metres(spacing);
-    rec.log_static(
-        format!("{root}/initial_axes"),
-        &axes(
-            Pose2::ORIGIN,
-            spacing,
-            [format!("x₀ ({len})").as_str(), "y₀"],
-            [AXIS_X_COLOR, AXIS_Y_COLOR],
-        ),
-    )?;
-    // "start" in the quadrant no axis label uses (the axes' labels sit at their middles).
+    for a in frame_axes(spacing, initial_world) {
+        let labels = [a.labels[0].as_str(), a.labels[1].as_str()];
+        rec.log_static(
+            format!("{root}/{}", a.entity),
+            &axes(a.pose, spacing, labels, a.colors),
+        )?;
+    }
     rec.log_static(
         format!("{root}/start_label"),
-        &Points2D::new([f32x2(DVec2::splat(-0.45 * spacing))])
+        &Points2D::new([f32x2(start_label_place(spacing))])
             .with_labels(["start"])
             .with_colors([rgb(START_COLOR)])
             .with_radii([Radius::new_ui_points(0.0)])
             .with_show_labels(true)
             .with_draw_order(4.0),
     )?;
-    if let Some(initial_world) = initial_world {
-        rec.log_static(
-            format!("{root}/world_axes"),
-            &axes(
-                world_in_initial(initial_world),
-                spacing,
-                ["x_W (world)", "y_W"],
-                [WORLD_X_COLOR, WORLD_Y_COLOR],
-            ),
-        )?;
-    }
     Ok(())
 }
 
