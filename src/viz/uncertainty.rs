@@ -7,7 +7,6 @@
 //! current ellipses are drawn every [`ELLIPSE_EVERY`] steps; the trail is re-logged whole (at most
 //! [`TRAIL_MAX`] ellipses) when it grows, so the viewer's "latest at the cursor" shows all of it.
 
-use super::frame::unwrap_after;
 use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
 use super::style::ODO_COLOR;
 use crate::estimator::StepRecord;
@@ -45,8 +44,6 @@ pub struct UncertaintyFrame {
 #[derive(Debug, Clone, Default)]
 pub struct UncertaintyLayer {
     last: Option<DVec2>,
-    /// ODO's continuous yaw so far (as `frame::Framer` unwraps it for its plot).
-    yaw: Option<f64>,
     since_trail: f64,
     trail: VecDeque<Vec<[f32; 2]>>,
 }
@@ -62,20 +59,16 @@ impl UncertaintyLayer {
     /// A restart: the path starts afresh (the trail so far stays).
     pub fn break_paths(&mut self) {
         self.last = None;
-        self.yaw = None;
     }
 
-    pub fn frame(&mut self, rec: &StepRecord) -> UncertaintyFrame {
+    /// `odo_yaw_deg`: ODO's continuous yaw at `rec`, as `frame::Framer` made it for its plot
+    /// (the band goes around that series).
+    pub fn frame(&mut self, rec: &StepRecord, odo_yaw_deg: f64) -> UncertaintyFrame {
         let p = rec.odo.position();
         let cov = &rec.covariance;
         self.since_trail += self.last.map_or(0.0, |q| q.distance(p));
         self.last = Some(p);
         let sigma_deg = 3.0 * cov.sigma_yaw().to_degrees();
-        let yaw = self
-            .yaw
-            .map_or(rec.odo.yaw, |previous| unwrap_after(previous, rec.odo.yaw));
-        self.yaw = Some(yaw);
-        let yaw = yaw.to_degrees();
         let ellipses = rec
             .step
             .is_multiple_of(ELLIPSE_EVERY)
@@ -92,7 +85,7 @@ impl UncertaintyLayer {
         UncertaintyFrame {
             t: rec.t,
             step: rec.step as i64,
-            band: [yaw + sigma_deg, yaw - sigma_deg],
+            band: [odo_yaw_deg + sigma_deg, odo_yaw_deg - sigma_deg],
             ellipses,
             trail,
         }
