@@ -14,6 +14,7 @@ use crate::uncertainty::WheelNoise;
 use crate::viz::outputs::RERUN_VERSION;
 use crate::viz::paths::{
     APP_ID, EXPERIMENT_SUMMARY, RAW_GEOMETRY, RAW_RUN, RAW_SAMPLE, RAW_SETTINGS, TIMELINE_STEP,
+    WHEEL_LEFT, WHEEL_RIGHT,
 };
 use crate::viz::style::RAW_FORMAT;
 use re_log_encoding::DecoderApp;
@@ -144,9 +145,13 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     let settings = static_text(&chunks, RAW_SETTINGS).ok_or_else(|| not_ours("no raw/settings"))?;
     let settings: serde_json::Value =
         serde_json::from_str(&settings).map_err(|e| not_ours(&format!("raw/settings: {e}")))?;
-    if settings["format"].as_u64() != Some(RAW_FORMAT) {
+    // Format 1 (odolab before the leaner recordings) had eight raw scalars with ω_l, ω_r, and
+    // the run's state at every step; format 2 takes ω from the wheels' series and logs the state
+    // when it changes.
+    let format = settings["format"].as_u64().unwrap_or_default();
+    if !(1..=RAW_FORMAT).contains(&format) {
         return Err(not_ours(&format!(
-            "raw/settings format {} (this odolab reads format {RAW_FORMAT})",
+            "raw/settings format {} (this odolab reads formats 1 to {RAW_FORMAT})",
             settings["format"]
         )));
     }
@@ -174,26 +179,40 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     };
     let samples = by_step(&chunks, RAW_SAMPLE);
     let runs = by_step(&chunks, RAW_RUN);
+    let [left, right] = [WHEEL_LEFT, WHEEL_RIGHT].map(|e| by_step(&chunks, e));
     let mut steps = Vec::with_capacity(samples.len());
     for (step, s) in &samples {
-        // A step whose two rows did not both reach the file is not complete: stop before it.
-        let (Some(r), [t, omega_l, omega_r, angle_l, angle_r, x, y, yaw]) =
-            (runs.get(step), s.as_slice())
-        else {
-            break;
+        // A step whose rows did not all reach the file is not complete: stop before it. The
+        // run's state is the latest at the step (format 1: at the step itself).
+        let run = match format {
+            1 => runs.get(step),
+            _ => runs.range(..=step).next_back().map(|(_, r)| r),
         };
-        let &[segment, rot_deg, tx, ty] = r.as_slice() else {
+        let wheel = |w: &BTreeMap<u64, Vec<f64>>| w.get(step).and_then(|v| v.first().copied());
+        let (t, omega_l, omega_r, angle_l, angle_r, x, y, yaw) = match *s.as_slice() {
+            [t, omega_l, omega_r, angle_l, angle_r, x, y, yaw] if format == 1 => {
+                (t, omega_l, omega_r, angle_l, angle_r, x, y, yaw)
+            }
+            [t, angle_l, angle_r, x, y, yaw] if format > 1 => {
+                let (Some(omega_l), Some(omega_r)) = (wheel(&left), wheel(&right)) else {
+                    break;
+                };
+                (t, omega_l, omega_r, angle_l, angle_r, x, y, yaw)
+            }
+            _ => break,
+        };
+        let Some(&[segment, rot_deg, tx, ty]) = run.map(Vec::as_slice) else {
             break;
         };
         steps.push(RawStep {
             step: *step,
             sample: Sample {
-                t: *t,
-                omega_l: *omega_l,
-                omega_r: *omega_r,
-                angle_l: *angle_l,
-                angle_r: *angle_r,
-                gt_world: Pose2::new(*x, *y, *yaw),
+                t,
+                omega_l,
+                omega_r,
+                angle_l,
+                angle_r,
+                gt_world: Pose2::new(x, y, yaw),
             },
             segment: segment as u64,
             params: ExperimentParams { rot_deg, tx, ty },

@@ -139,6 +139,14 @@ impl PoseCovariance {
         (det > 0.0 && p.x_axis.x > 0.0 && det.is_finite()).then(|| error.dot(p.inverse() * error))
     }
 
+    /// The linear map that takes the unit circle onto the 1σ position ellipse (about its
+    /// centre): the rotation to the major axis times the semi-axes, so M·Mᵀ is the position
+    /// block of the covariance.
+    pub fn ellipse_matrix(&self) -> DMat2 {
+        let (major, minor, angle) = self.ellipse();
+        DMat2::from_angle(angle) * DMat2::from_diagonal(DVec2::new(major, minor))
+    }
+
     /// The position ellipse: semi-axes (1σ, metres, major first) and the major axis' angle.
     pub fn ellipse(&self) -> (f64, f64, f64) {
         let p = self.position();
@@ -154,14 +162,12 @@ impl PoseCovariance {
     }
 }
 
-/// The ellipse of `n` σ around `centre`, as a closed polyline of `points` + 1 points.
-pub fn ellipse_points(centre: DVec2, cov: &PoseCovariance, n: f64, points: usize) -> Vec<[f64; 2]> {
-    let (major, minor, angle) = cov.ellipse();
-    let rot = DMat2::from_angle(angle);
+/// `points` + 1 points around the unit circle, the first repeated at the end (a closed strip).
+pub fn unit_circle(points: usize) -> Vec<[f64; 2]> {
     (0..=points)
         .map(|k| {
             let t = k as f64 * std::f64::consts::TAU / points as f64;
-            (centre + rot * DVec2::new(n * major * t.cos(), n * minor * t.sin())).to_array()
+            [t.cos(), t.sin()]
         })
         .collect()
 }
@@ -314,8 +320,15 @@ mod tests {
         let (major, minor, angle) = cov.ellipse();
         assert!((major - 2.0).abs() < 1e-12 && (minor - 1.0).abs() < 1e-12);
         assert!((angle - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
-        let pts = ellipse_points(DVec2::new(1.0, 1.0), &cov, 3.0, 4);
-        assert!((pts[0][0] - (1.0 + 6.0 * r.x_axis.x)).abs() < 1e-12);
+        // The map from the unit circle: (1, 0) goes to the major semi-axis, and M·Mᵀ is the
+        // position block (here R diag(4, 1) Rᵀ).
+        let e = cov.ellipse_matrix();
+        assert!((e * DVec2::X - 2.0 * r.x_axis).length() < 1e-12);
+        let back = e * e.transpose();
+        assert!(
+            (back - m).to_cols_array().iter().all(|d| d.abs() < 1e-12),
+            "{back}"
+        );
         let mut acc = ConsistencyAccumulator::default();
         acc.add(
             &PoseError {

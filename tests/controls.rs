@@ -240,7 +240,15 @@ fn a_replay_of_a_steered_run_reproduces_its_restart_and_parameter_change() {
     assert!(o.status.success(), "{}", common::stderr(&o));
     let (a, b) = (rrd::scalar_bits(&rrd_path), rrd::scalar_bits(&again));
     for ((entity, rows_a), (_, rows_b)) in a.iter().zip(&b) {
-        assert!(rows_a.len() as u64 > from + 10, "{entity}");
+        if entity == odolab::viz::paths::RAW_RUN {
+            // The run's state is logged when it changes: at the start, at the first step
+            // computed with the new parameters (the change came after step `changed_at`) and
+            // at the restart's first step.
+            let steps: Vec<u64> = rows_a.iter().map(|r| r.0 as u64).collect();
+            assert_eq!(steps, [0, changed_at + 1, from], "{entity}");
+        } else {
+            assert!(rows_a.len() as u64 > from + 10, "{entity}");
+        }
         assert!(rows_a == rows_b, "{entity} differs");
     }
 }
@@ -318,6 +326,25 @@ fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
         assert!(
             (v[0].0.0 - want[0]).abs() < 1e-9 && (v[1].0.0 - want[1]).abs() < 1e-9,
             "step {step}: {v:?} vs {want:?}"
+        );
+    }
+    // The E2 → E3 arrow's vector: the old (R − I)·t from the start, the new one from the first
+    // step computed with it (the viewer takes the latest at each step).
+    let vectors = rrd::by_step::<rerun::components::Vector2D>(
+        &contents.recording,
+        paths::OFFSET_ARROW,
+        rerun::Arrows2D::descriptor_vectors().component,
+    );
+    assert_eq!(
+        vectors.iter().map(|(s, _)| *s as u64).collect::<Vec<_>>(),
+        [0, changed_at + 1]
+    );
+    for ((_, v), deg) in vectors.iter().zip([90.0, 105.0]) {
+        let want = predicted(deg);
+        let got = [f64::from(v[0].x()), f64::from(v[0].y())];
+        assert!(
+            (got[0] - want[0]).abs() < 1e-6 && (got[1] - want[1]).abs() < 1e-6,
+            "{got:?} vs {want:?}"
         );
     }
     // The summary reports the parameters in force at the end and the change with its time.

@@ -51,7 +51,13 @@ fn a_replay_with_unchanged_settings_reproduces_every_value() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (sa, sb) = (rrd::scalar_bits(&a), rrd::scalar_bits(&b));
     for ((entity, rows_a), (_, rows_b)) in sa.iter().zip(&sb) {
-        assert_eq!(rows_a.len(), 301, "{entity}");
+        // Every step, but the run's state: logged when it changes (here only at the start).
+        let rows = if entity == odolab::viz::paths::RAW_RUN {
+            1
+        } else {
+            301
+        };
+        assert_eq!(rows_a.len(), rows, "{entity}");
         assert!(rows_a == rows_b, "{entity} differs");
     }
     // The summaries too, but for the source (now the recording).
@@ -209,4 +215,93 @@ fn compare_integrates_the_same_measurements_six_ways() {
         layout.contains("world/compare"),
         "no view of the variants' paths"
     );
+}
+
+/// A recording of odolab before the leaner format 2 (ω_l, ω_r among eight raw scalars, the
+/// run's state at every step) reads as the same run as its format 2 twin.
+#[test]
+fn a_format_1_recording_reads_as_the_same_run() {
+    use odolab::recording::read_raw_run;
+    use odolab::viz::paths;
+    let dir = tempfile::tempdir().unwrap();
+    let (new, old) = (dir.path().join("new.rrd"), dir.path().join("old.rrd"));
+    let o = odolab(&[
+        "run",
+        "--scene",
+        "circle",
+        "--duration",
+        "5",
+        "--rot-deg",
+        "30",
+        "--save",
+        new.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = read_raw_run(&new).unwrap();
+    assert_eq!((run.steps.len(), run.cut_short.as_deref()), (101, None));
+    // The same run written as format 1 was.
+    let rec = rerun::RecordingStreamBuilder::new(paths::APP_ID)
+        .save(&old)
+        .unwrap();
+    let (g, w) = (run.geometry, run.wheels);
+    rec.log_static(
+        paths::RAW_GEOMETRY,
+        &rerun::Scalars::new([
+            w.wheel_radius_left,
+            w.wheel_radius_right,
+            w.half_track,
+            g.wheel_radius,
+            g.half_track,
+            g.dt,
+        ]),
+    )
+    .unwrap();
+    let settings = serde_json::json!({
+        "format": 1,
+        "odolab_version": run.odolab_version,
+        "integrator": run.integrator.name(),
+        "input": run.input.name(),
+        "source": run.source,
+        "noise": run.noise,
+    });
+    rec.log_static(
+        paths::RAW_SETTINGS,
+        &rerun::TextDocument::new(settings.to_string()),
+    )
+    .unwrap();
+    rec.log_static(
+        paths::EXPERIMENT_SUMMARY,
+        &rerun::TextDocument::new("the summary"),
+    )
+    .unwrap();
+    for s in &run.steps {
+        rec.set_duration_secs(paths::TIMELINE_SIM_TIME, s.sample.t);
+        rec.set_time_sequence(paths::TIMELINE_STEP, s.step as i64);
+        let m = s.sample;
+        rec.log(
+            paths::RAW_SAMPLE,
+            &rerun::Scalars::new([
+                m.t,
+                m.omega_l,
+                m.omega_r,
+                m.angle_l,
+                m.angle_r,
+                m.gt_world.x,
+                m.gt_world.y,
+                m.gt_world.yaw,
+            ]),
+        )
+        .unwrap();
+        let p = s.params;
+        rec.log(
+            paths::RAW_RUN,
+            &rerun::Scalars::new([s.segment as f64, p.rot_deg, p.tx, p.ty]),
+        )
+        .unwrap();
+    }
+    rec.flush_blocking().unwrap();
+    drop(rec);
+    let again = read_raw_run(&old).unwrap();
+    assert_eq!(again, run);
+    assert_eq!(run.steps[100].params.rot_deg, 30.0);
 }

@@ -74,10 +74,16 @@ fn every_entity_has_one_row_per_step() {
     // Besides, only the experiment tracks' transforms and the lesson's vectors are temporal
     // (one row: no live change), so that a live change of ROT_DEG, TX, TY can replace them;
     // the rest is static.
+    // So is the run's state (segment, ROT_DEG, TX, TY), logged when it changes.
     let once: Vec<&str> = [Track::E1, Track::E2, Track::E3]
         .map(|t| t.root())
         .into_iter()
-        .chain([paths::VECTOR_T, paths::VECTOR_RT, paths::VECTOR_R_MINUS_I_T])
+        .chain([
+            paths::VECTOR_T,
+            paths::VECTOR_RT,
+            paths::VECTOR_R_MINUS_I_T,
+            paths::RAW_RUN,
+        ])
         .collect();
     for entity in &once {
         assert_eq!(rows.get(&format!("/{entity}")), Some(&1), "{rows:?}");
@@ -90,16 +96,23 @@ fn every_entity_has_one_row_per_step() {
         Some(&9),
         "{rows:?}"
     );
-    // And odometry's ellipses: every ELLIPSE_EVERY steps, and the trail as it grows (a 2 m
-    // spacing: a few times in 30 s).
+    // And odometry's ellipses: a transform every ELLIPSE_EVERY steps, and the trail as it
+    // grows (a 2 m spacing: a few times in 30 s), one slot of its ring each time, which gets
+    // its strip and its transform then.
     let every = odolab::viz::uncertainty::ELLIPSE_EVERY as usize;
     assert_eq!(
         rows.get(&format!("/{}", paths::UNCERTAINTY_ELLIPSE)),
         Some(&((STEPS - 1) / every + 1)),
         "{rows:?}"
     );
-    let trail = rows[&format!("/{}", paths::UNCERTAINTY_TRAIL)];
-    assert!((1..10).contains(&trail), "{rows:?}");
+    let slots: Vec<_> = (0..)
+        .map(odolab::viz::uncertainty::trail_slot)
+        .take_while(|slot| rows.contains_key(&format!("/{slot}")))
+        .collect();
+    assert!((1..10).contains(&slots.len()), "{rows:?}");
+    for slot in &slots {
+        assert_eq!(rows[&format!("/{slot}")], 2, "{slot}: {rows:?}");
+    }
     let limits = rrd::by_step::<Scalar>(
         &c.recording,
         paths::YAW_LIMITS,
@@ -132,8 +145,8 @@ fn every_entity_has_one_row_per_step() {
     assert_eq!(
         rows.len(),
         // Nothing else is temporal: the per-step entities, the once-logged ones, the yaw lines,
-        // the two ellipse entities and tab 5's.
-        paths::per_step_entities().len() + once.len() + 3 + tab5.len(),
+        // the ellipses, the trail's slots and tab 5's.
+        paths::per_step_entities().len() + once.len() + 2 + slots.len() + tab5.len(),
         "{rows:?}"
     );
 }
@@ -221,16 +234,22 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
         paths::OFFSET_ARROW,
         Arrows2D::descriptor_vectors().component,
     );
-    assert_eq!((origins.len(), vectors.len()), (STEPS, STEPS));
-    for ((step, o), ((_, v), p2)) in origins.iter().zip(vectors.iter().zip(&drawn_e2)) {
+    // Its origin every step; its vector at the start only (it changes with the parameters,
+    // which this run keeps), which the viewer's latest-at query gives every later step.
+    assert_eq!(origins.len(), STEPS);
+    assert_eq!(vectors.iter().map(|(s, _)| *s).collect::<Vec<_>>(), [0]);
+    let v = [
+        f64::from(vectors[0].1[0].x()),
+        f64::from(vectors[0].1[0].y()),
+    ];
+    assert!(
+        (v[0] - want[0]).abs() < 1e-6 && (v[1] - want[1]).abs() < 1e-6,
+        "{v:?}"
+    );
+    for ((step, o), p2) in origins.iter().zip(&drawn_e2) {
         assert!(
             (o[0].x() - p2[0]).abs() < 1e-5 && (o[0].y() - p2[1]).abs() < 1e-5,
             "step {step}: the arrow starts at the E2 point"
-        );
-        let v = [f64::from(v[0].x()), f64::from(v[0].y())];
-        assert!(
-            (v[0] - want[0]).abs() < 1e-6 && (v[1] - want[1]).abs() < 1e-6,
-            "step {step}: {v:?}"
         );
     }
     // Ground truth starts at (0, 0, 0) in the initial frame, like odometry.

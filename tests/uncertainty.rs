@@ -5,9 +5,9 @@ mod common;
 
 use common::rrd;
 use odolab::viz::paths;
-use odolab::viz::uncertainty::{ELLIPSE, ELLIPSE_EVERY, TRAIL, YAW_BAND};
-use rerun::components::{LineStrip2D, Scalar};
-use rerun::{LineStrips2D, Scalars};
+use odolab::viz::uncertainty::{ELLIPSE, ELLIPSE_EVERY, TRAIL};
+use rerun::components::{LineStrip2D, Scalar, TransformMat3x3, Translation3D};
+use rerun::{LineStrips2D, Scalars, Transform3D};
 
 fn run(dir: &std::path::Path, extra: &[&str]) -> (serde_json::Value, std::path::PathBuf) {
     let (_, v, rrd) = common::run_with_summary(dir, "circle", "20", extra);
@@ -44,49 +44,91 @@ fn the_recording_carries_the_ellipses_and_the_yaw_band() {
     let dir = tempfile::tempdir().unwrap();
     let (_, path) = run(dir.path(), &[]);
     let contents = rrd::read(&path);
+    let c = &contents.recording;
     let scalars = Scalars::descriptor_scalars().component;
-    let band = rrd::by_step::<Scalar>(&contents.recording, YAW_BAND, scalars);
-    // Around the continuous yaw (ODO's is the first of the two), not the wrapped one.
-    let yaw = rrd::by_step::<Scalar>(&contents.recording, paths::YAW_UNWRAPPED, scalars);
-    assert_eq!(band.len(), 401);
-    assert_eq!(band.len(), yaw.len());
-    for ((step, b), (_, y)) in band.iter().zip(&yaw) {
+    // The band is the continuous yaw plot's third and fourth series, around its first (ODO's),
+    // not around the wrapped yaw.
+    let yaw = rrd::by_step::<Scalar>(c, paths::YAW_UNWRAPPED, scalars);
+    assert_eq!(yaw.len(), 401);
+    for (step, y) in &yaw {
         // ODO yaw ± 3σ: symmetric around the ODO yaw, zero width at the start only.
-        let (hi, lo, mid) = (b[0].0.0, b[1].0.0, y[0].0.0);
+        let (mid, hi, lo) = (y[0].0.0, y[2].0.0, y[3].0.0);
         assert!((hi + lo - 2.0 * mid).abs() < 1e-9, "step {step}");
         assert!(if *step == 0 { hi == lo } else { hi > lo }, "step {step}");
     }
+    // The current ellipses: the unit circle and its triple (static), placed every
+    // ELLIPSE_EVERY steps by a transform at ODO's position.
     let strips = LineStrips2D::descriptor_strips().component;
-    let ellipses = rrd::by_step::<LineStrip2D>(&contents.recording, ELLIPSE, strips);
+    let shapes = rrd::static_value::<LineStrip2D>(c, ELLIPSE, strips).expect("static shapes");
+    assert_eq!(shapes.len(), 2);
+    for (p1, p3) in shapes[0].0.iter().zip(&shapes[1].0) {
+        assert!((p1.x().hypot(p1.y()) - 1.0).abs() < 1e-6, "{p1:?}");
+        assert!((p3.x() - 3.0 * p1.x()).abs() < 1e-6 && (p3.y() - 3.0 * p1.y()).abs() < 1e-6);
+    }
+    let translations =
+        rrd::by_step::<Translation3D>(c, ELLIPSE, Transform3D::descriptor_translation().component);
+    let matrices =
+        rrd::by_step::<TransformMat3x3>(c, ELLIPSE, Transform3D::descriptor_mat3x3().component);
+    let ellipse_steps: Vec<u64> = translations.iter().map(|(s, _)| *s as u64).collect();
     assert_eq!(
-        ellipses.iter().map(|(s, _)| *s as u64).collect::<Vec<_>>(),
+        ellipse_steps,
         (0..=400)
             .step_by(ELLIPSE_EVERY as usize)
             .collect::<Vec<_>>()
     );
-    // The 3σ ellipse is the 1σ one scaled by 3 about the same centre.
-    let (_, last) = ellipses.last().unwrap();
-    let centre = |s: &LineStrip2D| {
-        let n = (s.0.len() - 1) as f32;
-        s.0[..s.0.len() - 1]
-            .iter()
-            .fold([0.0f32; 2], |a, p| [a[0] + p.x() / n, a[1] + p.y() / n])
+    let odo = |entity: &str, step: i64| {
+        let rows = rrd::by_step::<Scalar>(c, entity, scalars);
+        rows[step as usize].1[0].0.0
     };
-    let (c1, c3) = (centre(&last[0]), centre(&last[1]));
-    for (p1, p3) in last[0].0.iter().zip(&last[1].0) {
-        let (d1, d3) = (
-            [p1.x() - c1[0], p1.y() - c1[1]],
-            [p3.x() - c3[0], p3.y() - c3[1]],
+    let mut traces = Vec::new();
+    for ((step, t), (_, m)) in translations.iter().zip(&matrices) {
+        let (t, m) = (t[0].0.0, m[0].0.0);
+        assert!(
+            (f64::from(t[0]) - odo(paths::X_ODO, *step)).abs() < 1e-5,
+            "step {step}"
         );
-        assert!((d3[0] - 3.0 * d1[0]).abs() < 1e-4 && (d3[1] - 3.0 * d1[1]).abs() < 1e-4);
+        assert!(
+            (f64::from(t[1]) - odo(paths::Y_ODO, *step)).abs() < 1e-5,
+            "step {step}"
+        );
+        // Column-major: the semi-axes are the first two columns, perpendicular, in the plane,
+        // the major one first; z is kept.
+        let (major, minor) = ([m[0], m[1]], [m[3], m[4]]);
+        assert_eq!((m[2], m[5], m[6], m[7], m[8]), (0.0, 0.0, 0.0, 0.0, 1.0));
+        let dot = major[0] * minor[0] + major[1] * minor[1];
+        let (a, b) = (major[0].hypot(major[1]), minor[0].hypot(minor[1]));
+        assert!(dot.abs() <= 1e-6 * a * a.max(b), "step {step}: {m:?}");
+        assert!(a >= b && b > 0.0, "step {step}: {m:?}");
+        traces.push(a * a + b * b);
     }
-    // 20 s at 0.195 m/s: 3.9 m of path, one trail ellipse left at 2 m.
-    let trail = rrd::by_step::<LineStrip2D>(&contents.recording, TRAIL, strips);
+    // σ grows along the path: the last ellipse is far larger than the first that moved.
+    assert!(traces.last().unwrap() > &(100.0 * traces[1]), "{traces:?}");
+    // 20 s at 0.195 m/s: 3.9 m of path, one trail ellipse left at 2 m, in the ring's first
+    // slot: the 3σ strip and the transform that places it, at ODO's position then.
+    let slot = odolab::viz::uncertainty::trail_slot(0);
+    let trail = rrd::by_step::<LineStrip2D>(c, &slot, strips);
     assert_eq!(
         trail.len(),
         1,
         "{:?}",
         trail.iter().map(|t| t.0).collect::<Vec<_>>()
     );
-    assert_eq!(trail[0].1.len(), 1);
+    let (step, strip) = &trail[0];
+    for (p3, p1) in strip[0].0.iter().zip(&shapes[0].0) {
+        assert!((p3.x() - 3.0 * p1.x()).abs() < 1e-6 && (p3.y() - 3.0 * p1.y()).abs() < 1e-6);
+    }
+    let placed =
+        rrd::by_step::<Translation3D>(c, &slot, Transform3D::descriptor_translation().component);
+    assert_eq!(placed.len(), 1);
+    assert_eq!(placed[0].0, *step);
+    let t = placed[0].1[0].0.0;
+    assert!((f64::from(t[0]) - odo(paths::X_ODO, *step)).abs() < 1e-5);
+    assert!(
+        rrd::by_step::<LineStrip2D>(c, &odolab::viz::uncertainty::trail_slot(1), strips).is_empty()
+    );
+    assert!(
+        rrd::rows_per_entity(c)
+            .keys()
+            .all(|e| !e.starts_with(&format!("/{TRAIL}/")) || *e == format!("/{slot}"))
+    );
 }

@@ -2,7 +2,7 @@
 //! few thousand steps (or every few seconds when paced), which keeps an `.rrd` near the raw data
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
-use super::frame::{Frame, Labels, Rigid};
+use super::frame::{Changed, Frame, Labels, Rigid};
 use super::live::YAW_LIMIT_VALUES;
 use super::paths::{
     APE_NOW, BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW,
@@ -24,17 +24,19 @@ pub struct ColumnBuffer {
     yaw_unwrapped: Vec<f64>,
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
-    offset_arrows: Vec<([f32; 2], [f32; 2])>,
+    offset_origins: Vec<[f32; 2]>,
     ape: Vec<f64>,
     rpe: Vec<f64>,
     raw: Vec<f64>,
-    run: Vec<f64>,
+    changed: Sparse<Changed>,
     labels: Sparse<Labels>,
     /// Times and steps of the few rows of the ±180° lines.
     limits: Sparse<()>,
-    /// Tab 5's base frames (GT, ODO), and its chains' end with the floor segments (GT, ODO).
+    /// Tab 5's base frames (GT, ODO), its chains' end, and the floor segments (GT, ODO), on
+    /// the steps a file keeps them (fewer than live: see `Frame::file_tab5`).
     bases: Sparse<[Rigid; 2]>,
-    detail: Sparse<(Rigid, [[[f32; 3]; 2]; 2])>,
+    chain_ends: Sparse<Rigid>,
+    floor: Sparse<[[[f32; 3]; 2]; 2]>,
 }
 
 /// Values of the steps that have one, with their times.
@@ -112,15 +114,17 @@ impl ColumnBuffer {
         for (track, arrows) in self.arrows.iter_mut() {
             arrows.push(f.arrows[track]);
         }
-        self.offset_arrows.push(f.offset_arrow);
+        self.offset_origins.push(f.offset_arrow);
         self.ape.push(f.ape);
         self.rpe.push(f.rpe);
         self.raw.extend(f.raw);
-        self.run.extend(f.run);
+        self.changed.push(f, f.changed);
         self.labels.push(f, f.labels.clone());
         self.limits.push(f, f.yaw_limits.then_some(()));
-        self.bases.push(f, f.bases);
-        self.detail.push(f, f.detail);
+        let (bases, chain_end) = f.file_tab5;
+        self.bases.push(f, bases.then_some(f.bases));
+        self.chain_ends.push(f, chain_end.then_some(f.chain_end));
+        self.floor.push(f, f.floor);
     }
 
     /// Sends everything buffered as one chunk per entity and empties the buffer.
@@ -135,6 +139,24 @@ impl ColumnBuffer {
                 TimeColumn::new_sequence(TIMELINE_STEP, self.steps.iter().copied()),
             ]
         };
+        // The run's state first: a file cut short holds a prefix of what was sent, so a step
+        // whose raw sample reached the file has its state there too (it is logged only when it
+        // changes; readers take the latest at each step).
+        if !self.changed.values.is_empty() {
+            let run = self.changed.values.iter().flat_map(|c| c.run);
+            rec.send_columns(
+                RAW_RUN,
+                self.changed.time_columns(),
+                Scalars::new(run).columns(std::iter::repeat_n(4, self.changed.values.len()))?,
+            )?;
+            rec.send_columns(
+                OFFSET_ARROW,
+                self.changed.time_columns(),
+                Arrows2D::update_fields()
+                    .with_vectors(self.changed.values.iter().map(|c| c.offset_vector))
+                    .columns_of_unit_batches()?,
+            )?;
+        }
         for (s, values) in Series::ALL.iter().zip(&self.series) {
             rec.send_columns(
                 s.path(),
@@ -150,7 +172,7 @@ impl ColumnBuffer {
         rec.send_columns(
             YAW_UNWRAPPED,
             times(),
-            Scalars::new(self.yaw_unwrapped.iter().copied()).columns(std::iter::repeat_n(2, n))?,
+            Scalars::new(self.yaw_unwrapped.iter().copied()).columns(std::iter::repeat_n(4, n))?,
         )?;
         for (path, values) in [(APE_NOW, &self.ape), (RPE_RUNNING, &self.rpe)] {
             rec.send_columns(
@@ -159,13 +181,11 @@ impl ColumnBuffer {
                 Scalars::new(values.iter().copied()).columns_of_unit_batches()?,
             )?;
         }
-        for (path, values, width) in [(RAW_SAMPLE, &self.raw, 8), (RAW_RUN, &self.run, 4)] {
-            rec.send_columns(
-                path,
-                times(),
-                Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?,
-            )?;
-        }
+        rec.send_columns(
+            RAW_SAMPLE,
+            times(),
+            Scalars::new(self.raw.iter().copied()).columns(std::iter::repeat_n(6, n))?,
+        )?;
         for (track, segments) in self.segments.iter() {
             rec.send_columns(
                 track.path(),
@@ -184,8 +204,8 @@ impl ColumnBuffer {
         rec.send_columns(
             OFFSET_ARROW,
             times(),
-            Arrows2D::from_vectors(self.offset_arrows.iter().map(|a| a.1))
-                .with_origins(self.offset_arrows.iter().map(|a| a.0))
+            Arrows2D::update_fields()
+                .with_origins(self.offset_origins.iter().copied())
                 .columns_of_unit_batches()?,
         )?;
         // The labels' places, on the markers' own entities (fewer rows than the markers).
@@ -214,20 +234,20 @@ impl ColumnBuffer {
             rec.send_columns(path, self.bases.time_columns(), poses(column)?)?;
         }
         for path in CHAIN_ENDS {
-            if self.detail.values.is_empty() {
+            if self.chain_ends.values.is_empty() {
                 break;
             }
-            let column = self.detail.values.iter().map(|d| &d.0);
-            rec.send_columns(path, self.detail.time_columns(), poses(column)?)?;
+            let column = self.chain_ends.values.iter();
+            rec.send_columns(path, self.chain_ends.time_columns(), poses(column)?)?;
         }
         for (i, path) in [FRAMES_PATH_GT, FRAMES_PATH_ODO].into_iter().enumerate() {
-            if self.detail.values.is_empty() {
+            if self.floor.values.is_empty() {
                 break;
             }
             rec.send_columns(
                 path,
-                self.detail.time_columns(),
-                LineStrips3D::new(self.detail.values.iter().map(|d| d.1[i]))
+                self.floor.time_columns(),
+                LineStrips3D::new(self.floor.values.iter().map(|d| d[i]))
                     .columns_of_unit_batches()?,
             )?;
         }

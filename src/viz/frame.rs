@@ -18,32 +18,48 @@ pub struct Frame {
     pub step: i64,
     /// In the order of [`Series::ALL`].
     pub series: [f64; Series::ALL.len()],
-    /// Continuous yaw (ODO, GT), degrees.
-    pub yaw_unwrapped: [f64; 2],
+    /// Continuous yaw (ODO, GT), then ODO's ± 3σ_yaw band (ODO + 3σ, ODO − 3σ), degrees.
+    pub yaw_unwrapped: [f64; 4],
     /// Measured E3 − E2 (x, y), metres.
     pub offset: [f64; 2],
     /// Per track: the segment from the previous point to this one.
     pub segments: PerTrack<[[f32; 2]; 2]>,
     /// Per track: arrow origin and vector (heading × arrow length).
     pub arrows: PerTrack<([f32; 2], [f32; 2])>,
-    /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
-    pub offset_arrow: ([f32; 2], [f32; 2]),
+    /// Origin of the offset arrow (the E2 point, every step).
+    pub offset_arrow: [f32; 2],
     /// The current APE and the running RPE rmse (delta 1 frame), metres.
     pub ape: f64,
     pub rpe: f64,
-    /// The raw measurement (see `paths::RAW_SAMPLE`) and the run's state (`paths::RAW_RUN`).
-    pub raw: [f64; 8],
-    pub run: [f64; 4],
+    /// The raw measurement (see `paths::RAW_SAMPLE`; ω_l and ω_r are the wheels' own series).
+    pub raw: [f64; 6],
+    /// What changes only at a restart or a change of parameters, on the steps it changes (and
+    /// the first): the run's state (`paths::RAW_RUN`) and the offset arrow's vector, (R − I)·t.
+    pub changed: Option<Changed>,
     /// Every [`LABELS_EVERY`] steps: where each track's label goes (in its logged coordinates,
     /// like its arrow), and the E2 → E3 arrow's, apart from each other (see `labels`).
     pub labels: Option<Labels>,
     /// Whether the ±180° lines of the yaw plots get a point at this step.
     pub yaw_limits: bool,
-    /// Tab 5: the GT and ODO base frames' poses, every [`frames3d::BASES_EVERY`] steps.
-    pub bases: Option<[Rigid; 2]>,
-    /// Tab 5: the ODO pose at the end of both chains and the GT and ODO floor paths' new
-    /// segments, every [`frames3d::DETAIL_EVERY`] steps.
-    pub detail: Option<(Rigid, [[[f32; 3]; 2]; 2])>,
+    /// Tab 5: the GT and ODO base frames' poses and the ODO pose at the end of both chains,
+    /// every step (live viewers get them all; files keep those of [`Frame::file_tab5`]).
+    pub bases: [Rigid; 2],
+    pub chain_end: Rigid,
+    /// Which of tab 5's poses a file keeps at this step: the bases every
+    /// [`frames3d::BASES_EVERY`] steps, the chains' end every [`frames3d::DETAIL_EVERY`] (and
+    /// both at a segment's start).
+    pub file_tab5: (bool, bool),
+    /// Tab 5: the GT and ODO floor paths' new segments, every [`frames3d::DETAIL_EVERY`] steps.
+    pub floor: Option<[[[f32; 3]; 2]; 2]>,
+}
+
+/// The run's state from a step on (see [`Frame::changed`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Changed {
+    /// The segment, ROT_DEG, TX, TY.
+    pub run: [f64; 4],
+    /// (R − I)·t, the E2 → E3 arrow's vector.
+    pub offset_vector: [f32; 2],
 }
 
 /// The labels' places: one per track, and the E2 → E3 arrow's.
@@ -69,6 +85,8 @@ pub struct Framer {
     params: ExperimentParams,
     metrics: LiveMetrics,
     yaw: Option<ContinuousYaw>,
+    /// The run's state last logged ([`Frame::changed`]).
+    logged_run: Option<[f64; 4]>,
     /// Where tab 5's GT and ODO floor paths last got a point.
     floor_previous: Option<[[f32; 3]; 2]>,
     /// Metres per pixel of the most crowded view, for the labels' sizes.
@@ -89,6 +107,7 @@ impl Framer {
             params,
             metrics: LiveMetrics::default(),
             yaw: None,
+            logged_run: None,
             floor_previous: None,
             label_scale: labels::default_scale(),
             rotation: 0.0,
@@ -228,45 +247,53 @@ impl Framer {
         let labels = (self.floor_previous.is_none() || rec.step.is_multiple_of(LABELS_EVERY))
             .then(|| self.labels(rec));
         let fresh = self.floor_previous.is_none();
-        let bases = (fresh || rec.step.is_multiple_of(frames3d::BASES_EVERY))
-            .then(|| [rigid(rec.gt), rigid(rec.odo)]);
-        let detail = self
-            .floor_segments(rec)
-            .map(|segments| (rigid(rec.odo), segments));
+        let file_tab5 = (
+            fresh || rec.step.is_multiple_of(frames3d::BASES_EVERY),
+            fresh || rec.step.is_multiple_of(frames3d::DETAIL_EVERY),
+        );
+        let floor = self.floor_segments(rec);
+        let run = [
+            self.segment as f64,
+            self.params.rot_deg,
+            self.params.tx,
+            self.params.ty,
+        ];
+        let changed = (self.logged_run != Some(run)).then(|| {
+            self.logged_run = Some(run);
+            let v = self.params.transforms().predicted_offset();
+            Changed {
+                run,
+                offset_vector: [v.x as f32, v.y as f32],
+            }
+        });
+        let band = 3.0 * rec.covariance.sigma_yaw().to_degrees();
+        let (odo_yaw, gt_yaw) = (yaw.odo.to_degrees(), yaw.gt.to_degrees());
         Frame {
             ape,
             rpe,
             raw: [
                 s.t,
-                s.omega_l,
-                s.omega_r,
                 s.angle_l,
                 s.angle_r,
                 s.gt_world.x,
                 s.gt_world.y,
                 s.gt_world.yaw,
             ],
-            run: [
-                self.segment as f64,
-                self.params.rot_deg,
-                self.params.tx,
-                self.params.ty,
-            ],
+            changed,
             t: rec.t,
             step: rec.step as i64,
             series: Series::ALL.map(|s| s.value(rec)),
-            yaw_unwrapped: [yaw.odo.to_degrees(), yaw.gt.to_degrees()],
+            yaw_unwrapped: [odo_yaw, gt_yaw, odo_yaw + band, odo_yaw - band],
             offset: [offset.x, offset.y],
             segments,
             arrows,
             labels,
             yaw_limits: rec.step.is_multiple_of(YAW_LIMITS_EVERY),
-            bases,
-            detail,
-            offset_arrow: (
-                Track::E2.drawn_point(rec).map(|v| v as f32),
-                [offset.x as f32, offset.y as f32],
-            ),
+            bases: [rigid(rec.gt), rigid(rec.odo)],
+            chain_end: rigid(rec.odo),
+            file_tab5,
+            floor,
+            offset_arrow: Track::E2.drawn_point(rec).map(|v| v as f32),
         }
     }
 }

@@ -12,9 +12,11 @@
 //!                              then the ODO pose = E3
 //! ```
 //! Triads are `TransformAxes3D`; their names are static `Points3D` labels on the same entity.
-//! To keep this tab's share of a recording small (the headless figure stays under 800 B/step),
-//! the base frames move every [`BASES_EVERY`] steps (4 Hz at dt = 50 ms), the chains' ends and
-//! the paths on the floor every [`DETAIL_EVERY`] (2 Hz; path points 20 cm apart at 0.4 m/s).
+//! A live viewer gets the moving frames (the bases, the chains' ends) every step. To keep this
+//! tab's share of a file small (about 26 B/step of the headless figure), a file keeps the base
+//! frames every [`BASES_EVERY`] steps (4 Hz at dt = 50 ms) and the chains' ends every
+//! [`DETAIL_EVERY`]; the paths on the floor get a point every [`DETAIL_EVERY`] steps on both
+//! (2 Hz; points 20 cm apart at 0.4 m/s).
 
 use super::paths::{
     FRAMES, FRAMES_ARENA, FRAMES_DOC, FRAMES_GT_BASE, FRAMES_GT_MODEL, FRAMES_INITIAL,

@@ -59,7 +59,13 @@ impl RowWriter {
         rec.log(ape.clone(), &Scalars::single(f.ape))?;
         rec.log(rpe.clone(), &Scalars::single(f.rpe))?;
         rec.log(raw.clone(), &Scalars::new(f.raw))?;
-        rec.log(run.clone(), &Scalars::new(f.run))?;
+        if let Some(changed) = &f.changed {
+            rec.log(run.clone(), &Scalars::new(changed.run))?;
+            rec.log(
+                self.offset_arrow.clone(),
+                &Arrows2D::update_fields().with_vectors([changed.offset_vector]),
+            )?;
+        }
         for (track, path) in self.paths.iter() {
             rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
             let (origin, vector) = f.arrows[track];
@@ -68,10 +74,9 @@ impl RowWriter {
                 &Arrows2D::from_vectors([vector]).with_origins([origin]),
             )?;
         }
-        let (origin, vector) = f.offset_arrow;
         rec.log(
             self.offset_arrow.clone(),
-            &Arrows2D::from_vectors([vector]).with_origins([origin]),
+            &Arrows2D::update_fields().with_origins([f.offset_arrow]),
         )?;
         if let Some(labels) = &f.labels {
             for (track, path) in self.poses.iter() {
@@ -87,15 +92,15 @@ impl RowWriter {
                 .with_translation(translation)
                 .with_quaternion(Quaternion::from_xyzw(q))
         };
-        if let Some(bases) = f.bases {
-            for (path, base) in self.bases.iter().zip(bases) {
-                rec.log(path.clone(), &pose(base))?;
-            }
+        // Tab 5's moving frames every step: a live viewer follows the robot smoothly (a file
+        // keeps fewer, see `Frame::file_tab5`).
+        for (path, base) in self.bases.iter().zip(f.bases) {
+            rec.log(path.clone(), &pose(base))?;
         }
-        if let Some((end, segments)) = f.detail {
-            for path in &self.chain_ends {
-                rec.log(path.clone(), &pose(end))?;
-            }
+        for path in &self.chain_ends {
+            rec.log(path.clone(), &pose(f.chain_end))?;
+        }
+        if let Some(segments) = f.floor {
             for (path, segment) in self.floor_paths.iter().zip(segments) {
                 rec.log(path.clone(), &LineStrips3D::new([segment]))?;
             }

@@ -13,9 +13,9 @@ pub const Y_ODO: &str = "plots/y/odo";
 pub const Y_GT: &str = "plots/y/gt";
 pub const YAW_ODO: &str = "plots/yaw/odo";
 pub const YAW_GT: &str = "plots/yaw/gt";
-/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees, two
-/// scalars (ODO, GT) in one entity like `plots/offset`: a robot that turns past 180° keeps
-/// climbing instead of jumping by 360°.
+/// Yaw without the jump at ±180° (each step adds the wrapped change of heading), degrees, four
+/// scalars in one entity like `plots/offset`: ODO, GT, then ODO's ± 3σ_yaw band (ODO + 3σ,
+/// ODO − 3σ). A robot that turns past 180° keeps climbing instead of jumping by 360°.
 pub const YAW_UNWRAPPED: &str = "plots/yaw_unwrapped";
 /// Two flat lines at +180° and −180°, where the wrapped yaw jumps (the plots' own ticks are at
 /// multiples of 50 or 100): logged every [`YAW_LIMITS_EVERY`] steps and at the end.
@@ -30,8 +30,9 @@ pub const WHEEL_RIGHT: &str = "wheels/right";
 /// The measured E3 − E2 at every step, two scalars (x, y) in metres: flat lines at (R − I)·t.
 pub const OFFSET: &str = "plots/offset";
 
-/// The current E3 − E2 as an arrow from the E2 pose to the E3 pose, every step: it keeps the same
-/// length and direction all run long, (R − I)·t.
+/// The current E3 − E2 as an arrow from the E2 pose to the E3 pose: its origin every step, its
+/// vector (R − I)·t at the start and at each change of parameters (the same length and
+/// direction all run long; the viewer takes each component's latest).
 pub const OFFSET_ARROW: &str = "world/e3_minus_e2";
 
 /// The current APE (translation), ‖p_odo − p_gt‖ in metres, every step (`ape_trans` of the
@@ -41,12 +42,15 @@ pub const APE_NOW: &str = "plots/ape";
 /// last step it is the summary's `rpe_trans_rmse_m`.
 pub const RPE_RUNNING: &str = "plots/rpe";
 
-/// The raw measurement of every step, eight scalars: sim time t (s), ω_l, ω_r (rad/s), wheel
-/// joint angles θ_l, θ_r (rad), the world GT pose x, y (m), yaw (rad) — what the simulator gave
-/// (`sim::Sample`). Replay and export compute the run again from these.
+/// The raw measurement of every step, six scalars: sim time t (s), wheel joint angles θ_l, θ_r
+/// (rad), the world GT pose x, y (m), yaw (rad) — with `wheels/left` and `wheels/right` (ω_l,
+/// ω_r in rad/s, the same values) what the simulator gave (`sim::Sample`). Replay and export
+/// compute the run again from these. (Format 1 recordings had ω_l, ω_r here too, as the 2nd and
+/// 3rd of eight.)
 pub const RAW_SAMPLE: &str = "raw/sample";
-/// Per step, four scalars: the segment (0, then +1 at each restart), and the ROT_DEG (deg),
-/// TX, TY (m) the step's E1–E3 were computed with.
+/// Four scalars, at the first step and at each step where one changes (a restart, a change of
+/// parameters): the segment (0, then +1 at each restart), and the ROT_DEG (deg), TX, TY (m) the
+/// steps from then on were computed with. A step's state is the latest row at or before it.
 pub const RAW_RUN: &str = "raw/run";
 /// Static, six scalars: the geometry odometry used, R_l, R_r, L_half (m), then what the
 /// simulator reported, R, L_half (m), dt (s).
@@ -62,11 +66,11 @@ pub const EXPERIMENT_CHANGES: &str = "experiment/changes";
 pub const EXPERIMENT_SUMMARY: &str = "experiment/summary";
 
 /// Odometry's uncertainty (`viz::uncertainty`): its 1σ and 3σ position ellipses at the current
-/// pose (two strips, every few steps), the faint 3σ ellipses left along the path, and the
-/// ODO yaw ± 3σ_yaw band (two scalars per step, degrees).
+/// pose (the unit circle and its triple, static, placed by a `Transform3D` every few steps: ODO's
+/// position and the map from the unit circle onto the 1σ ellipse), and the faint 3σ ellipses
+/// left along the path. The yaw band is part of [`YAW_UNWRAPPED`].
 pub const UNCERTAINTY_ELLIPSE: &str = "world/odo/uncertainty/ellipse";
 pub const UNCERTAINTY_TRAIL: &str = "world/odo/uncertainty/trail";
-pub const YAW_BAND: &str = "plots/yaw_unwrapped/odo_3sigma";
 
 /// The root of the planar paths (carries the y-up transform for 2D views).
 pub const WORLD: &str = "world";
@@ -256,15 +260,8 @@ pub fn per_step_entities() -> Vec<&'static str> {
     Series::ALL
         .iter()
         .map(|s| s.path())
-        .chain([
-            OFFSET,
-            YAW_UNWRAPPED,
-            APE_NOW,
-            RPE_RUNNING,
-            RAW_SAMPLE,
-            RAW_RUN,
-        ])
+        .chain([OFFSET, YAW_UNWRAPPED, APE_NOW, RPE_RUNNING, RAW_SAMPLE])
         .chain(Track::ALL.iter().flat_map(|t| [t.path(), t.pose()]))
-        .chain([OFFSET_ARROW, YAW_BAND])
+        .chain([OFFSET_ARROW])
         .collect()
 }

@@ -327,7 +327,7 @@ impl Sink for RerunSink {
         }
         let frame = self.framer.frame(rec);
         self.last = Some((rec.t, rec.step));
-        let uncertain = self.uncertainty.frame(rec, frame.yaw_unwrapped[0]);
+        let uncertain = self.uncertainty.frame(rec);
         if let Some(extents) = &mut self.extents {
             for (track, extent) in extents.iter_mut() {
                 let p = glam::DVec2::from(track.drawn_point(rec));

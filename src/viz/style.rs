@@ -222,6 +222,7 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
         &Transform3D::from_scale([1.0, -1.0, 1.0]),
     )?;
     let rgb = |c: [u8; 3]| Color::from_rgb(c[0], c[1], c[2]);
+    let rgba = |c: [u8; 3], a: u8| Color::from_unmultiplied_rgba(c[0], c[1], c[2], a);
     for s in Series::ALL {
         rec.log_static(
             s.path(),
@@ -234,9 +235,20 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
     rec.log_static(
         super::paths::YAW_UNWRAPPED,
         &SeriesLines::new()
-            .with_names(["ODO yaw, continuous [deg]", "GT yaw, continuous [deg]"])
-            .with_colors([rgb(ODO_COLOR), rgb(GT_COLOR)])
-            .with_widths([SERIES_WIDTH, SERIES_WIDTH]),
+            .with_names([
+                "ODO yaw, continuous [deg]",
+                "GT yaw, continuous [deg]",
+                "ODO yaw + 3σ [deg]",
+                "ODO yaw − 3σ [deg]",
+            ])
+            // The band fainter and thinner than the yaw it surrounds.
+            .with_colors([
+                rgb(ODO_COLOR),
+                rgb(GT_COLOR),
+                rgba(ODO_COLOR, YAW_BAND_ALPHA),
+                rgba(ODO_COLOR, YAW_BAND_ALPHA),
+            ])
+            .with_widths([SERIES_WIDTH, SERIES_WIDTH, 1.0, 1.0]),
     )?;
     rec.log_static(
         super::paths::YAW_LIMITS,
@@ -337,4 +349,7 @@ pub fn log_raw_settings(
 }
 
 /// The version of what `raw/` holds; a reader refuses other versions.
-pub const RAW_FORMAT: u64 = 1;
+pub const RAW_FORMAT: u64 = 2;
+
+/// The ±3σ_yaw band's opacity: fainter than the yaw it surrounds.
+const YAW_BAND_ALPHA: u8 = 110;

@@ -1,21 +1,23 @@
-//! Odometry's uncertainty in the viewer: the 1σ and 3σ position ellipses at the current ODO pose,
-//! fainter 3σ ellipses left along the path every few metres, and the ±3σ_yaw band around the ODO
-//! yaw series. Entities under `world/odo/` and `plots/yaw/`, so every view that shows ODO's path
-//! or yaw shows them, with no change to the layout.
+//! Odometry's uncertainty in the viewer: the 1σ and 3σ position ellipses at the current ODO pose
+//! and fainter 3σ ellipses left along the path every few metres, under `world/odo/` so every
+//! view that shows ODO's path shows them (the ±3σ_yaw band is two series of the continuous yaw
+//! plot, `paths::YAW_UNWRAPPED`, made by `frame::Framer`).
 //!
-//! Cost: the band is two scalars per step (buffered in columns for files, like the rest); the
-//! current ellipses are drawn every [`ELLIPSE_EVERY`] steps; the trail is re-logged whole (at most
-//! [`TRAIL_MAX`] ellipses) when it grows, so the viewer's "latest at the cursor" shows all of it.
+//! Cost: the current ellipses are the unit circle and its triple, logged once, and placed by a
+//! `Transform3D` (ODO's position and the map from the unit circle, [`PoseCovariance::ellipse_matrix`])
+//! every [`ELLIPSE_EVERY`] steps: 48 bytes instead of two 37-point strips. The trail is a ring of
+//! [`TRAIL_MAX`] entities, `trail/00` … : each new trail ellipse takes the next one (the oldest
+//! goes), its 3σ strip logged at its first use and a transform at every use, so the viewer's
+//! "latest at the cursor" shows the trail as it was then and a new ellipse costs one row.
 
 use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
 use super::style::ODO_COLOR;
 use crate::estimator::StepRecord;
-use crate::uncertainty::ellipse_points;
+use crate::uncertainty::{PoseCovariance, unit_circle};
 use glam::DVec2;
-use rerun::{Color, LineStrips2D, Radius, RecordingStream, Scalars, SeriesLines, TimeColumn};
-use std::collections::VecDeque;
+use rerun::{Color, LineStrips2D, Radius, RecordingStream, TimeColumn, Transform3D};
 
-pub use super::paths::{UNCERTAINTY_ELLIPSE as ELLIPSE, UNCERTAINTY_TRAIL as TRAIL, YAW_BAND};
+pub use super::paths::{UNCERTAINTY_ELLIPSE as ELLIPSE, UNCERTAINTY_TRAIL as TRAIL};
 
 /// The current ellipses are redrawn every this many steps (0.5 s at the stock 50 ms).
 pub const ELLIPSE_EVERY: u64 = 10;
@@ -25,19 +27,83 @@ pub const TRAIL_SPACING_M: f64 = 2.0;
 pub const TRAIL_MAX: usize = 60;
 /// Points per ellipse.
 const ELLIPSE_POINTS: usize = 36;
+/// The current ellipses' sizes in σ: the two strips of [`ELLIPSE`], in this order.
+pub const ELLIPSE_SIGMAS: [f64; 2] = [1.0, 3.0];
+/// The smallest semi-axis drawn, metres: at the start (and across the path, before the heading
+/// is uncertain) the ellipse is a point, which a singular transform would not place.
+const MIN_SEMI_AXIS_M: f64 = 1e-6;
+
+/// Where the current ellipses are: a translation and a 3×3 matrix (column-major) as logged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EllipsePose {
+    pub translation: [f32; 3],
+    pub matrix: [f32; 9],
+}
+
+impl EllipsePose {
+    /// ODO's position and the map from the unit circle onto the 1σ ellipse (z kept).
+    pub fn new(centre: DVec2, cov: &PoseCovariance) -> Self {
+        let m = cov.ellipse_matrix();
+        let (mut major, mut minor) = (m.x_axis, m.y_axis);
+        // A zero axis has no direction of its own: perpendicular to the other (or along x, y).
+        let along = if major.length() > 0.0 {
+            major.normalize()
+        } else {
+            DVec2::X
+        };
+        if major.length() < MIN_SEMI_AXIS_M {
+            major = along * MIN_SEMI_AXIS_M;
+        }
+        if minor.length() < MIN_SEMI_AXIS_M {
+            minor = along.perp() * MIN_SEMI_AXIS_M;
+        }
+        let f = |v: f64| v as f32;
+        Self {
+            translation: [f(centre.x), f(centre.y), 0.0],
+            matrix: [
+                f(major.x),
+                f(major.y),
+                0.0,
+                f(minor.x),
+                f(minor.y),
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ],
+        }
+    }
+
+    fn transform(&self) -> Transform3D {
+        Transform3D::update_fields()
+            .with_translation(self.translation)
+            .with_mat3x3(rerun::datatypes::Mat3x3(self.matrix))
+    }
+}
 
 /// What one step adds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UncertaintyFrame {
     pub t: f64,
     pub step: i64,
-    /// ODO's continuous yaw + 3σ and − 3σ, degrees (around the yaw plot without the ±180°
-    /// jump: on the wrapped one the band would jump with it).
-    pub band: [f64; 2],
-    /// The 1σ and 3σ ellipses, on the steps they are redrawn.
-    pub ellipses: Option<[Vec<[f32; 2]>; 2]>,
-    /// The whole trail, when it grew.
-    pub trail: Option<Vec<Vec<[f32; 2]>>>,
+    /// Where the current ellipses go, on the steps they are redrawn.
+    pub ellipse: Option<EllipsePose>,
+    /// A new trail ellipse, when the path went [`TRAIL_SPACING_M`] further.
+    pub trail: Option<TrailEllipse>,
+}
+
+/// One trail ellipse: its entity in the ring, and where it goes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrailEllipse {
+    pub slot: usize,
+    /// The slot's first use: its strip (and looks) is logged with it.
+    pub first_use: bool,
+    pub pose: EllipsePose,
+}
+
+/// The trail's entity for a slot of the ring.
+pub fn trail_slot(slot: usize) -> String {
+    format!("{TRAIL}/{slot:02}")
 }
 
 /// Turns records into uncertainty frames, remembering the trail.
@@ -45,14 +111,8 @@ pub struct UncertaintyFrame {
 pub struct UncertaintyLayer {
     last: Option<DVec2>,
     since_trail: f64,
-    trail: VecDeque<Vec<[f32; 2]>>,
-}
-
-fn strip(points: Vec<[f64; 2]>) -> Vec<[f32; 2]> {
-    points
-        .into_iter()
-        .map(|p| [p[0] as f32, p[1] as f32])
-        .collect()
+    /// Trail ellipses so far (the next takes slot `trail_count % TRAIL_MAX`).
+    trail_count: usize,
 }
 
 impl UncertaintyLayer {
@@ -61,32 +121,29 @@ impl UncertaintyLayer {
         self.last = None;
     }
 
-    /// `odo_yaw_deg`: ODO's continuous yaw at `rec`, as `frame::Framer` made it for its plot
-    /// (the band goes around that series).
-    pub fn frame(&mut self, rec: &StepRecord, odo_yaw_deg: f64) -> UncertaintyFrame {
+    pub fn frame(&mut self, rec: &StepRecord) -> UncertaintyFrame {
         let p = rec.odo.position();
         let cov = &rec.covariance;
         self.since_trail += self.last.map_or(0.0, |q| q.distance(p));
         self.last = Some(p);
-        let sigma_deg = 3.0 * cov.sigma_yaw().to_degrees();
-        let ellipses = rec
+        let ellipse = rec
             .step
             .is_multiple_of(ELLIPSE_EVERY)
-            .then(|| [1.0, 3.0].map(|n| strip(ellipse_points(p, cov, n, ELLIPSE_POINTS))));
+            .then(|| EllipsePose::new(p, cov));
         let trail = (self.since_trail >= TRAIL_SPACING_M).then(|| {
             self.since_trail = 0.0;
-            self.trail
-                .push_back(strip(ellipse_points(p, cov, 3.0, ELLIPSE_POINTS)));
-            if self.trail.len() > TRAIL_MAX {
-                self.trail.pop_front();
+            let n = self.trail_count;
+            self.trail_count += 1;
+            TrailEllipse {
+                slot: n % TRAIL_MAX,
+                first_use: n < TRAIL_MAX,
+                pose: EllipsePose::new(p, cov),
             }
-            self.trail.iter().cloned().collect()
         });
         UncertaintyFrame {
             t: rec.t,
             step: rec.step as i64,
-            band: [odo_yaw_deg + sigma_deg, odo_yaw_deg - sigma_deg],
-            ellipses,
+            ellipse,
             trail,
         }
     }
@@ -97,72 +154,73 @@ fn odo(alpha: u8) -> Color {
     Color::from_unmultiplied_rgba(r, g, b, alpha)
 }
 
-/// The entities' looks, once, statically.
+/// The entities' looks and the current ellipses' shapes (the unit circle times 1 and 3, which
+/// their transform places), once, statically.
 pub fn log_styling(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
     rec.log_static(
-        YAW_BAND,
-        &SeriesLines::new()
-            .with_names(["ODO yaw + 3σ [deg]", "ODO yaw − 3σ [deg]"])
-            .with_colors([odo(110), odo(110)])
-            .with_widths([1.0, 1.0]),
-    )?;
-    rec.log_static(
         ELLIPSE,
-        &LineStrips2D::update_fields()
+        &LineStrips2D::new(ELLIPSE_SIGMAS.map(circle))
             .with_colors([odo(255), odo(150)])
-            // UI points, like every other line: visible at any framing (TX = 20 m too).
+            // UI points, like every other line: visible at any framing (TX = 20 m too), and not
+            // scaled by the transform.
             .with_radii([Radius::new_ui_points(1.0), Radius::new_ui_points(0.75)]),
     )?;
-    rec.log_static(
-        TRAIL,
-        &LineStrips2D::update_fields()
-            .with_colors([odo(70)])
-            .with_radii([Radius::new_ui_points(0.6)]),
-    )
+    Ok(())
 }
 
-/// The trail, logged as a row at the frame's time (it grows rarely: rows on both streams).
+/// The unit circle times `n`, a closed strip.
+fn circle(n: f64) -> Vec<[f32; 2]> {
+    unit_circle(ELLIPSE_POINTS)
+        .iter()
+        .map(|p| [(n * p[0]) as f32, (n * p[1]) as f32])
+        .collect()
+}
+
+/// A new trail ellipse, logged as rows at the frame's time (rarely: rows on both streams). Its
+/// strip comes at the slot's first use, not statically: before it the slot draws nothing.
 fn log_trail(rec: &RecordingStream, f: &UncertaintyFrame) -> rerun::RecordingStreamResult<()> {
     if let Some(trail) = &f.trail {
         rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
         rec.set_time_sequence(TIMELINE_STEP, f.step);
-        rec.log(TRAIL, &LineStrips2D::new(trail.iter().cloned()))?;
+        let entity = trail_slot(trail.slot);
+        if trail.first_use {
+            rec.log(
+                entity.as_str(),
+                &LineStrips2D::new([circle(3.0)])
+                    .with_colors([odo(70)])
+                    .with_radii([Radius::new_ui_points(0.6)]),
+            )?;
+        }
+        rec.log(entity.as_str(), &trail.pose.transform())?;
     }
     Ok(())
 }
 
-/// Live: one row per step (the timelines are already set by the step's other rows).
+/// Live: a row on the steps that have something.
 pub fn write_row(rec: &RecordingStream, f: &UncertaintyFrame) -> rerun::RecordingStreamResult<()> {
-    rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
-    rec.set_time_sequence(TIMELINE_STEP, f.step);
-    rec.log(YAW_BAND, &Scalars::new(f.band))?;
-    if let Some(e) = &f.ellipses {
-        rec.log(ELLIPSE, &LineStrips2D::new(e.iter().cloned()))?;
+    if let Some(e) = &f.ellipse {
+        rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
+        rec.set_time_sequence(TIMELINE_STEP, f.step);
+        rec.log(ELLIPSE, &e.transform())?;
     }
     log_trail(rec, f)
 }
 
-/// Files: the band and the ellipses in columns, sent with the file's other chunks.
+/// Files: the ellipses' transforms in columns, sent with the file's other chunks.
 #[derive(Debug, Default)]
 pub struct UncertaintyColumns {
     times: Vec<f64>,
     steps: Vec<i64>,
-    band: Vec<f64>,
-    ellipse_times: Vec<f64>,
-    ellipse_steps: Vec<i64>,
-    ellipses: Vec<Vec<[f32; 2]>>,
+    ellipses: Vec<EllipsePose>,
 }
 
 impl UncertaintyColumns {
     /// Buffers a frame; the trail goes out at once (rarely).
     pub fn push(&mut self, rec: &RecordingStream, f: &UncertaintyFrame) -> anyhow::Result<()> {
-        self.times.push(f.t);
-        self.steps.push(f.step);
-        self.band.extend(f.band);
-        if let Some(e) = &f.ellipses {
-            self.ellipse_times.push(f.t);
-            self.ellipse_steps.push(f.step);
-            self.ellipses.extend(e.iter().cloned());
+        if let Some(e) = f.ellipse {
+            self.times.push(f.t);
+            self.steps.push(f.step);
+            self.ellipses.push(e);
         }
         log_trail(rec, f)?;
         Ok(())
@@ -172,26 +230,21 @@ impl UncertaintyColumns {
         if self.times.is_empty() {
             return Ok(());
         }
-        let times = |t: &[f64], s: &[i64]| {
-            [
-                TimeColumn::new_duration_secs(TIMELINE_SIM_TIME, t.iter().copied()),
-                TimeColumn::new_sequence(TIMELINE_STEP, s.iter().copied()),
-            ]
-        };
         rec.send_columns(
-            YAW_BAND,
-            times(&self.times, &self.steps),
-            Scalars::new(self.band.iter().copied())
-                .columns(std::iter::repeat_n(2, self.times.len()))?,
+            ELLIPSE,
+            [
+                TimeColumn::new_duration_secs(TIMELINE_SIM_TIME, self.times.iter().copied()),
+                TimeColumn::new_sequence(TIMELINE_STEP, self.steps.iter().copied()),
+            ],
+            Transform3D::update_fields()
+                .with_many_translation(self.ellipses.iter().map(|e| e.translation))
+                .with_many_mat3x3(
+                    self.ellipses
+                        .iter()
+                        .map(|e| rerun::datatypes::Mat3x3(e.matrix)),
+                )
+                .columns_of_unit_batches()?,
         )?;
-        if !self.ellipse_times.is_empty() {
-            rec.send_columns(
-                ELLIPSE,
-                times(&self.ellipse_times, &self.ellipse_steps),
-                LineStrips2D::new(self.ellipses.iter().cloned())
-                    .columns(std::iter::repeat_n(2, self.ellipse_times.len()))?,
-            )?;
-        }
         *self = Self::default();
         Ok(())
     }

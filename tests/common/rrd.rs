@@ -65,12 +65,21 @@ pub fn label_rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
     rows
 }
 
-/// Temporal rows per entity path (static rows and label places not counted).
+/// Whether a chunk holds nothing but the E2 → E3 arrow's vector, logged at the start and at
+/// each change of parameters (its origin has a row every step).
+pub fn is_offset_vector(c: &Chunk) -> bool {
+    let vectors = rerun::Arrows2D::descriptor_vectors().component;
+    c.entity_path().to_string() == format!("/{}", odolab::viz::paths::OFFSET_ARROW)
+        && c.components().iter().all(|(id, _)| *id == vectors)
+}
+
+/// Temporal rows per entity path (static rows, label places and the offset arrow's vector not
+/// counted).
 pub fn rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
     let mut rows = BTreeMap::new();
     for c in chunks
         .iter()
-        .filter(|c| !c.is_static() && !is_label_places(c))
+        .filter(|c| !c.is_static() && !is_label_places(c) && !is_offset_vector(c))
     {
         *rows.entry(c.entity_path().to_string()).or_default() += c.num_rows();
     }
@@ -173,8 +182,9 @@ pub fn assert_every_step_kept(path: &std::path::Path, steps: u64) {
 /// One entity's rows: (step, each value's bits).
 pub type Rows = Vec<(i64, Vec<u64>)>;
 
-/// Every scalar entity logged per step (the plots, E3 − E2, the live metrics, the raw
-/// measurements, the yaw's 3σ band), each value as its bits, by step: for bit-for-bit comparisons.
+/// Every scalar entity logged per step (the plots, E3 − E2, the continuous yaw with its 3σ band,
+/// the live metrics, the raw measurements) and the run's state (logged when it changes), each
+/// value as its bits, by step: for bit-for-bit comparisons.
 pub fn scalar_bits(path: &std::path::Path) -> Vec<(String, Rows)> {
     use odolab::viz::paths;
     let chunks = read(path).recording;
@@ -184,7 +194,7 @@ pub fn scalar_bits(path: &std::path::Path) -> Vec<(String, Rows)> {
         paths::RPE_RUNNING,
         paths::RAW_SAMPLE,
         paths::RAW_RUN,
-        paths::YAW_BAND,
+        paths::YAW_UNWRAPPED,
     ]);
     entities
         .map(|e| {

@@ -3,7 +3,8 @@
 
 Usage: check_rrd.py RECORDING.rrd EXPECTED_STEPS [LAYOUT.rbl]
 Checks: every per-step entity has EXPECTED_STEPS rows on the sim_time timeline (the label
-places a marker's entity also holds every few steps, a Points2D of their own, not counted); the
+places a marker's entity also holds every few steps, a Points2D of their own, and the E2 -> E3
+arrow's vector, logged only when the parameters change, are not counted); the
 blueprint (embedded, and in LAYOUT.rbl if given) is a Tabs container whose tabs are, in order, the
 four windows and "5 Frames". Exits non-zero with a message on the first failure."""
 import sys
@@ -16,8 +17,10 @@ PER_STEP = [
     "/plots/error/x", "/plots/error/y", "/plots/error/yaw", "/plots/offset", "/plots/yaw_unwrapped",
     "/wheels/left", "/wheels/right",
 ] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")] + [
-    "/world/e3_minus_e2", "/plots/yaw_unwrapped/odo_3sigma",
+    "/world/e3_minus_e2", "/raw/sample",
 ]
+# Chunks that are not an entity's per-step rows: label places, the offset arrow's vector.
+SPARSE = (["Points2D:positions"], ["Arrows2D:vectors"])
 TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay", "5 Frames"]
 NOT_COMPONENTS = {"rerun.controls.RowId", "sim_time", "step"}
 
@@ -56,7 +59,7 @@ def main():
     for chunk in reader.stream():
         batch = chunk.to_record_batch()
         components = [n for n in batch.schema.names if n not in NOT_COMPONENTS]
-        if "sim_time" in batch.schema.names and components != ["Points2D:positions"]:
+        if "sim_time" in batch.schema.names and components not in SPARSE:
             rows[chunk.entity_path] += batch.num_rows
     for entity in PER_STEP:
         if rows[entity] != steps:
