@@ -116,3 +116,100 @@ pub fn log_yaw_limits(rec: &RecordingStream) -> rerun::RecordingStreamResult<()>
 
 /// +180° and −180°.
 pub const YAW_LIMIT_VALUES: [f64; 2] = [180.0, -180.0];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::{Estimator, EstimatorConfig};
+    use crate::frames::{ExperimentParams, Experiments};
+    use crate::odometry::{InputMode, Integrator};
+    use crate::sim::Simulator;
+    use crate::sim::builtin::BuiltinSim;
+    use crate::sim::builtin::scene::Scene;
+    use crate::viz::columns::ColumnBuffer;
+    use crate::viz::frame::Framer;
+    use crate::viz::frames3d::{BASES_EVERY, DETAIL_EVERY};
+    use rerun::external::re_log_types::LogMsg;
+    use std::collections::BTreeMap;
+
+    /// Rows per entity of what a stream in memory received.
+    fn rows(storage: rerun::sink::MemorySinkStorage) -> BTreeMap<String, usize> {
+        let mut rows = BTreeMap::new();
+        for msg in storage.take() {
+            if let LogMsg::ArrowMsg(_, arrow) = msg {
+                let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
+                if !chunk.is_static() {
+                    *rows.entry(chunk.entity_path().to_string()).or_default() += chunk.num_rows();
+                }
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn a_live_viewer_gets_tab_5s_moving_frames_every_step_and_a_file_fewer() {
+        let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+        let first = sim.initial().unwrap();
+        let params = ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        };
+        let config = EstimatorConfig {
+            wheels: sim.geometry().wheels(),
+            noise: crate::uncertainty::WheelNoise::default(),
+            integrator: Integrator::Euler,
+            input: InputMode::Velocity,
+            experiments: Experiments::new(params.rot_deg, params.tx, params.ty),
+        };
+        let (mut estimator, rec0) = Estimator::start(config, &first);
+        let mut records = vec![rec0];
+        records.extend((0..40).map(|_| estimator.update(&sim.advance())));
+        let (live, live_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
+        let (file, file_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
+        let (mut framer, writer, mut buffer) = (
+            Framer::new(params),
+            RowWriter::default(),
+            ColumnBuffer::new(),
+        );
+        for r in &records {
+            let frame = framer.frame(r);
+            writer.write(&live, &frame).unwrap();
+            buffer.push(&frame);
+        }
+        buffer.flush(&file).unwrap();
+        live.flush_blocking().unwrap();
+        file.flush_blocking().unwrap();
+        let (live, file) = (rows(live_storage), rows(file_storage));
+        let every = |n: u64| (0..=40).filter(|k| k % n == 0).count();
+        for entity in BASE_FRAMES.iter().chain(&CHAIN_ENDS) {
+            assert_eq!(
+                live.get(&format!("/{entity}")),
+                Some(&41),
+                "{entity}: {live:?}"
+            );
+        }
+        for entity in BASE_FRAMES {
+            let want = every(BASES_EVERY);
+            assert_eq!(
+                file.get(&format!("/{entity}")),
+                Some(&want),
+                "{entity}: {file:?}"
+            );
+        }
+        for entity in CHAIN_ENDS {
+            let want = every(DETAIL_EVERY);
+            assert_eq!(
+                file.get(&format!("/{entity}")),
+                Some(&want),
+                "{entity}: {file:?}"
+            );
+        }
+        // The floor paths get a point every DETAIL_EVERY steps on both.
+        for entity in [FRAMES_PATH_GT, FRAMES_PATH_ODO] {
+            let want = every(DETAIL_EVERY);
+            assert_eq!(live.get(&format!("/{entity}")), Some(&want), "{entity}");
+            assert_eq!(file.get(&format!("/{entity}")), Some(&want), "{entity}");
+        }
+    }
+}
