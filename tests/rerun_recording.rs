@@ -97,22 +97,15 @@ fn every_entity_has_one_row_per_step() {
         "{rows:?}"
     );
     // And odometry's ellipses: a transform every ELLIPSE_EVERY steps, and the trail as it
-    // grows (a 2 m spacing: a few times in 30 s), one slot of its ring each time, which gets
-    // its strip and its transform then.
+    // grows (a 2 m spacing: a few times in 30 s), a row per ellipse.
     let every = odolab::viz::uncertainty::ELLIPSE_EVERY as usize;
     assert_eq!(
         rows.get(&format!("/{}", paths::UNCERTAINTY_ELLIPSE)),
         Some(&((STEPS - 1) / every + 1)),
         "{rows:?}"
     );
-    let slots: Vec<_> = (0..)
-        .map(odolab::viz::uncertainty::trail_slot)
-        .take_while(|slot| rows.contains_key(&format!("/{slot}")))
-        .collect();
-    assert!((1..10).contains(&slots.len()), "{rows:?}");
-    for slot in &slots {
-        assert_eq!(rows[&format!("/{slot}")], 2, "{slot}: {rows:?}");
-    }
+    let trail = rows[&format!("/{}", paths::UNCERTAINTY_TRAIL)];
+    assert!((1..10).contains(&trail), "{rows:?}");
     let limits = rrd::by_step::<Scalar>(
         &c.recording,
         paths::YAW_LIMITS,
@@ -145,8 +138,8 @@ fn every_entity_has_one_row_per_step() {
     assert_eq!(
         rows.len(),
         // Nothing else is temporal: the per-step entities, the once-logged ones, the yaw lines,
-        // the ellipses, the trail's slots and tab 5's.
-        paths::per_step_entities().len() + once.len() + 2 + slots.len() + tab5.len(),
+        // the two ellipse entities and tab 5's.
+        paths::per_step_entities().len() + once.len() + 3 + tab5.len(),
         "{rows:?}"
     );
 }
@@ -432,13 +425,18 @@ fn the_blueprint_has_the_four_tabs_their_views_and_the_visible_time_ranges() {
             .map(str::to_owned)
             .collect();
         // The view's contents are the arena, the reference frames, a grid and track roots
-        // (plus arrows and vectors): each track's path is overridden, nothing else.
+        // (plus arrows and vectors): each track's path is overridden, and where ODO is shown
+        // its uncertainty trail (a row per ellipse), nothing else.
         let roots: Vec<&str> = Track::ALL.iter().map(|t| t.root()).collect();
         let mut tracks: Vec<String> =
             v.3.iter()
                 .map(|q| q.trim_start_matches("+ /").trim_end_matches("/**"))
                 .filter(|root| roots.contains(root))
-                .map(|root| format!("{root}/path"))
+                .flat_map(|root| {
+                    let trail =
+                        (root == Track::Odo.root()).then(|| paths::UNCERTAINTY_TRAIL.to_owned());
+                    std::iter::once(format!("{root}/path")).chain(trail)
+                })
                 .collect();
         tracks.sort();
         overridden.sort();

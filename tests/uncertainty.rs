@@ -103,10 +103,9 @@ fn the_recording_carries_the_ellipses_and_the_yaw_band() {
     }
     // σ grows along the path: the last ellipse is far larger than the first that moved.
     assert!(traces.last().unwrap() > &(100.0 * traces[1]), "{traces:?}");
-    // 20 s at 0.195 m/s: 3.9 m of path, one trail ellipse left at 2 m, in the ring's first
-    // slot: the 3σ strip and the transform that places it, at ODO's position then.
-    let slot = odolab::viz::uncertainty::trail_slot(0);
-    let trail = rrd::by_step::<LineStrip2D>(c, &slot, strips);
+    // 20 s at 0.195 m/s: 3.9 m of path, one trail ellipse left at 2 m: the 3σ ellipse there,
+    // the current 3σ one's shape at ODO's position then.
+    let trail = rrd::by_step::<LineStrip2D>(c, TRAIL, strips);
     assert_eq!(
         trail.len(),
         1,
@@ -114,21 +113,28 @@ fn the_recording_carries_the_ellipses_and_the_yaw_band() {
         trail.iter().map(|t| t.0).collect::<Vec<_>>()
     );
     let (step, strip) = &trail[0];
-    for (p3, p1) in strip[0].0.iter().zip(&shapes[0].0) {
-        assert!((p3.x() - 3.0 * p1.x()).abs() < 1e-6 && (p3.y() - 3.0 * p1.y()).abs() < 1e-6);
-    }
-    let placed =
-        rrd::by_step::<Translation3D>(c, &slot, Transform3D::descriptor_translation().component);
-    assert_eq!(placed.len(), 1);
-    assert_eq!(placed[0].0, *step);
-    let t = placed[0].1[0].0.0;
-    assert!((f64::from(t[0]) - odo(paths::X_ODO, *step)).abs() < 1e-5);
+    assert_eq!(strip.len(), 1);
+    let (x, y) = (odo(paths::X_ODO, *step), odo(paths::Y_ODO, *step));
+    let n = (strip[0].0.len() - 1) as f64;
+    let centre = strip[0].0[..strip[0].0.len() - 1]
+        .iter()
+        .fold([0.0, 0.0], |a, p| {
+            [a[0] + f64::from(p.x()) / n, a[1] + f64::from(p.y()) / n]
+        });
     assert!(
-        rrd::by_step::<LineStrip2D>(c, &odolab::viz::uncertainty::trail_slot(1), strips).is_empty()
+        (centre[0] - x).abs() < 1e-5 && (centre[1] - y).abs() < 1e-5,
+        "{centre:?}"
     );
-    assert!(
-        rrd::rows_per_entity(c)
-            .keys()
-            .all(|e| !e.starts_with(&format!("/{TRAIL}/")) || *e == format!("/{slot}"))
-    );
+    // Between the current ellipses before and after it, in size.
+    let size = |s: &LineStrip2D| {
+        s.0.iter()
+            .map(|p| (f64::from(p.x()) - x).hypot(f64::from(p.y()) - y))
+            .fold(0.0, f64::max)
+    };
+    let k = translations.iter().position(|(s, _)| s > step).unwrap();
+    let semi_major = |i: usize| {
+        let m = matrices[i].1[0].0.0;
+        3.0 * f64::from(m[0].hypot(m[1]))
+    };
+    assert!(semi_major(k - 1) <= size(&strip[0]) && size(&strip[0]) <= semi_major(k));
 }

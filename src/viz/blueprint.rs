@@ -581,11 +581,15 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                     // default, "latest at the cursor": exactly one pose marker per track (and
                     // one E2 → E3 arrow) at any cursor position, whatever the step, and also in
                     // a live viewer whose cursor runs ahead of an entity's latest batch.
-                    for track in tracks {
+                    // So does ODO's uncertainty trail (one ellipse per row, every 2 m).
+                    let trail = tracks
+                        .contains(&Track::Odo)
+                        .then_some(super::paths::UNCERTAINTY_TRAIL);
+                    for path in tracks.iter().map(|t| t.path()).chain(trail) {
                         rec.log(
                             ViewContents::blueprint_base_visualizer_path_for_entity(
                                 v.id,
-                                &EntityPath::from(track.path()),
+                                &EntityPath::from(path),
                             ),
                             &whole_history(),
                         )?;

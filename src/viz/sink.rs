@@ -348,7 +348,7 @@ impl Sink for RerunSink {
         }
         if let Some(file) = &mut self.file {
             file.buffer.push(&frame);
-            file.uncertainty.push(&file.rec, &uncertain)?;
+            file.uncertainty.push(&uncertain);
             file.steps += 1;
             let oldest = *file.oldest.get_or_insert_with(Instant::now);
             if file.buffer.len() >= file.chunk_steps || oldest.elapsed() >= FILE_CHUNK_MAX_AGE {

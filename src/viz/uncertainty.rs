@@ -5,10 +5,9 @@
 //!
 //! Cost: the current ellipses are the unit circle and its triple, logged once, and placed by a
 //! `Transform3D` (ODO's position and the map from the unit circle, [`PoseCovariance::ellipse_matrix`])
-//! every [`ELLIPSE_EVERY`] steps: 48 bytes instead of two 37-point strips. The trail is a ring of
-//! [`TRAIL_MAX`] entities, `trail/00` … : each new trail ellipse takes the next one (the oldest
-//! goes), its 3σ strip logged at its first use and a transform at every use, so the viewer's
-//! "latest at the cursor" shows the trail as it was then and a new ellipse costs one row.
+//! every [`ELLIPSE_EVERY`] steps: 48 bytes instead of two 37-point strips. The trail is one row
+//! per ellipse (its 3σ strip), shown with its whole history like the paths (the blueprint), so
+//! the views show every trail ellipse up to the time cursor.
 
 use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
 use super::style::ODO_COLOR;
@@ -23,8 +22,6 @@ pub use super::paths::{UNCERTAINTY_ELLIPSE as ELLIPSE, UNCERTAINTY_TRAIL as TRAI
 pub const ELLIPSE_EVERY: u64 = 10;
 /// ODO path length between two trail ellipses, metres.
 pub const TRAIL_SPACING_M: f64 = 2.0;
-/// The most trail ellipses kept (the oldest go first).
-pub const TRAIL_MAX: usize = 60;
 /// Points per ellipse.
 const ELLIPSE_POINTS: usize = 36;
 /// The current ellipses' sizes in σ: the two strips of [`ELLIPSE`], in this order.
@@ -88,22 +85,8 @@ pub struct UncertaintyFrame {
     pub step: i64,
     /// Where the current ellipses go, on the steps they are redrawn.
     pub ellipse: Option<EllipsePose>,
-    /// A new trail ellipse, when the path went [`TRAIL_SPACING_M`] further.
-    pub trail: Option<TrailEllipse>,
-}
-
-/// One trail ellipse: its entity in the ring, and where it goes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrailEllipse {
-    pub slot: usize,
-    /// The slot's first use: its strip (and looks) is logged with it.
-    pub first_use: bool,
-    pub pose: EllipsePose,
-}
-
-/// The trail's entity for a slot of the ring.
-pub fn trail_slot(slot: usize) -> String {
-    format!("{TRAIL}/{slot:02}")
+    /// A new trail ellipse (its 3σ strip), when the path went [`TRAIL_SPACING_M`] further.
+    pub trail: Option<Vec<[f32; 2]>>,
 }
 
 /// Turns records into uncertainty frames, remembering the trail.
@@ -111,8 +94,6 @@ pub fn trail_slot(slot: usize) -> String {
 pub struct UncertaintyLayer {
     last: Option<DVec2>,
     since_trail: f64,
-    /// Trail ellipses so far (the next takes slot `trail_count % TRAIL_MAX`).
-    trail_count: usize,
 }
 
 impl UncertaintyLayer {
@@ -132,13 +113,14 @@ impl UncertaintyLayer {
             .then(|| EllipsePose::new(p, cov));
         let trail = (self.since_trail >= TRAIL_SPACING_M).then(|| {
             self.since_trail = 0.0;
-            let n = self.trail_count;
-            self.trail_count += 1;
-            TrailEllipse {
-                slot: n % TRAIL_MAX,
-                first_use: n < TRAIL_MAX,
-                pose: EllipsePose::new(p, cov),
-            }
+            let shape = cov.ellipse_matrix();
+            unit_circle(ELLIPSE_POINTS)
+                .into_iter()
+                .map(|u| {
+                    let q = p + 3.0 * (shape * DVec2::from(u));
+                    [q.x as f32, q.y as f32]
+                })
+                .collect()
         });
         UncertaintyFrame {
             t: rec.t,
@@ -165,7 +147,12 @@ pub fn log_styling(rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
             // scaled by the transform.
             .with_radii([Radius::new_ui_points(1.0), Radius::new_ui_points(0.75)]),
     )?;
-    Ok(())
+    rec.log_static(
+        TRAIL,
+        &LineStrips2D::update_fields()
+            .with_colors([odo(70)])
+            .with_radii([Radius::new_ui_points(0.6)]),
+    )
 }
 
 /// The unit circle times `n`, a closed strip.
@@ -176,66 +163,70 @@ fn circle(n: f64) -> Vec<[f32; 2]> {
         .collect()
 }
 
-/// A new trail ellipse, logged as rows at the frame's time (rarely: rows on both streams). Its
-/// strip comes at the slot's first use, not statically: before it the slot draws nothing.
-fn log_trail(rec: &RecordingStream, f: &UncertaintyFrame) -> rerun::RecordingStreamResult<()> {
-    if let Some(trail) = &f.trail {
-        rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
-        rec.set_time_sequence(TIMELINE_STEP, f.step);
-        let entity = trail_slot(trail.slot);
-        if trail.first_use {
-            rec.log(
-                entity.as_str(),
-                &LineStrips2D::new([circle(3.0)])
-                    .with_colors([odo(70)])
-                    .with_radii([Radius::new_ui_points(0.6)]),
-            )?;
-        }
-        rec.log(entity.as_str(), &trail.pose.transform())?;
+/// Live: a row on the steps that have something.
+pub fn write_row(rec: &RecordingStream, f: &UncertaintyFrame) -> rerun::RecordingStreamResult<()> {
+    if f.ellipse.is_none() && f.trail.is_none() {
+        return Ok(());
+    }
+    rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
+    rec.set_time_sequence(TIMELINE_STEP, f.step);
+    if let Some(e) = &f.ellipse {
+        rec.log(ELLIPSE, &e.transform())?;
+    }
+    if let Some(strip) = &f.trail {
+        rec.log(TRAIL, &LineStrips2D::new([strip.clone()]))?;
     }
     Ok(())
 }
 
-/// Live: a row on the steps that have something.
-pub fn write_row(rec: &RecordingStream, f: &UncertaintyFrame) -> rerun::RecordingStreamResult<()> {
-    if let Some(e) = &f.ellipse {
-        rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
-        rec.set_time_sequence(TIMELINE_STEP, f.step);
-        rec.log(ELLIPSE, &e.transform())?;
-    }
-    log_trail(rec, f)
-}
-
-/// Files: the ellipses' transforms in columns, sent with the file's other chunks.
+/// Files: the ellipses' transforms and the trail's new ellipses in columns, sent with the
+/// file's other chunks (an entity's chunk costs a schema: rows one by one would cost more than
+/// their data).
 #[derive(Debug, Default)]
 pub struct UncertaintyColumns {
     times: Vec<f64>,
     steps: Vec<i64>,
     ellipses: Vec<EllipsePose>,
+    trail_times: Vec<f64>,
+    trail_steps: Vec<i64>,
+    trail: Vec<Vec<[f32; 2]>>,
 }
 
 impl UncertaintyColumns {
-    /// Buffers a frame; the trail goes out at once (rarely).
-    pub fn push(&mut self, rec: &RecordingStream, f: &UncertaintyFrame) -> anyhow::Result<()> {
+    pub fn push(&mut self, f: &UncertaintyFrame) {
         if let Some(e) = f.ellipse {
             self.times.push(f.t);
             self.steps.push(f.step);
             self.ellipses.push(e);
         }
-        log_trail(rec, f)?;
-        Ok(())
+        if let Some(strip) = &f.trail {
+            self.trail_times.push(f.t);
+            self.trail_steps.push(f.step);
+            self.trail.push(strip.clone());
+        }
     }
 
     pub fn flush(&mut self, rec: &RecordingStream) -> anyhow::Result<()> {
+        let times = |t: &[f64], s: &[i64]| {
+            [
+                TimeColumn::new_duration_secs(TIMELINE_SIM_TIME, t.iter().copied()),
+                TimeColumn::new_sequence(TIMELINE_STEP, s.iter().copied()),
+            ]
+        };
+        if !self.trail.is_empty() {
+            rec.send_columns(
+                TRAIL,
+                times(&self.trail_times, &self.trail_steps),
+                LineStrips2D::new(self.trail.iter().cloned()).columns_of_unit_batches()?,
+            )?;
+        }
         if self.times.is_empty() {
+            *self = Self::default();
             return Ok(());
         }
         rec.send_columns(
             ELLIPSE,
-            [
-                TimeColumn::new_duration_secs(TIMELINE_SIM_TIME, self.times.iter().copied()),
-                TimeColumn::new_sequence(TIMELINE_STEP, self.steps.iter().copied()),
-            ],
+            times(&self.times, &self.steps),
             Transform3D::update_fields()
                 .with_many_translation(self.ellipses.iter().map(|e| e.translation))
                 .with_many_mat3x3(
