@@ -328,23 +328,23 @@ fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
             "step {step}: {v:?} vs {want:?}"
         );
     }
-    // The E2 → E3 arrow's vector: the old (R − I)·t from the start, the new one from the first
-    // step computed with it (the viewer takes the latest at each step).
+    // So is the E2 → E3 arrow's vector.
     let vectors = rrd::by_step::<rerun::components::Vector2D>(
         &contents.recording,
         paths::OFFSET_ARROW,
         rerun::Arrows2D::descriptor_vectors().component,
     );
-    assert_eq!(
-        vectors.iter().map(|(s, _)| *s as u64).collect::<Vec<_>>(),
-        [0, changed_at + 1]
-    );
-    for ((_, v), deg) in vectors.iter().zip([90.0, 105.0]) {
-        let want = predicted(deg);
+    assert_eq!(vectors.len(), offset.len());
+    for (step, v) in &vectors {
+        let want = predicted(if *step as u64 <= changed_at {
+            90.0
+        } else {
+            105.0
+        });
         let got = [f64::from(v[0].x()), f64::from(v[0].y())];
         assert!(
-            (got[0] - want[0]).abs() < 1e-6 && (got[1] - want[1]).abs() < 1e-6,
-            "{got:?} vs {want:?}"
+            (got[0] - want[0]).abs() < 1e-5 && (got[1] - want[1]).abs() < 1e-5,
+            "step {step}: {got:?} vs {want:?}"
         );
     }
     // The summary reports the parameters in force at the end and the change with its time.

@@ -227,22 +227,16 @@ fn e3_minus_e2_is_r_minus_i_times_t_at_every_step_and_gt_starts_at_the_origin() 
         paths::OFFSET_ARROW,
         Arrows2D::descriptor_vectors().component,
     );
-    // Its origin every step; its vector at the start only (it changes with the parameters,
-    // which this run keeps), which the viewer's latest-at query gives every later step.
-    assert_eq!(origins.len(), STEPS);
-    assert_eq!(vectors.iter().map(|(s, _)| *s).collect::<Vec<_>>(), [0]);
-    let v = [
-        f64::from(vectors[0].1[0].x()),
-        f64::from(vectors[0].1[0].y()),
-    ];
-    assert!(
-        (v[0] - want[0]).abs() < 1e-6 && (v[1] - want[1]).abs() < 1e-6,
-        "{v:?}"
-    );
-    for ((step, o), p2) in origins.iter().zip(&drawn_e2) {
+    assert_eq!((origins.len(), vectors.len()), (STEPS, STEPS));
+    for ((step, o), ((_, v), p2)) in origins.iter().zip(vectors.iter().zip(&drawn_e2)) {
         assert!(
             (o[0].x() - p2[0]).abs() < 1e-5 && (o[0].y() - p2[1]).abs() < 1e-5,
             "step {step}: the arrow starts at the E2 point"
+        );
+        let v = [f64::from(v[0].x()), f64::from(v[0].y())];
+        assert!(
+            (v[0] - want[0]).abs() < 1e-6 && (v[1] - want[1]).abs() < 1e-6,
+            "step {step}: {v:?}"
         );
     }
     // Ground truth starts at (0, 0, 0) in the initial frame, like odometry.

@@ -2,7 +2,7 @@
 //! few thousand steps (or every few seconds when paced), which keeps an `.rrd` near the raw data
 //! size (each chunk costs ~1.4 KB of schema on disk) and the writer's memory bounded.
 
-use super::frame::{Changed, Frame, Labels, Rigid};
+use super::frame::{Frame, Labels, Rigid};
 use super::live::YAW_LIMIT_VALUES;
 use super::paths::{
     APE_NOW, BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW,
@@ -24,11 +24,11 @@ pub struct ColumnBuffer {
     yaw_unwrapped: Vec<f64>,
     segments: PerTrack<Vec<[[f32; 2]; 2]>>,
     arrows: PerTrack<Vec<([f32; 2], [f32; 2])>>,
-    offset_origins: Vec<[f32; 2]>,
+    offset_arrows: Vec<([f32; 2], [f32; 2])>,
     ape: Vec<f64>,
     rpe: Vec<f64>,
     raw: Vec<f64>,
-    changed: Sparse<Changed>,
+    run: Sparse<[f64; 4]>,
     labels: Sparse<Labels>,
     /// Times and steps of the few rows of the ±180° lines.
     limits: Sparse<()>,
@@ -114,11 +114,11 @@ impl ColumnBuffer {
         for (track, arrows) in self.arrows.iter_mut() {
             arrows.push(f.arrows[track]);
         }
-        self.offset_origins.push(f.offset_arrow);
+        self.offset_arrows.push(f.offset_arrow);
         self.ape.push(f.ape);
         self.rpe.push(f.rpe);
         self.raw.extend(f.raw);
-        self.changed.push(f, f.changed);
+        self.run.push(f, f.run);
         self.labels.push(f, f.labels.clone());
         self.limits.push(f, f.yaw_limits.then_some(()));
         let (bases, chain_end) = f.file_tab5;
@@ -142,19 +142,12 @@ impl ColumnBuffer {
         // The run's state first: a file cut short holds a prefix of what was sent, so a step
         // whose raw sample reached the file has its state there too (it is logged only when it
         // changes; readers take the latest at each step).
-        if !self.changed.values.is_empty() {
-            let run = self.changed.values.iter().flat_map(|c| c.run);
+        if !self.run.values.is_empty() {
             rec.send_columns(
                 RAW_RUN,
-                self.changed.time_columns(),
-                Scalars::new(run).columns(std::iter::repeat_n(4, self.changed.values.len()))?,
-            )?;
-            rec.send_columns(
-                OFFSET_ARROW,
-                self.changed.time_columns(),
-                Arrows2D::update_fields()
-                    .with_vectors(self.changed.values.iter().map(|c| c.offset_vector))
-                    .columns_of_unit_batches()?,
+                self.run.time_columns(),
+                Scalars::new(self.run.values.iter().flatten().copied())
+                    .columns(std::iter::repeat_n(4, self.run.values.len()))?,
             )?;
         }
         for (s, values) in Series::ALL.iter().zip(&self.series) {
@@ -204,8 +197,8 @@ impl ColumnBuffer {
         rec.send_columns(
             OFFSET_ARROW,
             times(),
-            Arrows2D::update_fields()
-                .with_origins(self.offset_origins.iter().copied())
+            Arrows2D::from_vectors(self.offset_arrows.iter().map(|a| a.1))
+                .with_origins(self.offset_arrows.iter().map(|a| a.0))
                 .columns_of_unit_batches()?,
         )?;
         // The labels' places, on the markers' own entities (fewer rows than the markers).

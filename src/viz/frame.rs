@@ -26,16 +26,16 @@ pub struct Frame {
     pub segments: PerTrack<[[f32; 2]; 2]>,
     /// Per track: arrow origin and vector (heading × arrow length).
     pub arrows: PerTrack<([f32; 2], [f32; 2])>,
-    /// Origin of the offset arrow (the E2 point, every step).
-    pub offset_arrow: [f32; 2],
+    /// Origin (the E2 point) and vector (E3 − E2) of the offset arrow.
+    pub offset_arrow: ([f32; 2], [f32; 2]),
     /// The current APE and the running RPE rmse (delta 1 frame), metres.
     pub ape: f64,
     pub rpe: f64,
     /// The raw measurement (see `paths::RAW_SAMPLE`; ω_l and ω_r are the wheels' own series).
     pub raw: [f64; 6],
-    /// What changes only at a restart or a change of parameters, on the steps it changes (and
-    /// the first): the run's state (`paths::RAW_RUN`) and the offset arrow's vector, (R − I)·t.
-    pub changed: Option<Changed>,
+    /// The run's state (`paths::RAW_RUN`: segment, ROT_DEG, TX, TY) on the steps it changes
+    /// (a restart, a change of parameters) and the first.
+    pub run: Option<[f64; 4]>,
     /// Every [`LABELS_EVERY`] steps: where each track's label goes (in its logged coordinates,
     /// like its arrow), and the E2 → E3 arrow's, apart from each other (see `labels`).
     pub labels: Option<Labels>,
@@ -51,15 +51,6 @@ pub struct Frame {
     pub file_tab5: (bool, bool),
     /// Tab 5: the GT and ODO floor paths' new segments, every [`frames3d::DETAIL_EVERY`] steps.
     pub floor: Option<[[[f32; 3]; 2]; 2]>,
-}
-
-/// The run's state from a step on (see [`Frame::changed`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Changed {
-    /// The segment, ROT_DEG, TX, TY.
-    pub run: [f64; 4],
-    /// (R − I)·t, the E2 → E3 arrow's vector.
-    pub offset_vector: [f32; 2],
 }
 
 /// The labels' places: one per track, and the E2 → E3 arrow's.
@@ -85,7 +76,7 @@ pub struct Framer {
     params: ExperimentParams,
     metrics: LiveMetrics,
     yaw: Option<ContinuousYaw>,
-    /// The run's state last logged ([`Frame::changed`]).
+    /// The run's state last logged ([`Frame::run`]).
     logged_run: Option<[f64; 4]>,
     /// Where tab 5's GT and ODO floor paths last got a point.
     floor_previous: Option<[[f32; 3]; 2]>,
@@ -258,14 +249,8 @@ impl Framer {
             self.params.tx,
             self.params.ty,
         ];
-        let changed = (self.logged_run != Some(run)).then(|| {
-            self.logged_run = Some(run);
-            let v = self.params.transforms().predicted_offset();
-            Changed {
-                run,
-                offset_vector: [v.x as f32, v.y as f32],
-            }
-        });
+        let changed = self.logged_run != Some(run);
+        self.logged_run = Some(run);
         let band = 3.0 * rec.covariance.sigma_yaw().to_degrees();
         let (odo_yaw, gt_yaw) = (yaw.odo.to_degrees(), yaw.gt.to_degrees());
         Frame {
@@ -279,7 +264,7 @@ impl Framer {
                 s.gt_world.y,
                 s.gt_world.yaw,
             ],
-            changed,
+            run: changed.then_some(run),
             t: rec.t,
             step: rec.step as i64,
             series: Series::ALL.map(|s| s.value(rec)),
@@ -293,7 +278,10 @@ impl Framer {
             chain_end: rigid(rec.odo),
             file_tab5,
             floor,
-            offset_arrow: Track::E2.drawn_point(rec).map(|v| v as f32),
+            offset_arrow: (
+                Track::E2.drawn_point(rec).map(|v| v as f32),
+                [offset.x as f32, offset.y as f32],
+            ),
         }
     }
 }

@@ -59,12 +59,8 @@ impl RowWriter {
         rec.log(ape.clone(), &Scalars::single(f.ape))?;
         rec.log(rpe.clone(), &Scalars::single(f.rpe))?;
         rec.log(raw.clone(), &Scalars::new(f.raw))?;
-        if let Some(changed) = &f.changed {
-            rec.log(run.clone(), &Scalars::new(changed.run))?;
-            rec.log(
-                self.offset_arrow.clone(),
-                &Arrows2D::update_fields().with_vectors([changed.offset_vector]),
-            )?;
+        if let Some(state) = f.run {
+            rec.log(run.clone(), &Scalars::new(state))?;
         }
         for (track, path) in self.paths.iter() {
             rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
@@ -74,9 +70,10 @@ impl RowWriter {
                 &Arrows2D::from_vectors([vector]).with_origins([origin]),
             )?;
         }
+        let (origin, vector) = f.offset_arrow;
         rec.log(
             self.offset_arrow.clone(),
-            &Arrows2D::update_fields().with_origins([f.offset_arrow]),
+            &Arrows2D::from_vectors([vector]).with_origins([origin]),
         )?;
         if let Some(labels) = &f.labels {
             for (track, path) in self.poses.iter() {

@@ -30,9 +30,8 @@ pub const WHEEL_RIGHT: &str = "wheels/right";
 /// The measured E3 − E2 at every step, two scalars (x, y) in metres: flat lines at (R − I)·t.
 pub const OFFSET: &str = "plots/offset";
 
-/// The current E3 − E2 as an arrow from the E2 pose to the E3 pose: its origin every step, its
-/// vector (R − I)·t at the start and at each change of parameters (the same length and
-/// direction all run long; the viewer takes each component's latest).
+/// The current E3 − E2 as an arrow from the E2 pose to the E3 pose, every step: it keeps the same
+/// length and direction all run long, (R − I)·t.
 pub const OFFSET_ARROW: &str = "world/e3_minus_e2";
 
 /// The current APE (translation), ‖p_odo − p_gt‖ in metres, every step (`ape_trans` of the

@@ -65,21 +65,12 @@ pub fn label_rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
     rows
 }
 
-/// Whether a chunk holds nothing but the E2 → E3 arrow's vector, logged at the start and at
-/// each change of parameters (its origin has a row every step).
-pub fn is_offset_vector(c: &Chunk) -> bool {
-    let vectors = rerun::Arrows2D::descriptor_vectors().component;
-    c.entity_path().to_string() == format!("/{}", odolab::viz::paths::OFFSET_ARROW)
-        && c.components().iter().all(|(id, _)| *id == vectors)
-}
-
-/// Temporal rows per entity path (static rows, label places and the offset arrow's vector not
-/// counted).
+/// Temporal rows per entity path (static rows and label places not counted).
 pub fn rows_per_entity(chunks: &[Chunk]) -> BTreeMap<String, usize> {
     let mut rows = BTreeMap::new();
     for c in chunks
         .iter()
-        .filter(|c| !c.is_static() && !is_label_places(c) && !is_offset_vector(c))
+        .filter(|c| !c.is_static() && !is_label_places(c))
     {
         *rows.entry(c.entity_path().to_string()).or_default() += c.num_rows();
     }

@@ -3,8 +3,7 @@
 
 Usage: check_rrd.py RECORDING.rrd EXPECTED_STEPS [LAYOUT.rbl]
 Checks: every per-step entity has EXPECTED_STEPS rows on the sim_time timeline (the label
-places a marker's entity also holds every few steps, a Points2D of their own, and the E2 -> E3
-arrow's vector, logged only when the parameters change, are not counted); the
+places a marker's entity also holds every few steps, a Points2D of their own, not counted); the
 blueprint (embedded, and in LAYOUT.rbl if given) is a Tabs container whose tabs are, in order, the
 four windows and "5 Frames". Exits non-zero with a message on the first failure."""
 import sys
@@ -19,8 +18,6 @@ PER_STEP = [
 ] + [f"/world/{t}/{k}" for t in ("gt", "odo", "e1", "e2", "e3") for k in ("path", "pose")] + [
     "/world/e3_minus_e2", "/raw/sample",
 ]
-# Chunks that are not an entity's per-step rows: label places, the offset arrow's vector.
-SPARSE = (["Points2D:positions"], ["Arrows2D:vectors"])
 TABS = ["1 ODO vs GT", "2 Error", "3 Experiments", "4 Overlay", "5 Frames"]
 NOT_COMPONENTS = {"rerun.controls.RowId", "sim_time", "step"}
 
@@ -59,7 +56,7 @@ def main():
     for chunk in reader.stream():
         batch = chunk.to_record_batch()
         components = [n for n in batch.schema.names if n not in NOT_COMPONENTS]
-        if "sim_time" in batch.schema.names and components not in SPARSE:
+        if "sim_time" in batch.schema.names and components != ["Points2D:positions"]:
             rows[chunk.entity_path] += batch.num_rows
     for entity in PER_STEP:
         if rows[entity] != steps:
