@@ -315,8 +315,8 @@ pub struct RunArgs {
     )]
     pub grpc_port: Option<u16>,
 
-    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames)
-    /// [default: 1]
+    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames;
+    /// 6 Compare with --compare) [default: 1]
     #[arg(
         long,
         value_name = "N",

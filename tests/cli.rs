@@ -28,6 +28,7 @@ fn bad_values_exit_2_with_one_line() {
         &["run", "--half-track", "nan"],
         &["run", "--geometry", "/no/such/geometry.toml"],
         &["blueprint", "--tab", "6"],
+        &["run", "--tab", "6"],
     ]);
     let err = stderr(&odolab(&["run", "--half-track", "-1"]));
     assert!(

@@ -519,6 +519,37 @@ fn tabs(c: &rrd::Contents) -> (Vec<String>, String) {
 }
 
 #[test]
+fn compare_adds_its_tab_after_the_five_and_tab_6_opens_it() {
+    let (_dir, c) = record(&["--compare", "--tab", "6"]);
+    let mut want: Vec<String> = odolab::viz::blueprint::TAB_NAMES
+        .iter()
+        .map(|t| t.to_string())
+        .collect();
+    want.push("Compare".into());
+    assert_eq!(tabs(&c), (want, "Compare".to_owned()));
+    // Each tab keeps its own views: the Frames tab its 3D view, the Compare tab its 2D one.
+    let all: Vec<&rerun::log::Chunk> = c.blueprint.iter().collect();
+    let names: Vec<String> = rrd::values::<rerun::components::Name>(
+        &all,
+        ViewBlueprint::descriptor_display_name().component,
+    )
+    .iter()
+    .map(|n| n.as_str().to_owned())
+    .collect();
+    for view in [
+        "Frames: world W",
+        "The frames",
+        "every integrator × input over GT",
+        "APE of each",
+    ] {
+        assert!(
+            names.iter().any(|n| n.starts_with(view)),
+            "{view}: {names:?}"
+        );
+    }
+}
+
+#[test]
 fn a_run_opens_on_the_tab_asked_for() {
     let (_dir, c) = record(&["--tab", "4"]);
     assert_eq!(tabs(&c).1, "4 Overlay");

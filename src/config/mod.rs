@@ -19,6 +19,7 @@ use geometry::GeometryChoice;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Duration;
+use values::Tab;
 
 pub const DEFAULT_ROT_DEG: f64 = 90.0;
 pub const DEFAULT_TX: f64 = 2.0;
@@ -82,6 +83,14 @@ impl RunSettings {
             None => flags.clone(),
         };
         let outputs = outputs(&args);
+        if outputs.tab == Tab::COMPARE.0 && !args.compare {
+            return Err(bad_input(format!(
+                "--tab {}: the Compare tab is there with --compare only; accepted without it: \
+                 1 to {}",
+                Tab::COMPARE.0 + 1,
+                Tab::COMPARE.0
+            )));
+        }
         let pacing = if args.fast {
             Pacing::Fast
         } else if outputs.has_live_sink() || args.speed.is_some() {

@@ -190,19 +190,24 @@ impl<'de> Deserialize<'de> for Seed {
     }
 }
 
-/// A tab of the layout, as its number in the tab bar (1 = "1 ODO vs GT" …); kept 0-based.
+/// A tab of the layout, as its number in the tab bar (1 = "1 ODO vs GT" …); kept 0-based. The
+/// one after the five is `--compare`'s "Compare".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Tab(pub usize);
 
 impl Tab {
+    /// "Compare", the tab `run --compare` adds after the five.
+    pub const COMPARE: Tab = Tab(crate::viz::blueprint::TAB_NAMES.len());
+
     pub fn parse(s: &str) -> Result<Tab, String> {
         let names = crate::viz::blueprint::TAB_NAMES;
         match s.trim().parse::<usize>() {
-            Ok(n) if (1..=names.len()).contains(&n) => Ok(Tab(n - 1)),
+            Ok(n) if (1..=names.len() + 1).contains(&n) => Ok(Tab(n - 1)),
             _ => Err(format!(
-                "`{s}` is not a tab; accepted: 1 to {} ({})",
+                "`{s}` is not a tab; accepted: 1 to {} ({}), or {} (Compare, with --compare)",
                 names.len(),
-                names.join(", ")
+                names.join(", "),
+                names.len() + 1
             )),
         }
     }

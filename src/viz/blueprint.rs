@@ -440,14 +440,15 @@ pub fn four_windows(active_tab: usize) -> Node {
     root
 }
 
-/// The Compare tab's 2D view.
-const COMPARE_XY: u128 = 51;
+/// The Compare tab's 2D view. (Ids are unique across the layout: the tabs count in tens, 60s
+/// for Compare.)
+const COMPARE_XY: u128 = 61;
 
 /// `--compare`'s tab: every integrator × input's path over GT, and each one's APE over time.
 fn compare_tab() -> Node {
     use ContainerKind::Horizontal;
     container(
-        50,
+        60,
         Horizontal,
         "Compare",
         &[1.0, 1.0],
@@ -466,7 +467,7 @@ fn compare_tab() -> Node {
                 ]),
             }),
             series(
-                52,
+                62,
                 "APE of each integrator × input [m]",
                 &[super::compare::COMPARE_PLOTS],
             ),
@@ -713,9 +714,15 @@ pub fn messages(
 ) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
     let mut root = four_windows(active_tab);
     if framing.compare
-        && let Node::Container { children, .. } = &mut root
+        && let Node::Container {
+            children, active, ..
+        } = &mut root
     {
         children.push(compare_tab());
+        // The tab after the five opens "Compare".
+        if active_tab == TAB_NAMES.len() {
+            *active = TAB_NAMES.len();
+        }
     }
     layout_messages(BLUEPRINT_ID, &root, TIMELINE_SIM_TIME, framing)
 }
@@ -801,6 +808,14 @@ pub fn send(rec: &RecordingStream, active_tab: usize, framing: Framing<'_>) -> a
 /// Writes the blueprint as an `.rbl` file that `rerun recording.rrd layout.rbl` applies: the
 /// blueprint messages followed by the activation command.
 pub fn write_rbl(path: &std::path::Path, active_tab: usize) -> anyhow::Result<()> {
+    if active_tab >= TAB_NAMES.len() {
+        return Err(crate::error::bad_input(format!(
+            "--tab {}: the layout file holds the five tabs (accepted: 1 to {}); Compare is added \
+             to a recording by `odolab run --compare`",
+            active_tab + 1,
+            TAB_NAMES.len()
+        )));
+    }
     let (msgs, activation) = messages(active_tab, Framing::default())?;
     let sink = rerun::sink::FileSink::new(path)
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
@@ -812,4 +827,35 @@ pub fn write_rbl(path: &std::path::Path, active_tab: usize) -> anyhow::Result<()
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     drop(sink);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every container's and view's path below `node`.
+    fn paths(node: &Node, out: &mut Vec<String>) {
+        out.push(node.path());
+        if let Node::Container { children, .. } = node {
+            for child in children {
+                paths(child, out);
+            }
+        }
+    }
+
+    #[test]
+    fn every_container_and_view_has_an_id_of_its_own_with_compare_too() {
+        // Two nodes with one id are one entity in the blueprint: the later overwrites the
+        // earlier (the Compare tab once took the place of "5 Frames" that way).
+        let mut root = four_windows(0);
+        if let Node::Container { children, .. } = &mut root {
+            children.push(compare_tab());
+        }
+        let mut all = Vec::new();
+        paths(&root, &mut all);
+        let mut unique = all.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), all.len(), "{all:?}");
+    }
 }
