@@ -197,7 +197,8 @@ fn execute(
     let compare = match settings.compare {
         true => {
             let (live, file) = sink.stream_handles();
-            Some(Compare::new(estimator).with_view(CompareView::new(live, file)?))
+            let view = CompareView::new(live, file, sink.gt_label())?;
+            Some(Compare::new(estimator).with_view(view))
         }
         false => None,
     };

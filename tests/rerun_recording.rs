@@ -1012,3 +1012,90 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
         }
     }
 }
+
+#[test]
+fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
+    use glam::DVec2;
+    use odolab::viz::labels;
+    let (_dir, c) = record(&["--compare", "--scene", "circle"]);
+    // The Compare view frames what tab 1's XY view frames; the labels are sized for it.
+    let bounds = visual_bounds(&c);
+    let rect = |prefix: &str| {
+        rect_of(
+            bounds
+                .iter()
+                .find(|(n, _)| n.starts_with(prefix))
+                .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
+                .1,
+        )
+    };
+    assert_eq!(rect("every integrator"), rect("XY path"));
+    let scale = labels::gt_odo_view_scale(rect("every integrator"));
+    let at = |entity: &str, component| -> std::collections::BTreeMap<i64, DVec2> {
+        rrd::by_step::<Position2D>(&c.recording, entity, component)
+            .into_iter()
+            .map(|(k, v)| (k, DVec2::new(f64::from(v[0].x()), f64::from(v[0].y()))))
+            .collect()
+    };
+    let positions = rerun::Points2D::descriptor_positions().component;
+    let variants: Vec<String> = odolab::compare::VARIANTS
+        .iter()
+        .map(|(i, m)| format!("world/compare/{}", odolab::compare::variant_name(*i, *m)))
+        .collect();
+    let label_places: Vec<_> = variants
+        .iter()
+        .map(|v| at(&format!("{v}/label"), positions))
+        .collect();
+    let dots: Vec<_> = variants
+        .iter()
+        .map(|v| at(&format!("{v}/pose"), positions))
+        .collect();
+    let gt_label = at(Track::Gt.pose(), positions);
+    let gt_marker = at(Track::Gt.pose(), Arrows2D::descriptor_origins().component);
+    // Placed when GT's is: every 4th step.
+    assert_eq!(gt_label.len(), 151);
+    let texts: Vec<String> = odolab::compare::VARIANTS
+        .iter()
+        .map(|(i, m)| format!("{} {}", i.name(), m.name()))
+        .collect();
+    let sizes: Vec<DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
+    let shrink = DVec2::splat(1e-5);
+    let radius = f64::from(odolab::viz::compare::DOT_RADIUS_UI);
+    let dot = DVec2::splat(2.0 * (radius + labels::MARKER_MARGIN_PX) * scale);
+    for (step, gt) in &gt_label {
+        let placed: Vec<DVec2> = label_places.iter().map(|p| p[step]).collect();
+        for (i, a) in placed.iter().enumerate() {
+            for (j, b) in placed.iter().enumerate().skip(i + 1) {
+                assert!(
+                    !labels::boxes_overlap(*a, sizes[i] - shrink, *b, sizes[j] - shrink),
+                    "step {step}: {} meets {}",
+                    texts[i],
+                    texts[j]
+                );
+            }
+            let gt_size = labels::label_size("GT", scale);
+            assert!(
+                !labels::boxes_overlap(*a, sizes[i] - shrink, *gt, gt_size - shrink),
+                "step {step}: {} meets GT's label",
+                texts[i]
+            );
+            for d in &dots {
+                assert!(
+                    !labels::boxes_overlap(*a, sizes[i] - shrink, d[step], dot - shrink),
+                    "step {step}: {} covers a dot",
+                    texts[i]
+                );
+            }
+            let (m, m_size) = labels::marker_box(
+                gt_marker[step],
+                odolab::viz::style::POSE_ARROW_LENGTH,
+                scale,
+            );
+            assert!(
+                !labels::boxes_overlap(*a, sizes[i] - shrink, m, m_size - shrink),
+                "step {step}: {} covers GT's marker",
+                texts[i]
+            );
+        }
+    }
+}

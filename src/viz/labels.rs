@@ -42,6 +42,23 @@ pub fn default_scale() -> f64 {
     }))
 }
 
+/// Metres per pixel of tab 1's XY view, which frames GT and ODO (as `--compare`'s view does, at
+/// about the same size); on the default grid while nothing is known of the paths.
+pub fn gt_odo_scale(bounds: Option<&PerTrack<Rect>>) -> f64 {
+    gt_odo_view_scale(
+        bounds.map_or_else(super::reference::default_grid_rect, |b| {
+            b[Track::Gt].union(b[Track::Odo])
+        }),
+    )
+}
+
+/// Metres per pixel of tab 1's XY view when it frames `rect`.
+pub fn gt_odo_view_scale(rect: Rect) -> f64 {
+    let (px, _) = VIEWS[0];
+    let size = rect.max - rect.min;
+    (size.x / px[0]).max(size.y / px[1])
+}
+
 /// The same from the rectangles the three top views frame (tab 1's XY, a tab 3 panel, tab 4's
 /// overlay), as their blueprint's visual bounds say.
 pub fn scale_of_views(rects: [Rect; 3]) -> f64 {

@@ -161,6 +161,8 @@ pub struct RerunSink {
     _web_server: Option<WebServerGuard>,
     /// What the file holds, once the sink has finished.
     saved: Option<SavedFile>,
+    /// GT's label as last placed, for `--compare`'s labels to keep clear of.
+    gt_label: super::compare::SharedGtLabel,
 }
 
 impl RerunSink {
@@ -234,6 +236,7 @@ impl RerunSink {
             file,
             _web_server: outputs.web_server,
             saved: None,
+            gt_label: Default::default(),
         })
     }
 
@@ -278,6 +281,11 @@ impl RerunSink {
     /// them go before this sink finishes, or the file is closed only when they go).
     pub fn stream_handles(&self) -> (Option<RecordingStream>, Option<RecordingStream>) {
         (self.live.clone(), self.file.as_ref().map(|f| f.rec.clone()))
+    }
+
+    /// GT's label as this sink places it, step by step (for `--compare`'s view).
+    pub fn gt_label(&self) -> super::compare::SharedGtLabel {
+        self.gt_label.clone()
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).
@@ -326,6 +334,17 @@ impl Sink for RerunSink {
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
+        if let (Some(l), Ok(mut shared)) = (&frame.labels, self.gt_label.lock()) {
+            let bounds = self
+                .bounds
+                .map(|(b, _)| b)
+                .or_else(|| self.extents.as_ref().and_then(framing));
+            *shared = Some(super::compare::GtLabel {
+                step: rec.step,
+                place: l.tracks[Track::Gt],
+                scale: labels::gt_odo_scale(bounds.as_ref()),
+            });
+        }
         self.last = Some((rec.t, rec.step));
         let uncertain = self.uncertainty.frame(rec);
         if let Some(extents) = &mut self.extents {

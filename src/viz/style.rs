@@ -202,7 +202,7 @@ pub fn log_arena(
 /// A marker's label: an invisible point (no radius) on the marker's own entity, placed every 4th
 /// step where it covers no other label (see `labels`); the arrow itself has no label, since
 /// rerun puts an arrow's label at its middle, where GT's and ODO's sit on each other.
-fn label_style(text: &str, color: [u8; 3]) -> rerun::Points2D {
+pub(crate) fn label_style(text: &str, color: [u8; 3]) -> rerun::Points2D {
     rerun::Points2D::update_fields()
         .with_labels([text])
         .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])])
