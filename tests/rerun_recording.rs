@@ -826,6 +826,50 @@ fn rect_of(r: rerun::datatypes::Range2D) -> odolab::viz::scenery::Rect {
     }
 }
 
+/// The views' static labels under these grids, as the file has them: the axes' (rerun draws an
+/// arrow's label at its middle) and "start", where and what.
+fn static_labels(c: &rrd::Contents, roots: &[&str]) -> Vec<(glam::DVec2, String)> {
+    let mut fixed = Vec::new();
+    let v2 = |p: &Position2D| glam::DVec2::new(f64::from(p.x()), f64::from(p.y()));
+    for root in roots {
+        for axes in ["initial_axes", "world_axes"] {
+            let entity = format!("{root}/{axes}");
+            let Some(origins) = rrd::static_value::<Position2D>(
+                &c.recording,
+                &entity,
+                Arrows2D::descriptor_origins().component,
+            ) else {
+                continue;
+            };
+            let vectors = rrd::static_value::<rerun::components::Vector2D>(
+                &c.recording,
+                &entity,
+                Arrows2D::descriptor_vectors().component,
+            )
+            .unwrap();
+            let names = rrd::static_value::<rerun::components::Text>(
+                &c.recording,
+                &entity,
+                Arrows2D::descriptor_labels().component,
+            )
+            .unwrap();
+            for ((o, v), name) in origins.iter().zip(&vectors).zip(&names) {
+                let middle = v2(o) + glam::DVec2::new(f64::from(v.x()), f64::from(v.y())) / 2.0;
+                fixed.push((middle, name.as_str().to_owned()));
+            }
+        }
+        let entity = format!("{root}/start_label");
+        let at = rrd::static_value::<Position2D>(
+            &c.recording,
+            &entity,
+            rerun::Points2D::descriptor_positions().component,
+        )
+        .unwrap();
+        fixed.push((v2(&at[0]), "start".to_owned()));
+    }
+    fixed
+}
+
 #[test]
 fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
     use odolab::viz::labels;
@@ -895,46 +939,7 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
             .chain([OFFSET_ARROW_LABEL])
             .collect();
         let sizes: Vec<glam::DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
-        // The views' static labels, as the file has them: the axes' (rerun draws an arrow's
-        // label at its middle) and "start".
-        let mut fixed: Vec<(glam::DVec2, String)> = Vec::new();
-        let v2 = |p: &Position2D| glam::DVec2::new(f64::from(p.x()), f64::from(p.y()));
-        for root in [paths::GRID_NEAR, paths::GRID_FAR] {
-            for axes in ["initial_axes", "world_axes"] {
-                let entity = format!("{root}/{axes}");
-                let Some(origins) = rrd::static_value::<Position2D>(
-                    &c.recording,
-                    &entity,
-                    Arrows2D::descriptor_origins().component,
-                ) else {
-                    continue;
-                };
-                let vectors = rrd::static_value::<rerun::components::Vector2D>(
-                    &c.recording,
-                    &entity,
-                    Arrows2D::descriptor_vectors().component,
-                )
-                .unwrap();
-                let names = rrd::static_value::<rerun::components::Text>(
-                    &c.recording,
-                    &entity,
-                    Arrows2D::descriptor_labels().component,
-                )
-                .unwrap();
-                for ((o, v), name) in origins.iter().zip(&vectors).zip(&names) {
-                    let middle = v2(o) + glam::DVec2::new(f64::from(v.x()), f64::from(v.y())) / 2.0;
-                    fixed.push((middle, name.as_str().to_owned()));
-                }
-            }
-            let entity = format!("{root}/start_label");
-            let at = rrd::static_value::<Position2D>(
-                &c.recording,
-                &entity,
-                rerun::Points2D::descriptor_positions().component,
-            )
-            .unwrap();
-            fixed.push((v2(&at[0]), "start".to_owned()));
-        }
+        let fixed = static_labels(&c, &[paths::GRID_NEAR, paths::GRID_FAR]);
         assert_eq!(fixed.len(), 10, "{scene}: {fixed:?}");
         for k in 0..offset.len() {
             // Where each label is drawn: E1–E3's are logged before their transform.
@@ -1060,6 +1065,9 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
         .collect();
     let sizes: Vec<DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
     let shrink = DVec2::splat(1e-5);
+    // The Compare view shows tab 1's grid, with its axes and start labels.
+    let fixed = static_labels(&c, &[paths::GRID_NEAR]);
+    assert_eq!(fixed.len(), 5, "{fixed:?}");
     let radius = f64::from(odolab::viz::compare::DOT_RADIUS_UI);
     let dot = DVec2::splat(2.0 * (radius + labels::MARKER_MARGIN_PX) * scale);
     for (step, gt) in &gt_label {
@@ -1071,6 +1079,14 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
                     "step {step}: {} meets {}",
                     texts[i],
                     texts[j]
+                );
+            }
+            for (p, name) in &fixed {
+                let size = labels::label_size(name, scale);
+                assert!(
+                    !labels::boxes_overlap(*a, sizes[i] - shrink, *p, size - shrink),
+                    "step {step}: {} meets the static label {name}",
+                    texts[i]
                 );
             }
             let gt_size = labels::label_size("GT", scale);

@@ -453,19 +453,16 @@ fn compare_tab() -> Node {
         "Compare",
         &[1.0, 1.0],
         vec![
-            Node::View(ViewSpec {
-                id: id(COMPARE_XY),
-                kind: ViewKind::Spatial2D {
-                    tracks: vec![Track::Gt],
-                    frame: vec![Track::Gt, Track::Odo],
-                },
-                name: "every integrator × input over GT (initial frame)",
-                contents: include(&[
-                    paths::ARENA,
-                    Track::Gt.root(),
-                    super::compare::COMPARE_WORLD,
-                ]),
-            }),
+            // Framed as tab 1's XY view, with its grid, axes and start.
+            with(
+                xy(
+                    COMPARE_XY,
+                    "every integrator × input over GT, in the initial frame {0} [m]",
+                    &[Track::Gt],
+                    &[Track::Gt, Track::Odo],
+                ),
+                &[super::compare::COMPARE_WORLD],
+            ),
             series(
                 62,
                 "APE of each integrator × input [m]",

@@ -18,11 +18,13 @@ use std::sync::{Arc, Mutex};
 /// (metres per pixel, `labels::gt_odo_scale`): what the variants' labels keep clear of, and
 /// the size they are placed for. The viewer sink
 /// records a step before the Compare sink does, so the Compare sink reads this step's.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GtLabel {
     pub step: u64,
     pub place: [f32; 2],
     pub scale: f64,
+    /// The views' static labels (the axes', "start"): where and what.
+    pub statics: Vec<(DVec2, String)>,
 }
 
 /// Shared between the viewer sink (writes) and the Compare view (reads).
@@ -157,9 +159,14 @@ impl CompareView {
     }
 
     /// Where the variants' labels go at this step, if GT's label was placed at it (every few
-    /// steps): apart from each other, the dots, GT's arrow and GT's label.
+    /// steps): apart from each other, the dots, GT's arrow and label, and the static labels.
     fn labels(&self, step: u64, points: &[[f32; 2]], gt: DVec2) -> Option<Vec<[f32; 2]>> {
-        let gt_label = (*self.gt_label.lock().ok()?).filter(|l| l.step == step)?;
+        let gt_label = self
+            .gt_label
+            .lock()
+            .ok()?
+            .clone()
+            .filter(|l| l.step == step)?;
         let scale = gt_label.scale;
         let points: Vec<DVec2> = points
             .iter()
@@ -177,6 +184,12 @@ impl CompareView {
             DVec2::new(f64::from(x), f64::from(y)),
             labels::label_size(super::paths::Track::Gt.label(), scale),
         ));
+        obstacles.extend(
+            gt_label
+                .statics
+                .iter()
+                .map(|(p, text)| (*p, labels::label_size(text, scale))),
+        );
         let centres = labels::place(&points, &sizes, &obstacles);
         Some(centres.iter().map(|c| [c.x as f32, c.y as f32]).collect())
     }

@@ -163,6 +163,8 @@ pub struct RerunSink {
     saved: Option<SavedFile>,
     /// GT's label as last placed, for `--compare`'s labels to keep clear of.
     gt_label: super::compare::SharedGtLabel,
+    /// The views' static labels (the axes', "start"), which the current poses' labels avoid.
+    static_labels: Vec<(glam::DVec2, String)>,
 }
 
 impl RerunSink {
@@ -237,6 +239,7 @@ impl RerunSink {
             _web_server: outputs.web_server,
             saved: None,
             gt_label: Default::default(),
+            static_labels: Vec::new(),
         })
     }
 
@@ -261,8 +264,7 @@ impl RerunSink {
     /// The layout's framing again, for every path and offset seen or possible so far, and the
     /// grids to go with it.
     fn send_layout(&mut self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
-        self.framer
-            .set_static_labels(reference::axis_label_places(tracks, self.initial_world));
+        self.set_static_labels(reference::axis_label_places(tracks, self.initial_world));
         for rec in self.streams() {
             reference::log_grids(rec, tracks, self.initial_world)?;
             blueprint::send_framing(
@@ -281,6 +283,12 @@ impl RerunSink {
     /// them go before this sink finishes, or the file is closed only when they go).
     pub fn stream_handles(&self) -> (Option<RecordingStream>, Option<RecordingStream>) {
         (self.live.clone(), self.file.as_ref().map(|f| f.rec.clone()))
+    }
+
+    /// The views' static labels from now on, for every current pose's label to avoid.
+    fn set_static_labels(&mut self, places: Vec<(glam::DVec2, String)>) {
+        self.framer.set_static_labels(places.clone());
+        self.static_labels = places;
     }
 
     /// GT's label as this sink places it, step by step (for `--compare`'s view).
@@ -327,7 +335,7 @@ impl Sink for RerunSink {
                 reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
                 frames3d::log_initial(stream, rec.initial_world)?;
             }
-            self.framer.set_static_labels(reference::axis_label_places(
+            self.set_static_labels(reference::axis_label_places(
                 bounds.as_ref(),
                 self.initial_world,
             ));
@@ -343,6 +351,7 @@ impl Sink for RerunSink {
                 step: rec.step,
                 place: l.tracks[Track::Gt],
                 scale: labels::gt_odo_scale(bounds.as_ref()),
+                statics: self.static_labels.clone(),
             });
         }
         self.last = Some((rec.t, rec.step));
