@@ -2,7 +2,7 @@
 # Regenerates docs/tab{1..5}-*.png: a 120 s run of the default arena, and the same tabs for
 # `--rot-deg 45 --tx 20 --ty -15 --scene circle` (docs/tab{1..5}-*-circle.png), shown by the real
 # Rerun viewer (headless, software Vulkan), one screenshot per tab; and docs/calibration-lesson.png,
-# docs/uncertainty-ellipses.png.
+# docs/uncertainty-ellipses.png, docs/compare.png (`--compare`, opened on its tab).
 # Needs: apt-get install -y mesa-vulkan-drivers libvulkan1 (done here if missing, as root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,4 +34,7 @@ done
 SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
     "$work/calibration.rrd" docs/calibration-lesson.png
 cp docs/tab1-odo-vs-gt.png docs/uncertainty-ellipses.png
+"$odolab" run --duration 120 --compare --tab 6 --save "$work/compare.rrd" > /dev/null
+SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
+    "$work/compare.rrd" docs/compare.png
 rm -f docs/*.png.log
