@@ -16,7 +16,11 @@ for i in $(seq 1 "$runs"); do
         passed=$((passed + 1)); verdict=passed
     else
         failed=$((failed + 1)); verdict=FAILED
+        # The whole output is kept: a failure under load may not come back.
+        log="${CARGO_TARGET_DIR:-target}/loaded-tests-failure-$i.log"
+        echo "$out" > "$log"
         echo "$out" | grep -E "^test .* FAILED|panicked at" | head -5
+        echo "(whole output: $log)"
     fi
     echo "run $i: $verdict in $(( $(date +%s) - start )) s (load $(cut -d' ' -f1 /proc/loadavg))"
 done
