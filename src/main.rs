@@ -31,6 +31,8 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(err) => {
+            // The cause is said once, last: rerun's threads may still report the same failure.
+            odolab::viz::diagnostics::silence();
             eprintln!("odolab: error: {err:#}");
             ExitCode::from(exit_code_of(&err))
         }

@@ -11,6 +11,19 @@ use tracing_subscriber::layer::{Context, Layer, SubscriberExt};
 
 static LAST_ERROR: Mutex<Option<String>> = Mutex::new(None);
 
+/// Whether rerun's events are no longer shown (see [`silence`]); held while one is printed.
+static SILENT: Mutex<bool> = Mutex::new(false);
+
+/// Shows no more of rerun's events from now on: once the program has said why it stops, that
+/// is the last line. (A failed file writer still reports, from its own thread, that it could not
+/// finish the file, and could otherwise do so after odolab's error.) When this returns, no event
+/// is being printed.
+pub fn silence() {
+    if let Ok(mut silent) = SILENT.lock() {
+        *silent = true;
+    }
+}
+
 /// Installs the forwarding for the whole process (once; later calls do nothing).
 pub fn install() {
     let subscriber = tracing_subscriber::registry().with(Forward);
@@ -39,7 +52,11 @@ impl<S: Subscriber> Layer<S> for Forward {
         } else {
             "warning"
         };
-        crate::terminal::say(&format!("odolab: rerun {word}: {}", text.0));
+        if let Ok(silent) = SILENT.lock()
+            && !*silent
+        {
+            crate::terminal::say(&format!("odolab: rerun {word}: {}", text.0));
+        }
         if level == Level::ERROR
             && let Ok(mut last) = LAST_ERROR.lock()
         {
