@@ -819,6 +819,18 @@ fn tab_5_has_the_frames_in_3d_and_the_base_frames_are_the_poses_of_tab_1() {
 }
 
 /// The rectangle of a blueprint's visual bounds, in the initial frame (the view's y is mirrored).
+/// The rectangle the 2D view whose name starts with `prefix` frames (its blueprint's bounds).
+fn view_rect(c: &rrd::Contents, prefix: &str) -> odolab::viz::scenery::Rect {
+    let bounds = visual_bounds(c);
+    rect_of(
+        bounds
+            .iter()
+            .find(|(n, _)| n.starts_with(prefix))
+            .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
+            .1,
+    )
+}
+
 fn rect_of(r: rerun::datatypes::Range2D) -> odolab::viz::scenery::Rect {
     odolab::viz::scenery::Rect {
         min: glam::DVec2::new(r.x_range.0[0], -r.y_range.0[1]),
@@ -892,16 +904,7 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
             "--ty",
             &ty.to_string(),
         ]);
-        let bounds = visual_bounds(&c);
-        let view = |prefix: &str| {
-            rect_of(
-                bounds
-                    .iter()
-                    .find(|(n, _)| n.starts_with(prefix))
-                    .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
-                    .1,
-            )
-        };
+        let view = |prefix: &str| view_rect(&c, prefix);
         let scale = labels::scale_of_views([view("XY path"), view("E2 = T·R·p"), view("Overlay")]);
         let ex = odolab::frames::Experiments::new(rot, tx, ty);
         let places = |entity: &str| {
@@ -1024,16 +1027,7 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
     use odolab::viz::labels;
     let (_dir, c) = record(&["--compare", "--scene", "circle"]);
     // The Compare view frames what tab 1's XY view frames; the labels are sized for it.
-    let bounds = visual_bounds(&c);
-    let rect = |prefix: &str| {
-        rect_of(
-            bounds
-                .iter()
-                .find(|(n, _)| n.starts_with(prefix))
-                .unwrap_or_else(|| panic!("{prefix}: {bounds:?}"))
-                .1,
-        )
-    };
+    let rect = |prefix: &str| view_rect(&c, prefix);
     assert_eq!(rect("every integrator"), rect("XY path"));
     let scale = labels::gt_odo_view_scale(rect("every integrator"));
     let at = |entity: &str, component| -> std::collections::BTreeMap<i64, DVec2> {
