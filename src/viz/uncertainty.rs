@@ -240,3 +240,48 @@ impl UncertaintyColumns {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The two semi-axes a pose's matrix holds (its first two columns).
+    fn axes(e: &EllipsePose) -> (DVec2, DVec2) {
+        let m = e.matrix.map(f64::from);
+        (DVec2::new(m[0], m[1]), DVec2::new(m[3], m[4]))
+    }
+
+    #[test]
+    fn an_ellipse_pose_maps_the_unit_circle_onto_the_1_sigma_ellipse() {
+        // Σ = diag(4, 1) m²: semi-axes 2 m along x and 1 m along y, at (3, −1).
+        let cov = PoseCovariance([[4.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.1]]);
+        let e = EllipsePose::new(DVec2::new(3.0, -1.0), &cov);
+        assert_eq!(e.translation, [3.0, -1.0, 0.0]);
+        let (major, minor) = axes(&e);
+        assert!((major - DVec2::new(2.0, 0.0)).length() < 1e-6, "{major}");
+        assert!(
+            minor.x.abs() < 1e-6 && (minor.y.abs() - 1.0).abs() < 1e-6,
+            "{minor}"
+        );
+        assert_eq!(e.matrix[8], 1.0);
+    }
+
+    #[test]
+    fn a_point_covariance_still_gives_a_placeable_transform() {
+        // At the start the covariance is zero; along a straight line only the along-track
+        // variance exists at first. Neither may give a singular matrix.
+        let zero = EllipsePose::new(DVec2::ZERO, &PoseCovariance::default());
+        let line = EllipsePose::new(
+            DVec2::ZERO,
+            &PoseCovariance([[1e-4, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+        );
+        for e in [zero, line] {
+            let (a, b) = axes(&e);
+            let det = a.perp_dot(b);
+            assert!(det.abs() > 0.0, "{:?}", e.matrix);
+            assert!(a.dot(b).abs() < 1e-12, "perpendicular: {:?}", e.matrix);
+            assert!(b.length() >= MIN_SEMI_AXIS_M * 0.999);
+        }
+        assert!((axes(&line).0.length() - 1e-2).abs() < 1e-6);
+    }
+}
