@@ -944,6 +944,7 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
         let sizes: Vec<glam::DVec2> = texts.iter().map(|t| labels::label_size(t, scale)).collect();
         let fixed = static_labels(&c, &[paths::GRID_NEAR, paths::GRID_FAR]);
         assert_eq!(fixed.len(), 10, "{scene}: {fixed:?}");
+        let mut before: Option<Vec<glam::DVec2>> = None;
         for k in 0..offset.len() {
             // Where each label is drawn: E1–E3's are logged before their transform.
             let mut centres: Vec<glam::DVec2> = Vec::new();
@@ -963,6 +964,22 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
                 f64::from(offset[k].1[0].x()),
                 f64::from(offset[k].1[0].y()),
             ));
+            // A viewer may for a moment show one label's new place with another's previous one
+            // (each is an entity of its own): those never meet either.
+            if let Some(before) = before.replace(centres.clone()) {
+                for (i, b) in before.iter().enumerate() {
+                    for (j, c) in centres.iter().enumerate().filter(|(j, _)| *j != i) {
+                        let shrink = glam::DVec2::splat(1e-5);
+                        assert!(
+                            !labels::boxes_overlap(*b, sizes[i] - shrink, *c, sizes[j] - shrink),
+                            "{scene} step {}: {}'s label meets where {}'s was",
+                            offset[k].0,
+                            texts[j],
+                            texts[i]
+                        );
+                    }
+                }
+            }
             // No current pose's label under or over a static one.
             for (i, c) in centres.iter().enumerate() {
                 for (at, name) in &fixed {
@@ -1064,8 +1081,29 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
     assert_eq!(fixed.len(), 5, "{fixed:?}");
     let radius = f64::from(odolab::viz::compare::DOT_RADIUS_UI);
     let dot = DVec2::splat(2.0 * (radius + labels::MARKER_MARGIN_PX) * scale);
+    let mut before: Option<(Vec<DVec2>, DVec2)> = None;
     for (step, gt) in &gt_label {
         let placed: Vec<DVec2> = label_places.iter().map(|p| p[step]).collect();
+        // Nor where another name, or GT's label, was at the previous placement (a viewer may
+        // show both for a moment).
+        if let Some((names, gt_before)) = before.replace((placed.clone(), *gt)) {
+            let gt_size = labels::label_size("GT", scale);
+            for (i, a) in placed.iter().enumerate() {
+                assert!(
+                    !labels::boxes_overlap(*a, sizes[i] - shrink, gt_before, gt_size - shrink),
+                    "step {step}: {} meets where GT's label was",
+                    texts[i]
+                );
+                for (j, b) in names.iter().enumerate().filter(|(j, _)| *j != i) {
+                    assert!(
+                        !labels::boxes_overlap(*a, sizes[i] - shrink, *b, sizes[j] - shrink),
+                        "step {step}: {} meets where {} was",
+                        texts[i],
+                        texts[j]
+                    );
+                }
+            }
+        }
         for (i, a) in placed.iter().enumerate() {
             for (j, b) in placed.iter().enumerate().skip(i + 1) {
                 assert!(

@@ -112,6 +112,9 @@ pub struct CompareView {
     entities: Vec<[EntityPath; 4]>,
     previous: Option<Vec<[f32; 2]>>,
     gt_label: SharedGtLabel,
+    /// The names' last placement, and GT's label then: the next placement keeps clear of where
+    /// they were (see `labels::place_steadily`).
+    placed: Option<(labels::Previous, DVec2)>,
 }
 
 impl CompareView {
@@ -155,12 +158,13 @@ impl CompareView {
                 .collect(),
             previous: None,
             gt_label,
+            placed: None,
         })
     }
 
     /// Where the variants' labels go at this step, if GT's label was placed at it (every few
     /// steps): apart from each other, the dots, GT's arrow and label, and the static labels.
-    fn labels(&self, step: u64, points: &[[f32; 2]], gt: DVec2) -> Option<Vec<[f32; 2]>> {
+    fn labels(&mut self, step: u64, points: &[[f32; 2]], gt: DVec2) -> Option<Vec<[f32; 2]>> {
         let gt_label = self
             .gt_label
             .lock()
@@ -180,23 +184,30 @@ impl CompareView {
             points.iter().map(|&p| (p, DVec2::splat(dot))).collect();
         obstacles.push(labels::marker_box(gt, POSE_ARROW_LENGTH, scale));
         let [x, y] = gt_label.place;
-        obstacles.push((
-            DVec2::new(f64::from(x), f64::from(y)),
-            labels::label_size(super::paths::Track::Gt.label(), scale),
-        ));
+        let gt_place = DVec2::new(f64::from(x), f64::from(y));
+        let gt_size = labels::label_size(super::paths::Track::Gt.label(), scale);
+        obstacles.push((gt_place, gt_size));
+        // Where GT's label was: a viewer may show it there a moment longer.
+        if let Some((_, before)) = &self.placed {
+            obstacles.push((*before, gt_size));
+        }
         obstacles.extend(
             gt_label
                 .statics
                 .iter()
                 .map(|(p, text)| (*p, labels::label_size(text, scale))),
         );
-        let centres = labels::place(&points, &sizes, &obstacles);
-        Some(centres.iter().map(|c| [c.x as f32, c.y as f32]).collect())
+        let previous = self.placed.as_ref().map(|(p, _)| p);
+        let centres = labels::place_steadily(&points, &sizes, &obstacles, previous);
+        let logged = centres.iter().map(|c| [c.x as f32, c.y as f32]).collect();
+        self.placed = Some((labels::Previous { points, centres }, gt_place));
+        Some(logged)
     }
 
     /// The next step starts new path segments (after a restart).
     pub fn break_paths(&mut self) {
         self.previous = None;
+        self.placed = None;
     }
 
     /// One step of every variant, in [`VARIANTS`] order.

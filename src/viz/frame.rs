@@ -88,6 +88,8 @@ pub struct Framer {
     /// The static labels of the views (the axes', "start"), which the current poses' labels
     /// keep clear of: where and what (`reference::axis_label_places`).
     static_labels: Vec<(DVec2, String)>,
+    /// The labels' last placement (drawn coordinates), which the next one starts from.
+    placed_labels: Option<labels::Previous>,
 }
 
 impl Framer {
@@ -103,6 +105,7 @@ impl Framer {
             label_scale: labels::default_scale(),
             rotation: 0.0,
             static_labels: Vec::new(),
+            placed_labels: None,
         }
     }
 }
@@ -117,6 +120,8 @@ impl Framer {
     /// The records from the next one on are computed with these parameters.
     pub fn set_params(&mut self, params: ExperimentParams) {
         self.params = params;
+        // E1–E3 are drawn elsewhere from now on: their labels start afresh.
+        self.placed_labels = None;
     }
 
     /// The views' static labels from now on (where and what), for the current poses' labels to
@@ -133,7 +138,7 @@ impl Framer {
 
     /// The labels' places at this record: GT, ODO, E1, E2, E3, then the E2 → E3 arrow's (at
     /// its middle), each in the coordinates its entity logs.
-    fn labels(&self, rec: &StepRecord) -> Labels {
+    fn labels(&mut self, rec: &StepRecord) -> Labels {
         let drawn = PerTrack::from_fn(|t| DVec2::from(t.drawn_point(rec)));
         let offset_mid = (drawn[Track::E2] + drawn[Track::E3]) / 2.0;
         let points: Vec<DVec2> = Track::ALL
@@ -158,7 +163,12 @@ impl Framer {
                 .iter()
                 .map(|(p, text)| (*p, labels::label_size(text, self.label_scale))),
         );
-        let centres = labels::place(&points, &sizes, &obstacles);
+        let centres =
+            labels::place_steadily(&points, &sizes, &obstacles, self.placed_labels.as_ref());
+        self.placed_labels = Some(labels::Previous {
+            points,
+            centres: centres.clone(),
+        });
         let back = DMat2::from_angle(-self.rotation);
         let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
         let logged = PerTrack::from_fn(|t| {
@@ -186,6 +196,7 @@ impl Framer {
         self.metrics.restart();
         self.yaw = None;
         self.floor_previous = None;
+        self.placed_labels = None;
     }
 
     /// Tab 5's floor path segments, every [`frames3d::DETAIL_EVERY`] steps (and at a

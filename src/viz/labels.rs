@@ -109,29 +109,65 @@ pub fn marker_box(origin: DVec2, arrow_length: f64, m_per_px: f64) -> (DVec2, DV
 /// The centre of each label (points and sizes in the same order), none overlapping another nor
 /// any of the `obstacles` (centred boxes: the pose markers, so a label never hides one).
 pub fn place(points: &[DVec2], sizes: &[DVec2], obstacles: &[(DVec2, DVec2)]) -> Vec<DVec2> {
+    place_steadily(points, sizes, obstacles, None)
+}
+
+/// Where the labels were at the previous placement: their points and their centres, in the
+/// same order as the labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Previous {
+    pub points: Vec<DVec2>,
+    pub centres: Vec<DVec2>,
+}
+
+/// [`place`], after an earlier placement: each label first tries the side of its point it had,
+/// and none goes where another label was. A viewer gets each label on an entity of its own, so
+/// for a moment it may show one label's new place with another's old one; these never meet
+/// (a label that swapped sides with another would land on it), and labels do not hop from side
+/// to side as the markers move.
+pub fn place_steadily(
+    points: &[DVec2],
+    sizes: &[DVec2],
+    obstacles: &[(DVec2, DVec2)],
+    previous: Option<&Previous>,
+) -> Vec<DVec2> {
+    let previous = previous.filter(|p| p.points.len() == points.len());
     let mut placed: Vec<(DVec2, DVec2)> = Vec::with_capacity(points.len());
-    for (&p, &size) in points.iter().zip(sizes) {
+    for (i, (&p, &size)) in points.iter().zip(sizes).enumerate() {
         let (dx, dy) = (size.x / 2.0 + size.y * 0.3, size.y * 0.8);
-        let candidates = [1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
-            [
-                DVec2::new(0.0, -dy),
-                DVec2::new(0.0, dy),
-                DVec2::new(dx, 0.0),
-                DVec2::new(-dx, 0.0),
-                DVec2::new(dx, -dy),
-                DVec2::new(-dx, -dy),
-                DVec2::new(dx, dy),
-                DVec2::new(-dx, dy),
-            ]
-            .map(move |o| p + o * k)
+        let kept = previous.map(|prev| p + (prev.centres[i] - prev.points[i]));
+        let candidates =
+            kept.into_iter()
+                .chain([1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
+                    [
+                        DVec2::new(0.0, -dy),
+                        DVec2::new(0.0, dy),
+                        DVec2::new(dx, 0.0),
+                        DVec2::new(-dx, 0.0),
+                        DVec2::new(dx, -dy),
+                        DVec2::new(-dx, -dy),
+                        DVec2::new(dx, dy),
+                        DVec2::new(-dx, dy),
+                    ]
+                    .map(move |o| p + o * k)
+                }));
+        // The labels placed so far, and where the others were.
+        let others_before = previous.into_iter().flat_map(|prev| {
+            prev.centres
+                .iter()
+                .zip(sizes)
+                .enumerate()
+                .filter(move |(j, _)| *j != i)
+                .map(|(_, (&c, &s))| (c, s))
         });
+        let labels: Vec<(DVec2, DVec2)> = placed.iter().copied().chain(others_before).collect();
         let free = |c: DVec2, against: &[(DVec2, DVec2)]| {
             against.iter().all(|&(q, s)| !overlap(c, size, q, s))
         };
         let mut first_apart = None;
         let mut spot = None;
         for c in candidates {
-            if free(c, &placed) {
+            if free(c, &labels) {
                 first_apart.get_or_insert(c);
                 if free(c, obstacles) {
                     spot = Some(c);
@@ -155,6 +191,41 @@ mod tests {
         (0..centres.len()).all(|i| {
             (i + 1..centres.len()).all(|j| !overlap(centres[i], sizes[i], centres[j], sizes[j]))
         })
+    }
+
+    #[test]
+    fn after_a_placement_labels_keep_their_side_and_never_land_where_another_was() {
+        let sizes: Vec<DVec2> = ["GT", "ODO"].iter().map(|t| label_size(t, 0.01)).collect();
+        let at = |x: f64| vec![DVec2::new(x, 0.0), DVec2::new(x + 0.01, 0.0)];
+        let first = place(&at(0.0), &sizes, &[]);
+        // The markers move on by 5 cm: each label moves with its point, on the side it had.
+        let previous = Previous {
+            points: at(0.0),
+            centres: first.clone(),
+        };
+        let second = place_steadily(&at(0.05), &sizes, &[], Some(&previous));
+        for i in 0..2 {
+            let moved = (second[i] - first[i]) - DVec2::new(0.05, 0.0);
+            assert!(moved.length() < 1e-12, "{first:?} → {second:?}");
+        }
+        // Where a label's side is taken now (an obstacle on GT's old side), it moves, but not
+        // onto the place ODO's label had.
+        let blocked = [(second[0] + DVec2::new(0.05, 0.0), DVec2::splat(0.3))];
+        let previous = Previous {
+            points: at(0.05),
+            centres: second.clone(),
+        };
+        let third = place_steadily(&at(0.1), &sizes, &blocked, Some(&previous));
+        assert!(
+            !overlap(third[0], sizes[0], second[1], sizes[1]),
+            "{third:?}"
+        );
+        assert!(
+            !overlap(third[1], sizes[1], second[0], sizes[0]),
+            "{third:?}"
+        );
+        assert!(!overlap(third[0], sizes[0], blocked[0].0, blocked[0].1));
+        assert!(no_overlaps(&third, &sizes));
     }
 
     #[test]
