@@ -120,8 +120,8 @@ pub struct Previous {
     pub centres: Vec<DVec2>,
 }
 
-/// [`place`], after an earlier placement: each label first tries the side of its point it had,
-/// and none goes where another label was. A viewer gets each label on an entity of its own, so
+/// [`place`], after an earlier placement: each label keeps the side of its point it had unless
+/// another spot is closer to its point, and none goes where another label was. A viewer gets each label on an entity of its own, so
 /// for a moment it may show one label's new place with another's old one; these never meet
 /// (a label that swapped sides with another would land on it), and labels do not hop from side
 /// to side as the markers move.
@@ -136,21 +136,19 @@ pub fn place_steadily(
     for (i, (&p, &size)) in points.iter().zip(sizes).enumerate() {
         let (dx, dy) = (size.x / 2.0 + size.y * 0.3, size.y * 0.8);
         let kept = previous.map(|prev| p + (prev.centres[i] - prev.points[i]));
-        let candidates =
-            kept.into_iter()
-                .chain([1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
-                    [
-                        DVec2::new(0.0, -dy),
-                        DVec2::new(0.0, dy),
-                        DVec2::new(dx, 0.0),
-                        DVec2::new(-dx, 0.0),
-                        DVec2::new(dx, -dy),
-                        DVec2::new(-dx, -dy),
-                        DVec2::new(dx, dy),
-                        DVec2::new(-dx, dy),
-                    ]
-                    .map(move |o| p + o * k)
-                }));
+        let candidates = [1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
+            [
+                DVec2::new(0.0, -dy),
+                DVec2::new(0.0, dy),
+                DVec2::new(dx, 0.0),
+                DVec2::new(-dx, 0.0),
+                DVec2::new(dx, -dy),
+                DVec2::new(-dx, -dy),
+                DVec2::new(dx, dy),
+                DVec2::new(-dx, dy),
+            ]
+            .map(move |o| p + o * k)
+        });
         // The labels placed so far, and where the others were.
         let others_before = previous.into_iter().flat_map(|prev| {
             prev.centres
@@ -174,6 +172,15 @@ pub fn place_steadily(
                     break;
                 }
             }
+        }
+        // The side it had, if that is free and no farther from its point: it does not hop, and
+        // a label pushed far out by a crowd comes back once there is room.
+        if let (Some(k), Some(best)) = (kept, spot)
+            && free(k, &labels)
+            && free(k, obstacles)
+            && k.distance(p) <= best.distance(p) + 1e-9
+        {
+            spot = Some(k);
         }
         // Labels never cover each other; when every spot near enough covers some marker (dozens
         // of markers in one place), the first spot apart from the other labels.
@@ -226,6 +233,20 @@ mod tests {
         );
         assert!(!overlap(third[0], sizes[0], blocked[0].0, blocked[0].1));
         assert!(no_overlaps(&third, &sizes));
+    }
+
+    #[test]
+    fn a_label_pushed_far_out_comes_back_when_there_is_room() {
+        let size = [label_size("E1", 0.01)];
+        let previous = Previous {
+            points: vec![DVec2::ZERO],
+            centres: vec![DVec2::new(0.0, -4.0 * 0.8 * 0.22)],
+        };
+        let centres = place_steadily(&[DVec2::ZERO], &size, &[], Some(&previous));
+        assert!(
+            (centres[0] - DVec2::new(0.0, -0.8 * 0.22)).length() < 1e-12,
+            "{centres:?}"
+        );
     }
 
     #[test]
