@@ -114,7 +114,7 @@ pub struct CompareView {
     gt_label: SharedGtLabel,
     /// The names' last placement, and GT's label then: the next placement keeps clear of where
     /// they were (see `labels::place_steadily`).
-    placed: Option<(labels::Previous, DVec2)>,
+    placed: Option<(Vec<DVec2>, DVec2)>,
 }
 
 impl CompareView {
@@ -197,10 +197,10 @@ impl CompareView {
                 .iter()
                 .map(|(p, text)| (*p, labels::label_size(text, scale))),
         );
-        let previous = self.placed.as_ref().map(|(p, _)| p);
+        let previous = self.placed.as_ref().map(|(p, _)| p.as_slice());
         let centres = labels::place_steadily(&points, &sizes, &obstacles, previous);
         let logged = centres.iter().map(|c| [c.x as f32, c.y as f32]).collect();
-        self.placed = Some((labels::Previous { points, centres }, gt_place));
+        self.placed = Some((centres, gt_place));
         Some(logged)
     }
 

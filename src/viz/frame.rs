@@ -89,7 +89,7 @@ pub struct Framer {
     /// keep clear of: where and what (`reference::axis_label_places`).
     static_labels: Vec<(DVec2, String)>,
     /// The labels' last placement (drawn coordinates), which the next one starts from.
-    placed_labels: Option<labels::Previous>,
+    placed_labels: Option<Vec<DVec2>>,
 }
 
 impl Framer {
@@ -164,11 +164,8 @@ impl Framer {
                 .map(|(p, text)| (*p, labels::label_size(text, self.label_scale))),
         );
         let centres =
-            labels::place_steadily(&points, &sizes, &obstacles, self.placed_labels.as_ref());
-        self.placed_labels = Some(labels::Previous {
-            points,
-            centres: centres.clone(),
-        });
+            labels::place_steadily(&points, &sizes, &obstacles, self.placed_labels.as_deref());
+        self.placed_labels = Some(centres.clone());
         let back = DMat2::from_angle(-self.rotation);
         let f32x2 = |p: DVec2| [p.x as f32, p.y as f32];
         let logged = PerTrack::from_fn(|t| {

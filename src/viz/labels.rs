@@ -112,30 +112,21 @@ pub fn place(points: &[DVec2], sizes: &[DVec2], obstacles: &[(DVec2, DVec2)]) ->
     place_steadily(points, sizes, obstacles, None)
 }
 
-/// Where the labels were at the previous placement: their points and their centres, in the
-/// same order as the labels.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Previous {
-    pub points: Vec<DVec2>,
-    pub centres: Vec<DVec2>,
-}
-
-/// [`place`], after an earlier placement: each label keeps the side of its point it had unless
-/// another spot is closer to its point, and none goes where another label was. A viewer gets each label on an entity of its own, so
-/// for a moment it may show one label's new place with another's old one; these never meet
-/// (a label that swapped sides with another would land on it), and labels do not hop from side
-/// to side as the markers move.
+/// [`place`], after an earlier placement: no label goes where another label was. A viewer gets
+/// each label on an entity of its own, so for a moment it may show one label's new place with
+/// another's old one; these never meet (two labels that swapped sides would). A label is not
+/// kept on its old side: following a moving marker, that side is soon over the path it left.
 pub fn place_steadily(
     points: &[DVec2],
     sizes: &[DVec2],
     obstacles: &[(DVec2, DVec2)],
-    previous: Option<&Previous>,
+    previous: Option<&[DVec2]>,
 ) -> Vec<DVec2> {
-    let previous = previous.filter(|p| p.points.len() == points.len());
+    // The previous centres, in the labels' order (a placement of other labels is no guide).
+    let previous = previous.filter(|p| p.len() == points.len());
     let mut placed: Vec<(DVec2, DVec2)> = Vec::with_capacity(points.len());
     for (i, (&p, &size)) in points.iter().zip(sizes).enumerate() {
         let (dx, dy) = (size.x / 2.0 + size.y * 0.3, size.y * 0.8);
-        let kept = previous.map(|prev| p + (prev.centres[i] - prev.points[i]));
         let candidates = [1.0, 2.0, 3.0, 4.0, 6.0, 8.0].into_iter().flat_map(|k| {
             [
                 DVec2::new(0.0, -dy),
@@ -151,8 +142,7 @@ pub fn place_steadily(
         });
         // The labels placed so far, and where the others were.
         let others_before = previous.into_iter().flat_map(|prev| {
-            prev.centres
-                .iter()
+            prev.iter()
                 .zip(sizes)
                 .enumerate()
                 .filter(move |(j, _)| *j != i)
@@ -173,15 +163,6 @@ pub fn place_steadily(
                 }
             }
         }
-        // The side it had, if that is free and no farther from its point: it does not hop, and
-        // a label pushed far out by a crowd comes back once there is room.
-        if let (Some(k), Some(best)) = (kept, spot)
-            && free(k, &labels)
-            && free(k, obstacles)
-            && k.distance(p) <= best.distance(p) + 1e-9
-        {
-            spot = Some(k);
-        }
         // Labels never cover each other; when every spot near enough covers some marker (dozens
         // of markers in one place), the first spot apart from the other labels.
         let spot = spot.or(first_apart).unwrap_or(p);
@@ -201,52 +182,33 @@ mod tests {
     }
 
     #[test]
-    fn after_a_placement_labels_keep_their_side_and_never_land_where_another_was() {
+    fn after_a_placement_no_label_lands_where_another_was() {
+        // GT's and ODO's markers side by side; GT's label went below, ODO's above. Now a marker
+        // sits below GT: unconstrained, GT's label would take ODO's old place above.
         let sizes: Vec<DVec2> = ["GT", "ODO"].iter().map(|t| label_size(t, 0.01)).collect();
-        let at = |x: f64| vec![DVec2::new(x, 0.0), DVec2::new(x + 0.01, 0.0)];
-        let first = place(&at(0.0), &sizes, &[]);
-        // The markers move on by 5 cm: each label moves with its point, on the side it had.
-        let previous = Previous {
-            points: at(0.0),
-            centres: first.clone(),
-        };
-        let second = place_steadily(&at(0.05), &sizes, &[], Some(&previous));
-        for i in 0..2 {
-            let moved = (second[i] - first[i]) - DVec2::new(0.05, 0.0);
-            assert!(moved.length() < 1e-12, "{first:?} → {second:?}");
+        let points = vec![DVec2::ZERO, DVec2::new(0.01, 0.0)];
+        let (dy, h) = (0.8 * 0.22, 0.22);
+        let previous = [DVec2::new(0.0, -dy), DVec2::new(0.01, dy)];
+        let blocked = [(DVec2::new(0.0, -dy), DVec2::new(0.5, h))];
+        let free = place(&points, &sizes, &blocked);
+        assert!(
+            overlap(free[0], sizes[0], previous[1], sizes[1]),
+            "{free:?}"
+        );
+        let steady = place_steadily(&points, &sizes, &blocked, Some(&previous));
+        for (i, j) in [(0, 1), (1, 0)] {
+            assert!(
+                !overlap(steady[i], sizes[i], previous[j], sizes[j]),
+                "{steady:?}"
+            );
         }
-        // Where a label's side is taken now (an obstacle on GT's old side), it moves, but not
-        // onto the place ODO's label had.
-        let blocked = [(second[0] + DVec2::new(0.05, 0.0), DVec2::splat(0.3))];
-        let previous = Previous {
-            points: at(0.05),
-            centres: second.clone(),
-        };
-        let third = place_steadily(&at(0.1), &sizes, &blocked, Some(&previous));
-        assert!(
-            !overlap(third[0], sizes[0], second[1], sizes[1]),
-            "{third:?}"
-        );
-        assert!(
-            !overlap(third[1], sizes[1], second[0], sizes[0]),
-            "{third:?}"
-        );
-        assert!(!overlap(third[0], sizes[0], blocked[0].0, blocked[0].1));
-        assert!(no_overlaps(&third, &sizes));
-    }
-
-    #[test]
-    fn a_label_pushed_far_out_comes_back_when_there_is_room() {
-        let size = [label_size("E1", 0.01)];
-        let previous = Previous {
-            points: vec![DVec2::ZERO],
-            centres: vec![DVec2::new(0.0, -4.0 * 0.8 * 0.22)],
-        };
-        let centres = place_steadily(&[DVec2::ZERO], &size, &[], Some(&previous));
-        assert!(
-            (centres[0] - DVec2::new(0.0, -0.8 * 0.22)).length() < 1e-12,
-            "{centres:?}"
-        );
+        assert!(no_overlaps(&steady, &sizes));
+        assert!(steady.iter().zip(&sizes).all(|(c, s)| !overlap(
+            *c,
+            *s,
+            blocked[0].0,
+            blocked[0].1
+        )));
     }
 
     #[test]
