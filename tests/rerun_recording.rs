@@ -1014,6 +1014,30 @@ fn the_labels_at_the_current_pose_never_cover_each_other_nor_a_marker() {
                     );
                 }
             }
+            // Nor lies on the path a marker just drew (the last 1.5 s of every track, step by
+            // step).
+            for (track, o) in Track::ALL.iter().zip(&origins) {
+                for behind in (step - 30).max(0)..step {
+                    let p = o[&behind];
+                    let drawn = ex.apply(p);
+                    let q = match track {
+                        Track::Gt | Track::Odo => p,
+                        Track::E1 => drawn.e1.into(),
+                        Track::E2 => drawn.e2.into(),
+                        Track::E3 => drawn.e3.into(),
+                    };
+                    let radius = f64::from(odolab::viz::style::PATH_RADIUS_UI);
+                    let (pc, ps) = labels::path_box(q, radius, scale);
+                    for (i, c) in centres.iter().enumerate() {
+                        let shrink = glam::DVec2::splat(1e-5);
+                        assert!(
+                            !labels::boxes_overlap(*c, sizes[i] - shrink, pc, ps - shrink),
+                            "{scene} step {step}: the label {} lies on {track:?}'s path",
+                            texts[i]
+                        );
+                    }
+                }
+            }
             for i in 0..centres.len() {
                 for j in i + 1..centres.len() {
                     // f32 on the wire: a micrometre of slack.

@@ -10,6 +10,7 @@ use crate::estimator::StepRecord;
 use crate::frames::{ExperimentParams, wrap_pi};
 use crate::metrics::standard::LiveMetrics;
 use glam::{DMat2, DVec2};
+use std::collections::VecDeque;
 
 /// One step, ready to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +91,15 @@ pub struct Framer {
     static_labels: Vec<(DVec2, String)>,
     /// The labels' last placement (drawn coordinates), which the next one starts from.
     placed_labels: Option<Vec<DVec2>>,
+    /// Each track's path behind its marker (drawn coordinates, newest last, points
+    /// [`RECENT_SPACING_M`] apart): the labels keep off it.
+    recent: PerTrack<VecDeque<DVec2>>,
 }
+
+/// The path behind a marker that labels keep off: points this far apart…
+const RECENT_SPACING_M: f64 = 0.1;
+/// …this many (1.5 m of path).
+const RECENT_POINTS: usize = 15;
 
 impl Framer {
     pub fn new(params: ExperimentParams) -> Self {
@@ -106,6 +115,7 @@ impl Framer {
             rotation: 0.0,
             static_labels: Vec::new(),
             placed_labels: None,
+            recent: PerTrack::default(),
         }
     }
 }
@@ -122,6 +132,7 @@ impl Framer {
         self.params = params;
         // E1–E3 are drawn elsewhere from now on: their labels start afresh.
         self.placed_labels = None;
+        self.recent = PerTrack::default();
     }
 
     /// The views' static labels from now on (where and what), for the current poses' labels to
@@ -157,6 +168,12 @@ impl Framer {
             .iter()
             .map(|&t| labels::marker_box(drawn[t], POSE_ARROW_LENGTH, self.label_scale))
             .collect();
+        // The paths just behind the markers (a label there lies on its own path),
+        obstacles.extend(self.recent.iter().flat_map(|(_, points)| {
+            points.iter().map(|&p| {
+                labels::path_box(p, f64::from(super::style::PATH_RADIUS_UI), self.label_scale)
+            })
+        }));
         // And the views' static labels, which would hide a label under them (or show above it).
         obstacles.extend(
             self.static_labels
@@ -194,6 +211,7 @@ impl Framer {
         self.yaw = None;
         self.floor_previous = None;
         self.placed_labels = None;
+        self.recent = PerTrack::default();
     }
 
     /// Tab 5's floor path segments, every [`frames3d::DETAIL_EVERY`] steps (and at a
@@ -225,7 +243,24 @@ impl Framer {
         yaw
     }
 
+    /// Keeps each track's path behind its marker up to date (see `recent`).
+    fn remember_paths(&mut self, rec: &StepRecord) {
+        for (track, points) in self.recent.iter_mut() {
+            let p = DVec2::from(track.drawn_point(rec));
+            if points
+                .back()
+                .is_none_or(|q| q.distance(p) >= RECENT_SPACING_M)
+            {
+                points.push_back(p);
+                if points.len() > RECENT_POINTS {
+                    points.pop_front();
+                }
+            }
+        }
+    }
+
     pub fn frame(&mut self, rec: &StepRecord) -> Frame {
+        self.remember_paths(rec);
         let poses = PerTrack::from_fn(|track| track.logged_pose(rec));
         let points = poses.map(|(p, _)| [p[0] as f32, p[1] as f32]);
         let arrows = PerTrack::from_fn(|track| {

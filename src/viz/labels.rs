@@ -106,6 +106,18 @@ pub fn marker_box(origin: DVec2, arrow_length: f64, m_per_px: f64) -> (DVec2, DV
     (origin, DVec2::splat(2.0 * half))
 }
 
+/// Room kept around a path line, pixels, beyond its half width.
+pub const PATH_MARGIN_PX: f64 = 3.0;
+
+/// The box around a point of a path (`half_width_px`: the line's half width in UI points) that a
+/// label keeps clear of, so it never lies on the path its marker just drew.
+pub fn path_box(point: DVec2, half_width_px: f64, m_per_px: f64) -> (DVec2, DVec2) {
+    (
+        point,
+        DVec2::splat(2.0 * (half_width_px + PATH_MARGIN_PX) * m_per_px),
+    )
+}
+
 /// The centre of each label (points and sizes in the same order), none overlapping another nor
 /// any of the `obstacles` (centred boxes: the pose markers, so a label never hides one).
 pub fn place(points: &[DVec2], sizes: &[DVec2], obstacles: &[(DVec2, DVec2)]) -> Vec<DVec2> {
