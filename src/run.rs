@@ -171,7 +171,7 @@ fn execute(
     let scenery = sim
         .arena()
         .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
-    let sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
+    let mut sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
     // A paced run on a terminal is steered by single keys; the terminal is restored when the
     // keyboard goes (before the summary is printed, and on every error path).
     let keyboard = match settings.pacing {

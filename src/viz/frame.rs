@@ -141,6 +141,11 @@ impl Framer {
         self.static_labels = labels;
     }
 
+    /// The views' static labels the current poses' labels keep clear of (where and what).
+    pub fn static_labels(&self) -> &[(DVec2, String)] {
+        &self.static_labels
+    }
+
     /// The labels' scale (metres per pixel of the most crowded view) and ROT_DEG, from now on.
     pub fn set_labels(&mut self, m_per_px: f64, rot_deg: f64) {
         self.label_scale = m_per_px;

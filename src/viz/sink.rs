@@ -161,10 +161,9 @@ pub struct RerunSink {
     _web_server: Option<WebServerGuard>,
     /// What the file holds, once the sink has finished.
     saved: Option<SavedFile>,
-    /// GT's label as last placed, for `--compare`'s labels to keep clear of.
-    gt_label: super::compare::SharedGtLabel,
-    /// The views' static labels (the axes', "start"), which the current poses' labels avoid.
-    static_labels: Vec<(glam::DVec2, String)>,
+    /// GT's label as last placed, for `--compare`'s labels to keep clear of (None until a
+    /// Compare view asks for it: nothing is published without one).
+    gt_label: Option<super::compare::SharedGtLabel>,
 }
 
 impl RerunSink {
@@ -238,8 +237,7 @@ impl RerunSink {
             file,
             _web_server: outputs.web_server,
             saved: None,
-            gt_label: Default::default(),
-            static_labels: Vec::new(),
+            gt_label: None,
         })
     }
 
@@ -264,7 +262,8 @@ impl RerunSink {
     /// The layout's framing again, for every path and offset seen or possible so far, and the
     /// grids to go with it.
     fn send_layout(&mut self, tracks: Option<&PerTrack<Rect>>) -> anyhow::Result<()> {
-        self.set_static_labels(reference::axis_label_places(tracks, self.initial_world));
+        self.framer
+            .set_static_labels(reference::axis_label_places(tracks, self.initial_world));
         for rec in self.streams() {
             reference::log_grids(rec, tracks, self.initial_world)?;
             blueprint::send_framing(
@@ -285,15 +284,9 @@ impl RerunSink {
         (self.live.clone(), self.file.as_ref().map(|f| f.rec.clone()))
     }
 
-    /// The views' static labels from now on, for every current pose's label to avoid.
-    fn set_static_labels(&mut self, places: Vec<(glam::DVec2, String)>) {
-        self.framer.set_static_labels(places.clone());
-        self.static_labels = places;
-    }
-
     /// GT's label as this sink places it, step by step (for `--compare`'s view).
-    pub fn gt_label(&self) -> super::compare::SharedGtLabel {
-        self.gt_label.clone()
+    pub fn gt_label(&mut self) -> super::compare::SharedGtLabel {
+        self.gt_label.get_or_insert_with(Default::default).clone()
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).
@@ -335,14 +328,16 @@ impl Sink for RerunSink {
                 reference::log_grids(stream, bounds.as_ref(), self.initial_world)?;
                 frames3d::log_initial(stream, rec.initial_world)?;
             }
-            self.set_static_labels(reference::axis_label_places(
+            self.framer.set_static_labels(reference::axis_label_places(
                 bounds.as_ref(),
                 self.initial_world,
             ));
             self.transforms_logged = true;
         }
         let frame = self.framer.frame(rec);
-        if let (Some(l), Ok(mut shared)) = (&frame.labels, self.gt_label.lock()) {
+        if let (Some(l), Some(Ok(mut shared))) =
+            (&frame.labels, self.gt_label.as_ref().map(|g| g.lock()))
+        {
             let bounds = self
                 .bounds
                 .map(|(b, _)| b)
@@ -351,7 +346,7 @@ impl Sink for RerunSink {
                 step: rec.step,
                 place: l.tracks[Track::Gt],
                 scale: labels::gt_odo_scale(bounds.as_ref()),
-                statics: self.static_labels.clone(),
+                statics: self.framer.static_labels().to_vec(),
             });
         }
         self.last = Some((rec.t, rec.step));
