@@ -48,6 +48,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
         odometry_geometry: "as read".to_owned(),
         estimator: config(),
         compare: false,
+        check: false,
     };
     let options = OutputOptions {
         save: Some(path.to_owned()),

@@ -71,6 +71,14 @@ pub enum Command {
     /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
     /// the squares again with them (before/after).
     Calibrate(Box<CalibrateArgs>),
+    /// Check your own odometry program: run it against the twin (where it expects CoppeliaSim)
+    /// and show its published estimate against ground truth and odolab's reference odometry
+    /// from the same wheel readings, with a diagnosis and a pass/fail verdict.
+    Check(Box<CheckArgs>),
+    /// Observe a CoppeliaSim simulation that another client (your program, the scene's script)
+    /// steps: odolab only reads — GT, the wheels, the published estimate — and shows the same
+    /// views as `check`.
+    Watch(Box<WatchArgs>),
 }
 
 #[derive(Debug, Clone, Args)]
@@ -479,6 +487,208 @@ pub struct ServeSimArgs {
     /// Print no event lines (clients, start, stop, addLog) on stderr
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Rerun outputs of `check` and `watch`: as `run`'s, with the web viewer's address under
+/// `--web-bind` (`check`'s `--bind` is where the twin listens).
+#[derive(Debug, Clone, Default, Args)]
+pub struct ViewerArgs {
+    /// Save the recording to this .rrd file [default when no other output is chosen:
+    /// check.rrd (watch.rrd for `watch`)]
+    #[arg(
+        long,
+        value_name = "FILE.rrd",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub save: Option<PathBuf>,
+
+    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub spawn: bool,
+
+    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_CONNECT_URL,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub connect: Option<String>,
+
+    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub web: bool,
+
+    /// Address --web listens on [default: 127.0.0.1]
+    #[arg(
+        long,
+        value_name = "ADDR",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_bind: Option<IpAddr>,
+
+    /// HTTP port of the --web viewer page [default: 9090]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_port: Option<u16>,
+
+    /// gRPC port of the --web live stream [default: 9877]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub grpc_port: Option<u16>,
+
+    /// The tab the viewer opens on (1 ODO vs GT, … 5 Frames, 6 Check) [default: 6, Check]
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = Tab::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub tab: Option<Tab>,
+
+    /// With --web: exit when the check ends instead of serving the viewer until Ctrl-C
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub no_linger: bool,
+}
+
+/// What the reference odometry integrates and the experiments' parameters (`check`, `watch`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct ReferenceArgs {
+    /// How the reference odometry integrates each step (yours may use another: then compare
+    /// with that one) [default: euler]
+    #[arg(long, value_enum)]
+    pub integrator: Option<Integrator>,
+
+    /// What the reference integrates: measured wheel velocity × Δt, or encoder (joint-angle)
+    /// increments [default: velocity]
+    #[arg(long, value_enum)]
+    pub input: Option<InputMode>,
+
+    /// ROT_DEG of the correct E1–E3 [default: 90]
+    #[arg(long, value_name = "DEG", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub rot_deg: Option<Finite>,
+
+    /// TX of the correct E1–E3, metres [default: 2]
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub tx: Option<Finite>,
+
+    /// TY of the correct E1–E3, metres [default: 3]
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub ty: Option<Finite>,
+}
+
+/// The verdict's thresholds (`check`, `watch`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct ThresholdArgs {
+    /// Largest distance allowed between your estimate and the reference from the same
+    /// readings, metres (implementation error) [default: 1e-6]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Verdict")]
+    pub max_deviation_from_reference: Option<Metres>,
+
+    /// Largest APE translation RMSE of your estimate against ground truth, metres
+    /// [default: not judged]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Verdict")]
+    pub max_ape_rmse: Option<Metres>,
+
+    /// E1, E2, E3 must be published (signal.odolab.e1/e2/e3) and correct to 1e-9 m
+    #[arg(long, help_heading = "Verdict")]
+    pub require_experiments: bool,
+}
+
+#[derive(Debug, Clone, Default, Args)]
+pub struct CheckArgs {
+    /// Scene the twin serves: a .toml file or a built-in name (arena, square-cw, square-ccw,
+    /// circle, figure8) [default: arena]
+    #[arg(long, value_name = "SCENE")]
+    pub scene: Option<String>,
+
+    /// Seed of the twin's noise [default: the scene's `seed`]
+    #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
+    pub seed: Option<Seed>,
+
+    /// ZeroMQ endpoint the twin listens on, where your program connects
+    /// [default: tcp://127.0.0.1:23000, the official client's default]
+    #[arg(long, value_name = "ENDPOINT", value_parser = bind_endpoint)]
+    pub bind: Option<String>,
+
+    /// Press Stop after this many simulated seconds, as CoppeliaSim's Stop button would
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true, conflicts_with = "duration")]
+    pub stop_after: Option<Seconds>,
+
+    /// End the check after this many simulated seconds (the simulation is then stopped)
+    /// [default: when the program exits or stops the simulation]
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true)]
+    pub duration: Option<Seconds>,
+
+    /// Stop the program if it is still running after this many wall-clock seconds (it is
+    /// reported and the verdict fails) [default: no limit]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true)]
+    pub timeout: Option<Timeout>,
+
+    #[command(flatten)]
+    pub reference: ReferenceArgs,
+
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
+
+    /// Also write the summary (reference, yours, diagnosis, verdict) as JSON to this file
+    #[arg(long, value_name = "FILE.json")]
+    pub summary: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
+
+    /// Your program and its arguments, after `--` (e.g. `-- python my_odometry.py`)
+    #[arg(last = true, value_name = "COMMAND")]
+    pub command: Vec<String>,
+}
+
+#[derive(Debug, Clone, Default, Args)]
+pub struct WatchArgs {
+    /// The simulator to watch (CoppeliaSim over its ZMQ Remote API; the twin answers the same)
+    #[arg(long, value_enum, value_name = "SIM", default_value = "coppelia")]
+    pub sim: SimKind,
+
+    /// CoppeliaSim's ZMQ Remote API endpoint [default: tcp://127.0.0.1:23000]
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse)]
+    pub sim_url: Option<SimUrl>,
+
+    /// Seconds to wait for CoppeliaSim to answer each call [default: 5]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true)]
+    pub sim_timeout: Option<Timeout>,
+
+    /// Seconds to wait for the simulation to start (someone else starts it) [default: 60]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true)]
+    pub start_timeout: Option<Timeout>,
+
+    /// Stop watching after this many simulated seconds [default: until the simulation stops]
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true)]
+    pub duration: Option<Seconds>,
+
+    /// CoppeliaSim object path of the robot base
+    /// [default: /PioneerP3DX, then /Pioneer3DX, then Pioneer_p3dx]
+    #[arg(long, value_name = "PATH")]
+    pub base_path: Option<String>,
+
+    #[command(flatten)]
+    pub reference: ReferenceArgs,
+
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
+
+    /// Also write the summary as JSON to this file
+    #[arg(long, value_name = "FILE.json")]
+    pub summary: Option<PathBuf>,
+
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
 }
 
 /// A ZeroMQ endpoint to bind: `tcp://HOST:PORT` or `tcp://HOST:*`.

@@ -27,6 +27,8 @@ fn main() -> ExitCode {
         Command::Export(args) => odolab::export::command(&args),
         Command::Calibrate(args) => odolab::calibration::command::calibrate(&args),
         Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
+        Command::Check(args) => odolab::check::check(&args),
+        Command::Watch(args) => odolab::check::watch::watch(&args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

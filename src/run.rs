@@ -132,6 +132,7 @@ fn execute(
         odometry_geometry: settings.geometry.describe(&geometry),
         estimator,
         compare: settings.compare,
+        check: false,
     };
     let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
     crate::outln!(

@@ -71,11 +71,11 @@ impl Default for BackendOptions {
 
 /// The handles and paths of the objects the experiment reads.
 #[derive(Debug, Clone)]
-struct Robot {
-    base: (i64, String),
-    left_motor: (i64, String),
-    right_motor: (i64, String),
-    right_wheel: (i64, String),
+pub(crate) struct Robot {
+    pub base: (i64, String),
+    pub left_motor: (i64, String),
+    pub right_motor: (i64, String),
+    pub right_wheel: (i64, String),
 }
 
 /// The CoppeliaSim backend.
@@ -105,7 +105,7 @@ pub const ADDON_QUEUE_WINDOW_S: f64 = 0.002;
 
 /// Turns a call failure into odolab's simulator failure (exit 3), one line; an interrupted
 /// call is an interruption (exit 130).
-fn sim_failure(e: CallError) -> anyhow::Error {
+pub(crate) fn sim_failure(e: CallError) -> anyhow::Error {
     match e {
         CallError::Interrupted { .. } => Failure::Interrupted(e.into()).into(),
         e => crate::error::simulator_failure(e),
@@ -594,7 +594,7 @@ fn child_path(parent: &str, base: &str, alias: &str) -> String {
     }
 }
 
-fn find_robot(api: &mut SimApi, paths: &ObjectPaths) -> anyhow::Result<Robot> {
+pub(crate) fn find_robot(api: &mut SimApi, paths: &ObjectPaths) -> anyhow::Result<Robot> {
     let candidates: Vec<String> = match &paths.base {
         Some(p) => vec![p.clone()],
         None => DEFAULT_BASE_PATHS.iter().map(|s| s.to_string()).collect(),
@@ -659,7 +659,7 @@ fn find_robot(api: &mut SimApi, paths: &ObjectPaths) -> anyhow::Result<Robot> {
     })
 }
 
-fn read_geometry(api: &mut SimApi, robot: &Robot) -> anyhow::Result<Geometry> {
+pub(crate) fn read_geometry(api: &mut SimApi, robot: &Robot) -> anyhow::Result<Geometry> {
     let base = robot.base.0;
     let dt = api.get_simulation_time_step().map_err(sim_failure)?;
     let left = api

@@ -56,6 +56,8 @@ pub struct Framing<'a> {
     pub offsets: &'a [glam::DVec2],
     /// `--compare`: a fifth tab, every integrator × input over GT.
     pub compare: bool,
+    /// `check`/`watch`: a tab for the student's estimate against the reference and GT.
+    pub check: bool,
 }
 
 /// The plotted range for the E3 − E2 series (x and y of every offset), with a margin; None
@@ -87,6 +89,8 @@ pub enum ViewKind {
     },
     /// Markdown text.
     Text,
+    /// Text log entries on the timeline (the checked program's output).
+    TextLog,
 }
 
 impl ViewKind {
@@ -97,6 +101,7 @@ impl ViewKind {
             ViewKind::Spatial2D { .. } => "2D",
             ViewKind::Spatial3D { .. } => "3D",
             ViewKind::Text => "TextDocument",
+            ViewKind::TextLog => "TextLog",
         }
     }
 }
@@ -472,6 +477,86 @@ fn compare_tab() -> Node {
     )
 }
 
+/// The Check tab's 2D views. (Ids in the 70s.)
+const CHECK_XY: u128 = 71;
+const CHECK_EXPERIMENTS_XY: u128 = 72;
+
+/// The Check tab's title.
+pub const CHECK_TAB_NAME: &str = "6 Check: yours";
+
+/// `check`'s tab, made for the comparison: your published track over the reference odometry
+/// (ODO, from the same wheel readings) and GT; your difference from the reference
+/// (implementation error) and your error against GT; E1–E3 as you published them over the
+/// correct ones; the diagnosis and your program's output.
+fn check_tab() -> Node {
+    use ContainerKind::{Horizontal, Vertical};
+    use super::check as c;
+    container(
+        70,
+        Horizontal,
+        CHECK_TAB_NAME,
+        &[3.0, 2.0],
+        vec![
+            container(
+                77,
+                Vertical,
+                "your track",
+                &[2.0, 1.0],
+                vec![
+                    with(
+                        xy(
+                            CHECK_XY,
+                            "yours (magenta) over the reference ODO (same readings) and GT, frame {0} [m]",
+                            &[Track::Gt, Track::Odo],
+                            &[Track::Gt, Track::Odo],
+                        ),
+                        &[c::YOURS_ROOT],
+                    ),
+                    with(
+                        xy(
+                            CHECK_EXPERIMENTS_XY,
+                            "E1, E2, E3 as you published them (magenta) over the correct ones from your path [m]",
+                            &[],
+                            &EXPERIMENT_FRAME,
+                        ),
+                        &[c::YOURS_EXPERIMENTS],
+                    ),
+                ],
+            ),
+            container(
+                78,
+                Vertical,
+                "how yours compares",
+                &[1.0, 1.0, 1.4, 1.0],
+                vec![
+                    series(
+                        73,
+                        "yours − reference, same readings: implementation error [m, deg]",
+                        &[c::YOURS_DEVIATION, c::YOURS_YAW_DEVIATION],
+                    ),
+                    series(
+                        74,
+                        "APE against GT: yours and the reference ODO [m]",
+                        &[c::YOURS_APE, paths::APE_NOW],
+                    ),
+                    Node::View(ViewSpec {
+                        id: id(75),
+                        kind: ViewKind::Text,
+                        name: "Diagnosis and verdict",
+                        contents: include(&[c::DIAGNOSIS]),
+                    }),
+                    Node::View(ViewSpec {
+                        id: id(76),
+                        kind: ViewKind::TextLog,
+                        name: "Your program's output",
+                        contents: include(&[c::PROGRAM_LOG]),
+                    }),
+                ],
+            ),
+        ],
+    )
+}
+
 /// "Whole history up to the time cursor", on each timeline (a range applies only on the
 /// timeline it names).
 fn whole_history() -> VisibleTimeRanges {
@@ -618,7 +703,7 @@ fn log_node(rec: &RecordingStream, node: &Node, framing: Framing<'_>) -> anyhow:
                         )?;
                     }
                 }
-                ViewKind::Text => {}
+                ViewKind::Text | ViewKind::TextLog => {}
             }
         }
     }
@@ -644,7 +729,8 @@ fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> any
         }
         ViewKind::TimeSeries { offset_axis: false }
         | ViewKind::Spatial3D { .. }
-        | ViewKind::Text => {}
+        | ViewKind::Text
+        | ViewKind::TextLog => {}
     }
     Ok(())
 }
@@ -721,6 +807,17 @@ pub fn messages(
             *active = TAB_NAMES.len();
         }
     }
+    if framing.check
+        && let Node::Container {
+            children, active, ..
+        } = &mut root
+    {
+        children.push(check_tab());
+        // The tab after the five opens "Check".
+        if active_tab >= TAB_NAMES.len() {
+            *active = children.len() - 1;
+        }
+    }
     layout_messages(BLUEPRINT_ID, &root, TIMELINE_SIM_TIME, framing)
 }
 
@@ -755,6 +852,27 @@ fn layout_messages(
                 ViewContents::blueprint_base_visualizer_path_for_entity(
                     id(COMPARE_XY),
                     &EntityPath::from(super::compare::path(i)),
+                ),
+                &whole_history(),
+            )?;
+        }
+    }
+    if framing.check {
+        // Your path and E1–E3 show their whole history, as the tracks' do.
+        let mut paths = vec![(CHECK_XY, super::check::YOURS_PATH.to_owned())];
+        for i in 1..=3 {
+            for which in ["published", "correct"] {
+                paths.push((
+                    CHECK_EXPERIMENTS_XY,
+                    format!("{}/e{i}/{which}", super::check::YOURS_EXPERIMENTS),
+                ));
+            }
+        }
+        for (view, path) in paths {
+            rec.log(
+                ViewContents::blueprint_base_visualizer_path_for_entity(
+                    id(view),
+                    &EntityPath::from(path.as_str()),
                 ),
                 &whole_history(),
             )?;
@@ -847,6 +965,7 @@ mod tests {
         let mut root = four_windows(0);
         if let Node::Container { children, .. } = &mut root {
             children.push(compare_tab());
+            children.push(check_tab());
         }
         let mut all = Vec::new();
         paths(&root, &mut all);

@@ -17,6 +17,8 @@ pub struct RunDescription {
     pub estimator: EstimatorConfig,
     /// `--compare`: every integrator × input is shown too.
     pub compare: bool,
+    /// `check`/`watch`: a student's estimate is shown too (the Check tab).
+    pub check: bool,
 }
 
 /// The rows of a 4×4 matrix as printed in a textbook.
@@ -123,6 +125,7 @@ mod tests {
                 experiments: Experiments::new(90.0, 2.0, 3.0),
             },
             compare: false,
+            check: false,
         };
         let doc = describe(&run);
         for needle in [

@@ -3,6 +3,7 @@
 
 pub mod blueprint;
 pub mod calibration;
+pub mod check;
 pub mod columns;
 pub mod compare;
 pub mod diagnostics;

@@ -188,6 +188,7 @@ impl RerunSink {
                     tracks: scenery.map(|s| &s.bounds),
                     offsets: &offsets,
                     compare: run.compare,
+                    check: run.check,
                 },
             )?;
             style::log_styling(rec)?;
@@ -272,6 +273,7 @@ impl RerunSink {
                     tracks,
                     offsets: &self.offsets,
                     compare: self.run.compare,
+                    check: self.run.check,
                 },
             )?;
         }

@@ -1,0 +1,193 @@
+//! The check's sink, beside the run's: pairs each record of the loop (GT and the reference
+//! odometry) with what the program published at that step, measures the student's estimate
+//! (its APE and RPE against GT, evo's definitions, with `metrics`; its distance from the
+//! reference), shows it (`viz::check`), keeps every step for the diagnosis, and at the end —
+//! before the recording is closed — waits for the program, judges, and shows the verdict.
+
+use super::observe::StudentStep;
+use super::program::{Exit, Line, Stream};
+use super::trace::{ObservedStep, Published};
+use crate::estimator::StepRecord;
+use crate::frames::{Experiments, Pose2, wrap_pi};
+use crate::metrics::RunSummary;
+use crate::metrics::standard::{StandardAccumulator, StandardMetrics};
+use crate::pipeline::Sink;
+use crate::viz::check::{CheckView, YoursFrame};
+use crossbeam_channel::Receiver;
+use std::time::Duration;
+
+/// The end of the check, run in [`Sink::finish`] while the recording is still open: stop what
+/// is still running, wait for the program, judge; returns the markdown the viewer shows.
+pub type Conclude = Box<dyn FnOnce(&[ObservedStep]) -> String + Send>;
+
+pub struct CheckSink {
+    students: Receiver<StudentStep>,
+    lines: Receiver<Line>,
+    view: Option<CheckView>,
+    experiments: Experiments,
+    metrics: StandardAccumulator,
+    steps: Vec<ObservedStep>,
+    /// The last pose drawn, and E1–E3 then (the next segments start there).
+    previous: Option<Pose2>,
+    previous_experiments: Option<[([f64; 2], [f64; 2]); 3]>,
+    poses: u64,
+    max_deviation: Option<f64>,
+    conclude: Option<Conclude>,
+    lines_seen: u64,
+}
+
+/// How long a record waits for its step's publication (sent before the record, so at once
+/// unless something is badly wrong).
+const PUBLICATION_PATIENCE: Duration = Duration::from_secs(5);
+
+impl CheckSink {
+    pub fn new(
+        students: Receiver<StudentStep>,
+        lines: Receiver<Line>,
+        view: Option<CheckView>,
+        experiments: Experiments,
+        conclude: Conclude,
+    ) -> Self {
+        Self {
+            students,
+            lines,
+            view,
+            experiments,
+            metrics: StandardAccumulator::default(),
+            steps: Vec::new(),
+            previous: None,
+            previous_experiments: None,
+            poses: 0,
+            max_deviation: None,
+            conclude: Some(conclude),
+            lines_seen: 0,
+        }
+    }
+
+    /// Every step observed, in order.
+    pub fn steps(&self) -> &[ObservedStep] {
+        &self.steps
+    }
+
+    /// The student's APE/RPE against GT over the steps it published a pose at.
+    pub fn metrics(&self) -> StandardMetrics {
+        self.metrics.metrics()
+    }
+
+    /// Steps with a published pose.
+    pub fn poses(&self) -> u64 {
+        self.poses
+    }
+
+    /// The program's output lines so far.
+    pub fn lines_seen(&self) -> u64 {
+        self.lines_seen
+    }
+
+    fn student_of(&mut self, step: u64) -> Option<StudentStep> {
+        loop {
+            match self.students.recv_timeout(PUBLICATION_PATIENCE) {
+                Ok(s) if s.step == step => return Some(s),
+                // An older one (never the case: sent in order, one per record).
+                Ok(s) if s.step < step => continue,
+                _ => return None,
+            }
+        }
+    }
+
+    fn log_lines(&mut self) -> anyhow::Result<()> {
+        let lines: Vec<Line> = self.lines.try_iter().collect();
+        self.lines_seen += lines.len() as u64;
+        if let Some(view) = &self.view {
+            for l in lines {
+                view.log_line(l.sim_time, l.step, &l.text, l.stream == Stream::Stderr)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Sink for CheckSink {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        let student = self.student_of(rec.step);
+        let published = student.map(|s| s.published).unwrap_or_default();
+        let reads = student.map(|s| s.reads).unwrap_or_default();
+        let estimate = published.estimate(rec.t);
+        let pose = estimate.map(|(_, p)| p);
+        let points = published.experiment_points();
+        let mut frame = YoursFrame {
+            t: rec.t,
+            step: rec.step,
+            pose,
+            previous: self.previous,
+            ape: None,
+            deviation: None,
+            yaw_deviation_deg: None,
+            experiments: None,
+            previous_experiments: self.previous_experiments,
+        };
+        if let Some(p) = pose {
+            let deviation = (p.position() - rec.odo.position()).length();
+            frame.deviation = Some(deviation);
+            frame.ape = Some((p.position() - rec.gt.position()).length());
+            frame.yaw_deviation_deg = Some(wrap_pi(p.yaw - rec.odo.yaw).abs().to_degrees());
+            self.max_deviation = Some(self.max_deviation.map_or(deviation, |m| m.max(deviation)));
+            self.metrics.add(&StepRecord { odo: p, ..*rec });
+            self.poses += 1;
+            if let Some(e) = points {
+                let correct = self.experiments.apply(p.position());
+                frame.experiments = Some([
+                    (e[0], correct.e1),
+                    (e[1], correct.e2),
+                    (e[2], correct.e3),
+                ]);
+            }
+        }
+        self.steps.push(ObservedStep {
+            step: rec.step,
+            sim_time: rec.t,
+            gt: rec.gt,
+            reference: rec.odo,
+            omega_read: reads.omega_read(),
+            angle_read: reads.angle_read(),
+            commanded: reads.commanded(),
+            student: estimate.map(|(t, pose)| Published { t, pose }),
+            student_experiments: points,
+        });
+        if let Some(view) = &self.view {
+            view.log(&frame)?;
+        }
+        if pose.is_some() {
+            self.previous = pose;
+        }
+        if frame.experiments.is_some() {
+            self.previous_experiments = frame.experiments;
+        }
+        self.log_lines()
+    }
+
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        self.previous = None;
+        self.previous_experiments = None;
+        self.metrics.restart();
+        Ok(())
+    }
+
+    fn finish(&mut self, _summary: &RunSummary) -> anyhow::Result<()> {
+        let markdown = self.conclude.take().map(|c| c(&self.steps));
+        // What the program wrote up to its exit.
+        self.log_lines()?;
+        if let (Some(view), Some(md)) = (&self.view, markdown) {
+            view.log_diagnosis(&md)?;
+        }
+        if let Some(view) = self.view.take() {
+            view.finish();
+        }
+        Ok(())
+    }
+}
+
+/// The program's exit as the verdict sees it: a criterion of its own.
+pub fn exit_criterion(exit: &Exit) -> (bool, String) {
+    (exit.success(), exit.describe())
+}

@@ -1,0 +1,225 @@
+//! `check` in the viewer: the student's published estimate ("yours") as a track of its own next
+//! to GT and the reference odometry (ODO), its error against GT and its difference from the
+//! reference over time, E1–E3 as published beside the correct ones computed from the student's
+//! own path, the diagnosis in words, and the program's output as a text log on the timeline.
+//!
+//! Entities (stable, like `paths`): `world/yours/{path,pose}`, `plots/{x,y,yaw}/yours` (so tab
+//! 1's plots show yours beside ODO and GT), `plots/yours/{ape,deviation,yaw_deviation}`,
+//! `world/yours_experiments/e{1,2,3}/{published,correct}`, `check/diagnosis`, `check/program`.
+
+use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::style::{self, PATH_RADIUS_UI, POSE_ARROW_LENGTH, POSE_RADIUS_UI, SERIES_WIDTH};
+use crate::frames::Pose2;
+use rerun::components::Radius;
+use rerun::{
+    Arrows2D, Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TextDocument,
+    TextLog, TextLogLevel,
+};
+
+/// The student's track.
+pub const YOURS_ROOT: &str = "world/yours";
+pub const YOURS_PATH: &str = "world/yours/path";
+pub const YOURS_POSE: &str = "world/yours/pose";
+/// x, y (m) and yaw (deg) of the student's estimate, in tab 1's plots beside ODO and GT.
+pub const X_YOURS: &str = "plots/x/yours";
+pub const Y_YOURS: &str = "plots/y/yours";
+pub const YAW_YOURS: &str = "plots/yaw/yours";
+/// The root of the check's own series.
+pub const YOURS_PLOTS: &str = "plots/yours";
+/// ‖p_yours − p_gt‖, m: the student's APE pose by pose (odometry error plus implementation error).
+pub const YOURS_APE: &str = "plots/yours/ape";
+/// ‖p_yours − p_reference‖, m: implementation error alone (same readings).
+pub const YOURS_DEVIATION: &str = "plots/yours/deviation";
+/// |wrap(yaw_yours − yaw_reference)|, deg.
+pub const YOURS_YAW_DEVIATION: &str = "plots/yours/yaw_deviation";
+/// E1–E3 as published, and as they should be from the student's own path.
+pub const YOURS_EXPERIMENTS: &str = "world/yours_experiments";
+/// The diagnosis and verdict (markdown), static; replaced at the end of the check.
+pub const DIAGNOSIS: &str = "check/diagnosis";
+/// The program's stdout and stderr, one text log entry per line, at the step it came.
+pub const PROGRAM_LOG: &str = "check/program";
+
+/// The student's colour: magenta, which no other track uses (ERROR_COLOR is a series colour).
+pub const YOURS_COLOR: [u8; 3] = [216, 27, 96];
+/// The check's difference-from-reference series: dark cyan.
+pub const DEVIATION_COLOR: [u8; 3] = [0, 131, 143];
+
+/// What the diagnosis view says until the check ends.
+pub const DIAGNOSIS_PENDING: &str = "*The diagnosis and the verdict appear here when the check \
+ends.* Meanwhile: **yours** (magenta) is what your program published through \
+`signal.odolab.pose`; **ODO** (blue) is odolab's reference odometry from the same wheel readings; \
+**GT** (orange) is ground truth.";
+
+fn experiment_entity(i: usize, which: &str) -> String {
+    format!("{YOURS_EXPERIMENTS}/e{}/{which}", i + 1)
+}
+
+fn rgb(c: [u8; 3]) -> Color {
+    Color::from_rgb(c[0], c[1], c[2])
+}
+
+/// One step of the student's track, ready to log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct YoursFrame {
+    pub t: f64,
+    pub step: u64,
+    /// The student's estimate at this step (the latest published), if any yet.
+    pub pose: Option<Pose2>,
+    /// Where it was at the previous step drawn (the path's segment starts there).
+    pub previous: Option<Pose2>,
+    pub ape: Option<f64>,
+    pub deviation: Option<f64>,
+    pub yaw_deviation_deg: Option<f64>,
+    /// E1–E3 published, and the correct ones from the student's path: (published, correct).
+    pub experiments: Option<[([f64; 2], [f64; 2]); 3]>,
+    pub previous_experiments: Option<[([f64; 2], [f64; 2]); 3]>,
+}
+
+/// Logs the check's entities to the run's streams (the live one and the file's).
+pub struct CheckView {
+    streams: Vec<RecordingStream>,
+}
+
+impl CheckView {
+    /// Sends the styling and the pending diagnosis to each stream.
+    pub fn new(
+        live: Option<RecordingStream>,
+        file: Option<RecordingStream>,
+    ) -> anyhow::Result<Self> {
+        let streams: Vec<RecordingStream> = live.into_iter().chain(file).collect();
+        for rec in &streams {
+            rec.log_static(
+                YOURS_PATH,
+                &LineStrips2D::update_fields()
+                    .with_colors([rgb(YOURS_COLOR)])
+                    .with_radii([Radius::new_ui_points(PATH_RADIUS_UI * 1.5)])
+                    .with_draw_order(5.0),
+            )?;
+            rec.log_static(
+                YOURS_POSE,
+                &Arrows2D::update_fields()
+                    .with_colors([rgb(YOURS_COLOR)])
+                    .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)])
+                    .with_labels(["yours"])
+                    .with_show_labels(true)
+                    .with_draw_order(6.0),
+            )?;
+            for (path, name, color) in [
+                (X_YOURS, "x yours [m]", YOURS_COLOR),
+                (Y_YOURS, "y yours [m]", YOURS_COLOR),
+                (YAW_YOURS, "yaw yours [deg]", YOURS_COLOR),
+                (YOURS_APE, "yours vs GT: ‖p_yours − p_gt‖ [m]", YOURS_COLOR),
+                (
+                    YOURS_DEVIATION,
+                    "yours vs reference (same readings): ‖p_yours − p_ref‖ [m]",
+                    DEVIATION_COLOR,
+                ),
+                (
+                    YOURS_YAW_DEVIATION,
+                    "yours vs reference: |yaw_yours − yaw_ref| [deg]",
+                    style::GT_COLOR,
+                ),
+            ] {
+                rec.log_static(
+                    path,
+                    &SeriesLines::new()
+                        .with_names([name])
+                        .with_colors([rgb(color)])
+                        .with_widths([SERIES_WIDTH]),
+                )?;
+            }
+            let e_colors = [style::E1_COLOR, style::E2_COLOR, style::E3_COLOR];
+            for (i, c) in e_colors.iter().enumerate() {
+                rec.log_static(
+                    experiment_entity(i, "correct"),
+                    &LineStrips2D::update_fields()
+                        .with_colors([rgb(*c)])
+                        .with_radii([Radius::new_ui_points(PATH_RADIUS_UI * 3.0)]),
+                )?;
+                rec.log_static(
+                    experiment_entity(i, "published"),
+                    &LineStrips2D::update_fields()
+                        .with_colors([rgb(YOURS_COLOR)])
+                        .with_radii([Radius::new_ui_points(PATH_RADIUS_UI)])
+                        .with_draw_order(5.0),
+                )?;
+            }
+            rec.log_static(DIAGNOSIS, &TextDocument::from_markdown(DIAGNOSIS_PENDING))?;
+        }
+        Ok(Self { streams })
+    }
+
+    /// One step of the student's track and series.
+    pub fn log(&self, f: &YoursFrame) -> anyhow::Result<()> {
+        for rec in &self.streams {
+            rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
+            rec.set_time_sequence(TIMELINE_STEP, f.step as i64);
+            if let Some(p) = f.pose {
+                let from = f.previous.unwrap_or(p);
+                rec.log(
+                    YOURS_PATH,
+                    &LineStrips2D::new([[
+                        [from.x as f32, from.y as f32],
+                        [p.x as f32, p.y as f32],
+                    ]]),
+                )?;
+                let (s, c) = p.yaw.sin_cos();
+                let l = POSE_ARROW_LENGTH as f32;
+                rec.log(
+                    YOURS_POSE,
+                    &Arrows2D::from_vectors([[l * c as f32, l * s as f32]])
+                        .with_origins([[p.x as f32, p.y as f32]]),
+                )?;
+                rec.log(X_YOURS, &Scalars::single(p.x))?;
+                rec.log(Y_YOURS, &Scalars::single(p.y))?;
+                rec.log(YAW_YOURS, &Scalars::single(p.yaw.to_degrees()))?;
+            }
+            for (path, v) in [
+                (YOURS_APE, f.ape),
+                (YOURS_DEVIATION, f.deviation),
+                (YOURS_YAW_DEVIATION, f.yaw_deviation_deg),
+            ] {
+                if let Some(v) = v {
+                    rec.log(path, &Scalars::single(v))?;
+                }
+            }
+            if let Some(now) = f.experiments {
+                let before = f.previous_experiments.unwrap_or(now);
+                for i in 0..3 {
+                    let seg = |a: [f64; 2], b: [f64; 2]| {
+                        LineStrips2D::new([[[a[0] as f32, a[1] as f32], [b[0] as f32, b[1] as f32]]])
+                    };
+                    rec.log(experiment_entity(i, "published"), &seg(before[i].0, now[i].0))?;
+                    rec.log(experiment_entity(i, "correct"), &seg(before[i].1, now[i].1))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A line the program wrote, at the step it came (stderr as a warning).
+    pub fn log_line(&self, t: f64, step: u64, text: &str, stderr: bool) -> anyhow::Result<()> {
+        let level = if stderr {
+            TextLogLevel::WARN
+        } else {
+            TextLogLevel::INFO
+        };
+        for rec in &self.streams {
+            rec.set_duration_secs(TIMELINE_SIM_TIME, t);
+            rec.set_time_sequence(TIMELINE_STEP, step as i64);
+            rec.log(PROGRAM_LOG, &TextLog::new(text).with_level(level))?;
+        }
+        Ok(())
+    }
+
+    /// The diagnosis and verdict, replacing the pending text.
+    pub fn log_diagnosis(&self, markdown: &str) -> anyhow::Result<()> {
+        for rec in &self.streams {
+            rec.log_static(DIAGNOSIS, &TextDocument::from_markdown(markdown))?;
+        }
+        Ok(())
+    }
+
+    /// Lets the streams go (the file closes when the run's sink finishes).
+    pub fn finish(self) {}
+}
