@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Regenerates docs/tab{1..5}-*.png: a 120 s run of the default arena, and the same tabs for
-# `--rot-deg 45 --tx 20 --ty -15 --scene circle` (docs/tab{1..5}-*-circle.png), shown by the real
-# Rerun viewer (headless, software Vulkan), one screenshot per tab; and docs/calibration-lesson.png,
-# docs/uncertainty-ellipses.png, docs/compare.png (`--compare`, opened on its tab).
+# Regenerates the guide's pictures in docs/src/images/ (mdBook serves only files under docs/src):
+# tab{1..5}-*.png, a 120 s run of the default arena, and the same tabs for
+# `--rot-deg 45 --tx 20 --ty -15 --scene circle` (tab{1..5}-*-circle.png), shown by the real Rerun
+# viewer (headless, software Vulkan), one screenshot per tab; and calibration-lesson.png,
+# uncertainty-ellipses.png, compare.png (`--compare`, opened on its tab).
 # Needs: apt-get install -y mesa-vulkan-drivers libvulkan1 (done here if missing, as root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,15 +27,15 @@ for tab in 1 2 3 4 5; do
         suffix=""
         [ "$run" = circle ] && suffix="-circle"
         SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
-            "$work/$run.rrd" "docs/tab$tab-${names[$((tab - 1))]}$suffix.png" "$work/tab$tab.rbl"
+            "$work/$run.rrd" "docs/src/images/tab$tab-${names[$((tab - 1))]}$suffix.png" "$work/tab$tab.rbl"
     done
 done
 # The calibration lesson (its own layout) and odometry's uncertainty (tab 1 of the run above).
 "$odolab" calibrate --out "$work/geometry.toml" --save "$work/calibration.rrd" > /dev/null
 SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
-    "$work/calibration.rrd" docs/calibration-lesson.png
-cp docs/tab1-odo-vs-gt.png docs/uncertainty-ellipses.png
+    "$work/calibration.rrd" docs/src/images/calibration-lesson.png
+cp docs/src/images/tab1-odo-vs-gt.png docs/src/images/uncertainty-ellipses.png
 "$odolab" run --duration 120 --compare --tab 6 --save "$work/compare.rrd" > /dev/null
 SHOT_WAIT=${SHOT_WAIT:-14} "$venv/bin/python" tools/viewer-screenshot.py \
-    "$work/compare.rrd" docs/compare.png
-rm -f docs/*.png.log
+    "$work/compare.rrd" docs/src/images/compare.png
+rm -f docs/src/images/*.png.log
