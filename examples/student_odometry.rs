@@ -53,14 +53,20 @@ fn main() {
     let mut sim = SimApi::new(client);
     sim.require("sim").expect("require sim");
     let base = sim.get_object("/PioneerP3DX").expect("base");
-    let left = sim.get_object("/PioneerP3DX/leftMotor").expect("left motor");
-    let right = sim.get_object("/PioneerP3DX/rightMotor").expect("right motor");
+    let left = sim
+        .get_object("/PioneerP3DX/leftMotor")
+        .expect("left motor");
+    let right = sim
+        .get_object("/PioneerP3DX/rightMotor")
+        .expect("right motor");
     let wheel = sim
         .get_object("/PioneerP3DX/rightMotor/rightWheel")
         .expect("right wheel");
     let r = sim.get_shape_geom_info(wheel).expect("wheel").dims[0] / 2.0;
     let pl = sim.get_object_position(left, base).expect("left position");
-    let pr = sim.get_object_position(right, base).expect("right position");
+    let pr = sim
+        .get_object_position(right, base)
+        .expect("right position");
     let l_half = 0.5 * (pr[1] - pl[1]).abs();
     println!("R = {r} m, L_half = {l_half} m");
 
@@ -85,7 +91,11 @@ fn main() {
         let set = |sim: &mut SimApi, name: &str, v: &[f64]| {
             sim.call(
                 "sim.setFloatArrayProperty",
-                vec![int(odolab::coppelia::consts::HANDLE_SCENE), text(name), floats(v)],
+                vec![
+                    int(odolab::coppelia::consts::HANDLE_SCENE),
+                    text(name),
+                    floats(v),
+                ],
             )
             .expect("setFloatArrayProperty");
         };
@@ -113,8 +123,14 @@ fn main() {
         if t <= last_t {
             continue;
         }
-        let mut wl = number(&sim.call("sim.getJointVelocity", vec![int(left)]).expect("wl"));
-        let mut wr = number(&sim.call("sim.getJointVelocity", vec![int(right)]).expect("wr"));
+        let mut wl = number(
+            &sim.call("sim.getJointVelocity", vec![int(left)])
+                .expect("wl"),
+        );
+        let mut wr = number(
+            &sim.call("sim.getJointVelocity", vec![int(right)])
+                .expect("wr"),
+        );
         if mistake == "swap" {
             std::mem::swap(&mut wl, &mut wr);
         }

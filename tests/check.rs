@@ -16,7 +16,11 @@ fn student() -> PathBuf {
     let exe = dir
         .join("examples")
         .join(format!("student_odometry{}", std::env::consts::EXE_SUFFIX));
-    assert!(exe.exists(), "{} (cargo test builds the examples)", exe.display());
+    assert!(
+        exe.exists(),
+        "{} (cargo test builds the examples)",
+        exe.display()
+    );
     exe
 }
 
@@ -38,9 +42,9 @@ impl Checked {
         String::from_utf8_lossy(&self.out.stderr).into_owned()
     }
     fn json(&self) -> &Value {
-        self.json.as_ref().unwrap_or_else(|| {
-            panic!("no summary JSON: {}\n{}", self.stdout(), self.stderr())
-        })
+        self.json
+            .as_ref()
+            .unwrap_or_else(|| panic!("no summary JSON: {}\n{}", self.stdout(), self.stderr()))
     }
 }
 
@@ -96,15 +100,24 @@ fn a_correct_euler_program_matches_the_reference_to_rounding_and_passes() {
     assert!(dev <= 1e-9, "deviation {dev}");
     // The same path as the reference, so the same APE against GT, to rounding.
     let (yours, reference) = (f(j, "student_ape_trans_rmse_m"), f(j, "ape_trans_rmse_m"));
-    assert!(reference > 1e-4, "the circle scene's odometry drifts: {reference}");
+    assert!(
+        reference > 1e-4,
+        "the circle scene's odometry drifts: {reference}"
+    );
     assert!((yours - reference).abs() <= 1e-9, "{yours} vs {reference}");
     assert_eq!(j["reference_integrator"], "euler");
     assert_eq!(j["program"]["exited_normally"], true);
     assert_eq!(j["thresholds"]["max_deviation_from_reference_m"], 1e-6);
     // The program's output went through, prefixed, and the twin said where it served.
     let out = c.stdout();
-    assert!(out.contains("program │ R = 0.0975 m, L_half = 0.1655 m"), "{out}");
-    assert!(out.starts_with("odolab check: the twin serves on tcp://127.0.0.1:"), "{out}");
+    assert!(
+        out.contains("program │ R = 0.0975 m, L_half = 0.1655 m"),
+        "{out}"
+    );
+    assert!(
+        out.starts_with("odolab check: the twin serves on tcp://127.0.0.1:"),
+        "{out}"
+    );
     assert!(size(&c.rrd) > 10_000, "the recording was written");
 }
 
@@ -114,7 +127,10 @@ fn swapped_wheels_fail_with_exit_1_naming_the_first_failed_criterion() {
     assert_eq!(c.code(), Some(1), "{}\n{}", c.stdout(), c.stderr());
     let j = c.json();
     assert_eq!(j["verdict"], "fail");
-    assert!(f(j, "student_max_deviation_from_reference_m") > 1e-3, "{j:#}");
+    assert!(
+        f(j, "student_max_deviation_from_reference_m") > 1e-3,
+        "{j:#}"
+    );
     let err = c.stderr();
     let last = err.trim_end().lines().last().unwrap_or_default();
     assert!(last.starts_with("odolab check: FAIL — "), "{err}");
@@ -150,7 +166,7 @@ fn a_crash_half_way_is_reported_and_what_was_acquired_is_kept() {
     assert_eq!(j["program"]["exited_normally"], false);
     // It crashed after its 20th step: those 20 and the initial state were observed.
     assert_eq!(j["steps"], 20, "{j:#}");
-    assert!(c.stdout().contains("program ! Traceback"), "{}", c.stdout());
+    assert!(c.stderr().contains("program ! Traceback"), "{}", c.stderr());
     assert!(size(&c.rrd) > 10_000);
 }
 
@@ -180,6 +196,14 @@ fn a_port_in_use_is_bad_input_on_one_line() {
     common::assert_bad_input(&[
         &["check", "--bind", &endpoint, "--", "true"],
         &["check", "--bind", "tcp://127.0.0.1:*"],
-        &["check", "--stop-after", "1", "--duration", "1", "--", "true"],
+        &[
+            "check",
+            "--stop-after",
+            "1",
+            "--duration",
+            "1",
+            "--",
+            "true",
+        ],
     ]);
 }

@@ -218,10 +218,7 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
     let port = endpoint.rsplit(':').next().unwrap_or_default().to_owned();
     let program = Program::spawn(
         &args.command,
-        &[
-            (ENV_ENDPOINT, endpoint.clone()),
-            (ENV_PORT, port),
-        ],
+        &[(ENV_ENDPOINT, endpoint.clone()), (ENV_PORT, port)],
         clock.clone(),
         true,
     )?;
@@ -287,7 +284,12 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         stop: stop.clone(),
         controls: None,
     };
-    let outcome = pipeline::run(&mut observed, estimator, &options, Both(run_sink, Some(check_sink)));
+    let outcome = pipeline::run(
+        &mut observed,
+        estimator,
+        &options,
+        Both(run_sink, Some(check_sink)),
+    );
     let outcome = match outcome {
         Ok(o) => o,
         Err(e) if e.downcast_ref::<observe::NotStarted>().is_some() => {
@@ -324,7 +326,10 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         ended: ended_by(ended, outcome.ending),
         program_lines: check_sink.lines_seen(),
     };
-    crate::outln!("\nsummary (odolab's reference odometry):\n{}", outcome.summary);
+    crate::outln!(
+        "\nsummary (odolab's reference odometry):\n{}",
+        outcome.summary
+    );
     crate::outln!("{}", report.to_text());
     if let Some(path) = &args.summary {
         std::fs::write(path, report.to_json()?)
@@ -394,4 +399,3 @@ fn stop_twin(endpoint: &str) {
         api.client_mut().end();
     }
 }
-

@@ -79,16 +79,20 @@ impl Publication {
         if self.pose.is_some() {
             names.push("signal.odolab.pose");
         }
-        for (v, n) in self.legacy.iter().zip(["odolab.x", "odolab.y", "odolab.yaw"]) {
+        for (v, n) in self
+            .legacy
+            .iter()
+            .zip(["odolab.x", "odolab.y", "odolab.yaw"])
+        {
             if v.is_some() {
                 names.push(n);
             }
         }
-        for (v, n) in self
-            .experiments
-            .iter()
-            .zip(["signal.odolab.e1", "signal.odolab.e2", "signal.odolab.e3"])
-        {
+        for (v, n) in self.experiments.iter().zip([
+            "signal.odolab.e1",
+            "signal.odolab.e2",
+            "signal.odolab.e3",
+        ]) {
             if v.is_some() {
                 names.push(n);
             }
@@ -258,7 +262,10 @@ impl Observed {
     }
 
     fn poll_program(&self) -> anyhow::Result<Option<Exit>> {
-        let mut p = self.program.lock().map_err(|_| anyhow::anyhow!("program lock"))?;
+        let mut p = self
+            .program
+            .lock()
+            .map_err(|_| anyhow::anyhow!("program lock"))?;
         if let Some(exit) = p.poll()? {
             return Ok(Some(exit));
         }

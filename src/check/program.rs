@@ -168,7 +168,13 @@ impl Program {
         let (tx, rx) = unbounded();
         let mut readers = Vec::new();
         if let Some(out) = child.stdout.take() {
-            readers.push(read_lines(out, Stream::Stdout, tx.clone(), clock.clone(), echo)?);
+            readers.push(read_lines(
+                out,
+                Stream::Stdout,
+                tx.clone(),
+                clock.clone(),
+                echo,
+            )?);
         }
         if let Some(err) = child.stderr.take() {
             readers.push(read_lines(err, Stream::Stderr, tx, clock, echo)?);
@@ -291,7 +297,9 @@ fn read_lines(
                     let shown = crate::untrusted::for_terminal(&text);
                     match stream {
                         Stream::Stdout => crate::outln!("{}{shown}", stream.prefix()),
-                        Stream::Stderr => crate::terminal::say(&format!("{}{shown}", stream.prefix())),
+                        Stream::Stderr => {
+                            crate::terminal::say(&format!("{}{shown}", stream.prefix()))
+                        }
                     }
                 }
                 let (sim_time, step) = clock.now();
@@ -317,14 +325,27 @@ mod tests {
     fn lines_come_stamped_from_both_streams_and_the_exit_status_is_kept() {
         let clock = Arc::new(Clock::default());
         clock.set(1.25, 25);
-        let mut p = Program::spawn(&sh("echo out; echo err >&2; exit $CODE"), &[("CODE", "3".into())], clock, false).unwrap();
+        let mut p = Program::spawn(
+            &sh("echo out; echo err >&2; exit $CODE"),
+            &[("CODE", "3".into())],
+            clock,
+            false,
+        )
+        .unwrap();
         let exit = p.finish_within(Duration::from_secs(60)).unwrap();
         p.join_readers(Duration::from_secs(60));
         let lines: Vec<Line> = p.lines().try_iter().collect();
         assert_eq!(lines.len(), 2, "{lines:?}");
         let out = lines.iter().find(|l| l.stream == Stream::Stdout).unwrap();
-        assert_eq!((out.text.as_str(), out.sim_time, out.step), ("out", 1.25, 25));
-        assert!(lines.iter().any(|l| l.stream == Stream::Stderr && l.text == "err"));
+        assert_eq!(
+            (out.text.as_str(), out.sim_time, out.step),
+            ("out", 1.25, 25)
+        );
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.stream == Stream::Stderr && l.text == "err")
+        );
         assert!(!exit.success());
         assert_eq!(exit.describe(), "the program exited with status 3");
     }

@@ -136,11 +136,8 @@ impl Sink for CheckSink {
             self.poses += 1;
             if let Some(e) = points {
                 let correct = self.experiments.apply(p.position());
-                frame.experiments = Some([
-                    (e[0], correct.e1),
-                    (e[1], correct.e2),
-                    (e[2], correct.e3),
-                ]);
+                frame.experiments =
+                    Some([(e[0], correct.e1), (e[1], correct.e2), (e[2], correct.e3)]);
             }
         }
         self.steps.push(ObservedStep {

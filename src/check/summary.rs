@@ -3,10 +3,10 @@
 //! JSON — `run`'s keys for the reference, the student's APE/RPE under the same keys prefixed
 //! `student_`, and the check's own keys (README / docs/src/reference/summary-json.md).
 
+use super::diagnosis::Diagnosis;
 use super::program::Exit;
 use super::trace::CheckTrace;
 use super::verdict::{Criterion, Thresholds, Verdict};
-use super::diagnosis::Diagnosis;
 use crate::metrics::RunSummary;
 use crate::metrics::standard::StandardMetrics;
 use crate::report::{Provenance, Report};
@@ -46,7 +46,10 @@ impl Conclusion {
             ProgramEnd::Ended(e) => (Some(e), Some((e.success(), e.describe()))),
             ProgramEnd::Unknown => (
                 None,
-                Some((false, "odolab could not tell how the program ended".to_owned())),
+                Some((
+                    false,
+                    "odolab could not tell how the program ended".to_owned(),
+                )),
             ),
         };
         if let Some((passed, detail)) = criterion {
@@ -211,10 +214,7 @@ impl CheckReport<'_> {
             json!(c.diagnosis.max_deviation_from_reference_m),
         );
         extra.insert("reference_integrator".into(), json!(c.reference_integrator));
-        extra.insert(
-            "reference_input".into(),
-            json!(self.provenance.input),
-        );
+        extra.insert("reference_input".into(), json!(self.provenance.input));
         extra.insert("diagnosis".into(), json!(c.diagnosis.sentences));
         extra.insert(
             "mistakes".into(),

@@ -140,7 +140,9 @@ impl Watcher {
                 _ => None,
             }
         };
-        let fixed = |i: usize, n: usize| float_array(i).filter(|v| v.len() == n && v.iter().all(|x| x.is_finite()));
+        let fixed = |i: usize, n: usize| {
+            float_array(i).filter(|v| v.len() == n && v.iter().all(|x| x.is_finite()))
+        };
         let legacy = |i: usize| match rets[i].first() {
             Some(v) => crate::coppelia::codec::as_f64(v).filter(|x| x.is_finite()),
             None => None,
@@ -195,7 +197,10 @@ impl Simulator for Watcher {
         format!(
             "CoppeliaSim at {}, watched (stepped by another client, never by odolab): base `{}`; \
              R = {} m, L_half = {} m, dt = {} s",
-            self.url, self.robot.base.1, self.geometry.wheel_radius, self.geometry.half_track,
+            self.url,
+            self.robot.base.1,
+            self.geometry.wheel_radius,
+            self.geometry.half_track,
             self.geometry.dt
         )
     }
@@ -244,11 +249,7 @@ impl Simulator for Watcher {
 }
 
 /// Waits until the simulation runs (someone else starts it).
-fn wait_for_start(
-    api: &mut SimApi,
-    patience: Duration,
-    stop: &AtomicBool,
-) -> anyhow::Result<()> {
+fn wait_for_start(api: &mut SimApi, patience: Duration, stop: &AtomicBool) -> anyhow::Result<()> {
     let deadline = Instant::now() + patience;
     let mut said = false;
     loop {
@@ -288,8 +289,10 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         .sim_url
         .clone()
         .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0);
-    let timeout =
-        Duration::from_secs_f64(args.sim_timeout.map_or(crate::coppelia::backend::DEFAULT_TIMEOUT_S, |t| t.0));
+    let timeout = Duration::from_secs_f64(
+        args.sim_timeout
+            .map_or(crate::coppelia::backend::DEFAULT_TIMEOUT_S, |t| t.0),
+    );
     let (integrator, input, params) = super::reference_settings(&args.reference);
     let thresholds = super::thresholds(&args.thresholds);
     let stop = crate::run::install_ctrl_c()?;
@@ -353,7 +356,11 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         &super::output_options(&args.viewer, DEFAULT_WATCH_SAVE),
         "odolab · watch",
     )?;
-    crate::outln!("odolab {} watch — {}", env!("CARGO_PKG_VERSION"), description.source);
+    crate::outln!(
+        "odolab {} watch — {}",
+        env!("CARGO_PKG_VERSION"),
+        description.source
+    );
     for notice in &outputs.notices {
         crate::outln!("{notice}");
     }
@@ -388,14 +395,20 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         })
     };
     let (_no_lines_tx, no_lines) = crossbeam_channel::unbounded();
-    let check_sink = super::sink::CheckSink::new(students, no_lines, view, estimator.experiments, conclude);
+    let check_sink =
+        super::sink::CheckSink::new(students, no_lines, view, estimator.experiments, conclude);
     let options = LoopOptions {
         duration: args.duration.map(|d| d.0),
         pacing: Pacing::Fast,
         stop: stop.clone(),
         controls: None,
     };
-    let outcome = pipeline::run(&mut watcher, estimator, &options, Both(run_sink, Some(check_sink)))?;
+    let outcome = pipeline::run(
+        &mut watcher,
+        estimator,
+        &options,
+        Both(run_sink, Some(check_sink)),
+    )?;
     let cov = coverage.lock().map(|c| *c).unwrap_or_default();
     let Both(run_sink, check_sink) = &outcome.sink;
     let check_sink = check_sink.as_ref().expect("the check's sink");
@@ -431,7 +444,10 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         cov.total,
         cov.missed()
     );
-    crate::outln!("\nsummary (odolab's reference odometry over the steps seen):\n{}", outcome.summary);
+    crate::outln!(
+        "\nsummary (odolab's reference odometry over the steps seen):\n{}",
+        outcome.summary
+    );
     crate::outln!("{}", report.to_text());
     if let Some(path) = &args.summary {
         let json = report.to_json_with(serde_json::json!({
@@ -443,7 +459,11 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         crate::outln!("summary written to {}", path.display());
     }
     if let Some(file) = run_sink.saved_file() {
-        crate::outln!("saved to {}; open it with `rerun {}`", file.path.display(), file.path.display());
+        crate::outln!(
+            "saved to {}; open it with `rerun {}`",
+            file.path.display(),
+            file.path.display()
+        );
     }
     if let Some(fault) = outcome.fault {
         return Err(fault);

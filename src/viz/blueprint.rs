@@ -489,8 +489,8 @@ pub const CHECK_TAB_NAME: &str = "6 Check: yours";
 /// (implementation error) and your error against GT; E1–E3 as you published them over the
 /// correct ones; the diagnosis and your program's output.
 fn check_tab() -> Node {
-    use ContainerKind::{Horizontal, Vertical};
     use super::check as c;
+    use ContainerKind::{Horizontal, Vertical};
     container(
         70,
         Horizontal,

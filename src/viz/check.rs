@@ -12,8 +12,8 @@ use super::style::{self, PATH_RADIUS_UI, POSE_ARROW_LENGTH, POSE_RADIUS_UI, SERI
 use crate::frames::Pose2;
 use rerun::components::Radius;
 use rerun::{
-    Arrows2D, Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TextDocument,
-    TextLog, TextLogLevel,
+    Arrows2D, Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TextDocument, TextLog,
+    TextLogLevel,
 };
 
 /// The student's track.
@@ -187,9 +187,15 @@ impl CheckView {
                 let before = f.previous_experiments.unwrap_or(now);
                 for i in 0..3 {
                     let seg = |a: [f64; 2], b: [f64; 2]| {
-                        LineStrips2D::new([[[a[0] as f32, a[1] as f32], [b[0] as f32, b[1] as f32]]])
+                        LineStrips2D::new([[
+                            [a[0] as f32, a[1] as f32],
+                            [b[0] as f32, b[1] as f32],
+                        ]])
                     };
-                    rec.log(experiment_entity(i, "published"), &seg(before[i].0, now[i].0))?;
+                    rec.log(
+                        experiment_entity(i, "published"),
+                        &seg(before[i].0, now[i].0),
+                    )?;
                     rec.log(experiment_entity(i, "correct"), &seg(before[i].1, now[i].1))?;
                 }
             }
