@@ -159,13 +159,18 @@ impl CheckReport<'_> {
             )),
             None => out.push_str("nothing was published: no distance from the reference\n"),
         }
-        out.push_str(&format!(
-            "the check ended: {}; {}\n",
-            self.ended,
-            c.exit
-                .as_ref()
-                .map_or("the program's end is unknown".to_owned(), Exit::describe)
-        ));
+        match (&c.exit, self.command.is_empty()) {
+            (_, true) => out.push_str(&format!("watching ended: {}\n", self.ended)),
+            (Some(e), false) => out.push_str(&format!(
+                "the check ended: {}; {}\n",
+                self.ended,
+                e.describe()
+            )),
+            (None, false) => out.push_str(&format!(
+                "the check ended: {}; the program's end is unknown\n",
+                self.ended
+            )),
+        }
         out.push_str("diagnosis:\n");
         for s in &c.diagnosis.sentences {
             out.push_str(&format!("  - {s}\n"));

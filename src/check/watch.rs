@@ -68,6 +68,14 @@ pub struct Watcher {
     first_t: Option<f64>,
     last_t: f64,
     coverage: Arc<Mutex<Coverage>>,
+    /// The simulation time watching began at, when the run was already under way.
+    joined_at: Option<f64>,
+    /// The published pose then (the estimate is compared relative to it).
+    origin: Option<Pose2>,
+    /// The step read last, held until the next reading brings its publication.
+    pending: Option<Sample>,
+    /// The run ended (the last step went out).
+    ended: bool,
 }
 
 /// One poll's reading.
@@ -167,23 +175,92 @@ impl Watcher {
         }))
     }
 
-    /// Hands a seen step to the check's sink; returns its sample.
-    fn take(&mut self, r: Reading) -> Sample {
-        let t0 = *self.first_t.get_or_insert(r.sample.t);
-        self.last_t = r.sample.t;
+    /// A program publishes its estimate of a step after it has read that step, so the
+    /// signals read at step k + 1 are its estimate of step k (as the twin's windows define it
+    /// in `check`): each step seen is held until the next one (or the stop) is read, and handed
+    /// on with that reading's signals. Returns the step handed on.
+    fn release(&mut self, mut published: Publication) -> Option<Sample> {
+        let sample = self.pending.take()?;
+        if self.joined_at.is_some() {
+            let now = published.pose;
+            if self.origin.is_none() {
+                self.origin = now.map(|[_, x, y, yaw]| Pose2::new(x, y, yaw));
+            }
+            if let (Some(o), Some([t, x, y, yaw])) = (self.origin, now) {
+                let p = crate::frames::to_initial_frame(o, Pose2::new(x, y, yaw));
+                published.pose = Some([t, p.x, p.y, p.yaw]);
+            }
+            published.legacy = [None; 3];
+            published.experiments = [None; 3];
+        }
+        let t0 = *self.first_t.get_or_insert(sample.t);
         if let Ok(mut c) = self.coverage.lock() {
             c.seen += 1;
-            c.total = ((r.sample.t - t0) / self.geometry.dt).round() as u64 + 1;
+            c.total = ((sample.t - t0) / self.geometry.dt).round() as u64 + 1;
         }
         let _ = self.students.send(StudentStep {
             step: self.index,
-            sim_time: r.sample.t,
-            published: r.published,
+            sim_time: sample.t,
+            published,
             reads: Reads::default(),
         });
         self.index += 1;
-        r.sample
+        Some(sample)
     }
+
+    /// A step read for the first time: held (see [`Self::release`]).
+    fn hold(&mut self, r: &Reading) {
+        if self.first_t.is_none() && self.pending.is_none() && r.sample.t > 1.5 * self.geometry.dt {
+            // Joined a run under way: odolab's frame {0} is the robot's pose now, so the
+            // published estimate is shown relative to what it was now too.
+            self.joined_at = Some(r.sample.t);
+            crate::terminal::say(&format!(
+                "odolab watch: joined a simulation already at t = {:.2} s: the reference starts \
+                 here, and your estimate is compared relative to its value here (start watch \
+                 before the simulation to compare from the start)",
+                r.sample.t
+            ));
+        }
+        self.last_t = r.sample.t;
+        self.pending = Some(r.sample);
+    }
+
+    /// Polls the time alone (one short request) until it has moved on, then reads the step in
+    /// one batch at once: early in the add-on's next request window, so the batch is served
+    /// before the step after it (a whole batch as the poll would straddle steps more often).
+    fn poll_next(&mut self) -> anyhow::Result<Polled> {
+        let eps = self.geometry.dt * 0.1;
+        let mut idle_since = Instant::now();
+        loop {
+            if self.stop.load(Ordering::SeqCst) {
+                anyhow::bail!("interrupted");
+            }
+            let t = self.api.get_simulation_time().map_err(sim_failure)?;
+            let moved = t > self.last_t + eps || t < self.last_t - eps;
+            // The state is asked only when the time stands still for a while (stopped, paused).
+            if !moved && idle_since.elapsed() < Duration::from_secs_f64(2.0 * self.geometry.dt) {
+                std::thread::sleep(POLL);
+                continue;
+            }
+            let Some(r) = self.read()? else { continue };
+            if r.state == SIMULATION_STOPPED || r.sample.t < self.last_t - eps {
+                // Stopped, or a new run (watching ends with the first one).
+                return Ok(Polled::End(r.published));
+            }
+            if r.sample.t > self.last_t + eps {
+                return Ok(Polled::Step(Box::new(r)));
+            }
+            idle_since = Instant::now();
+        }
+    }
+}
+
+/// What a poll found.
+enum Polled {
+    /// A step not seen before.
+    Step(Box<Reading>),
+    /// The run ended; the signals as they were then.
+    End(Publication),
 }
 
 impl Simulator for Watcher {
@@ -213,7 +290,7 @@ impl Simulator for Watcher {
     }
 
     fn initial(&mut self) -> anyhow::Result<Sample> {
-        loop {
+        let first = loop {
             if self.stop.load(Ordering::SeqCst) {
                 return Err(crate::error::Failure::Interrupted(
                     "interrupted before anything was watched".into(),
@@ -221,30 +298,39 @@ impl Simulator for Watcher {
                 .into());
             }
             if let Some(r) = self.read()? {
-                return Ok(self.take(r));
+                break r;
+            }
+        };
+        self.hold(&first);
+        match self.poll_next()? {
+            Polled::Step(r) => {
+                let s = self.release(r.published).expect("held");
+                self.hold(&r);
+                Ok(s)
+            }
+            Polled::End(published) => {
+                self.ended = true;
+                Ok(self.release(published).expect("held"))
             }
         }
     }
 
     fn step(&mut self) -> anyhow::Result<SimEvent> {
-        let eps = self.geometry.dt * 0.1;
-        loop {
-            if self.stop.load(Ordering::SeqCst) {
-                anyhow::bail!("interrupted");
-            }
-            let Some(r) = self.read()? else { continue };
-            if r.state == SIMULATION_STOPPED {
-                return Ok(SimEvent::Stopped);
-            }
-            if r.sample.t > self.last_t + eps {
-                return Ok(SimEvent::Sample(self.take(r)));
-            }
-            if r.sample.t < self.last_t - eps {
-                // A new run: watching ends with the first one.
-                return Ok(SimEvent::Stopped);
-            }
-            std::thread::sleep(POLL);
+        if self.ended {
+            return Ok(SimEvent::Stopped);
         }
+        Ok(match self.poll_next()? {
+            Polled::Step(r) => {
+                let s = self.release(r.published).expect("held");
+                self.hold(&r);
+                SimEvent::Sample(s)
+            }
+            Polled::End(published) => {
+                self.ended = true;
+                self.release(published)
+                    .map_or(SimEvent::Stopped, SimEvent::Sample)
+            }
+        })
     }
 }
 
@@ -273,7 +359,7 @@ fn wait_for_start(api: &mut SimApi, patience: Duration, stop: &AtomicBool) -> an
                 patience.as_secs_f64()
             )));
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(POLL);
     }
 }
 
@@ -315,11 +401,6 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         },
     )?;
     let geometry = read_geometry(&mut api, &robot)?;
-    wait_for_start(
-        &mut api,
-        Duration::from_secs_f64(args.start_timeout.map_or(60.0, |t| t.0)),
-        &stop,
-    )?;
     let estimator = EstimatorConfig {
         wheels: geometry.wheels(),
         noise: crate::uncertainty::WheelNoise::default(),
@@ -340,6 +421,10 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         first_t: None,
         last_t: 0.0,
         coverage: coverage.clone(),
+        joined_at: None,
+        origin: None,
+        pending: None,
+        ended: false,
     };
     let description = RunDescription {
         source: watcher.describe(),
@@ -397,6 +482,12 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
     let (_no_lines_tx, no_lines) = crossbeam_channel::unbounded();
     let check_sink =
         super::sink::CheckSink::new(students, no_lines, view, estimator.experiments, conclude);
+    // Everything is ready: from now on each step is read as it comes.
+    wait_for_start(
+        &mut watcher.api,
+        Duration::from_secs_f64(args.start_timeout.map_or(60.0, |t| t.0)),
+        &stop,
+    )?;
     let options = LoopOptions {
         duration: args.duration.map(|d| d.0),
         pacing: Pacing::Fast,
