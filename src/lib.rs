@@ -6,6 +6,7 @@
 //! [`estimator`] turns each into a [`estimator::StepRecord`], and [`pipeline`] feeds the sinks.
 
 pub mod calibration;
+pub mod check;
 pub mod cli;
 pub mod compare;
 pub mod config;
