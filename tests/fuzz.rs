@@ -17,7 +17,7 @@ use odolab::coppelia::api;
 use odolab::coppelia::client::CallError;
 use odolab::coppelia::codec::{self, Floats, Reply, Value, int, text};
 use odolab::coppelia::server::TwinOptions;
-use odolab::coppelia::server::functions::SIM_FUNCTIONS;
+use odolab::coppelia::server::functions::served;
 use odolab::coppelia::server::state::TwinState;
 use odolab::sim::builtin::scene::Scene;
 use rand::{Rng, SeedableRng};
@@ -233,11 +233,22 @@ fn random_bytes(rng: &mut ChaCha8Rng) -> Vec<u8> {
 
 const UUIDS: &[&str] = &["a", "b", "c"];
 
+/// Every function the twin serves, plus some it lists but does not simulate.
+fn functions() -> &'static [&'static str] {
+    static ALL: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    ALL.get_or_init(|| {
+        served()
+            .chain(["getVisionSensorImg", "addDrawingObject", "getJointForce"])
+            .collect()
+    })
+}
+
 fn any_func(rng: &mut ChaCha8Rng) -> Value {
+    let functions = functions();
     match rng.random_range(0..10) {
         0..=5 => text(&format!(
             "sim.{}",
-            SIM_FUNCTIONS[rng.random_range(0..SIM_FUNCTIONS.len())]
+            functions[rng.random_range(0..functions.len())]
         )),
         6 => text(
             [
@@ -252,25 +263,131 @@ fn any_func(rng: &mut ChaCha8Rng) -> Value {
     }
 }
 
-/// A call the twin serves, with arguments of the right types (values still anything).
+/// A call the twin serves, with arguments of the right types (values still anything), or of
+/// the wrong types one time in five.
 fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
-    let name = SIM_FUNCTIONS[rng.random_range(0..SIM_FUNCTIONS.len())];
-    // The twin's objects are 15 (base) and 50–53 (motors, wheels); some misses too.
+    let functions = functions();
+    let name = functions[rng.random_range(0..functions.len())];
+    // The twin's objects: 10 (floor), 15 (base), 50–53 (motors, wheels), 60–75 (sonars),
+    // 100–107 (walls, obstacles); some misses too, and handles with flags.
     let handle = |rng: &mut ChaCha8Rng| {
-        int([15, 50, 51, 52, 53, 15, 50, 51, 53, -1, 16, 9999][rng.random_range(0..12)])
+        let h = [
+            15, 50, 51, 52, 53, 60, 63, 75, 10, 100, 104, 107, -1, -2, -11, -12, -13, -14, 16, 9999,
+        ][rng.random_range(0..20)];
+        let flag = [0, 0, 0, 0x0100_0000, 0x0040_0000, 0x0fc0_0000][rng.random_range(0..6)];
+        int(if h >= 0 { h | flag } else { h })
     };
-    let args = match name {
-        "getObject" => vec![text(NASTY_TEXT[rng.random_range(6..11)])],
-        "getObjectPosition" | "getObjectOrientation" | "getObjectQuaternion" | "getObjectPose" => {
-            vec![handle(rng), int([-1, -1, 15, 50][rng.random_range(0..4)])]
+    let floats = |rng: &mut ChaCha8Rng, n: usize| {
+        Value::Array((0..n).map(|_| Value::Float(any_float(rng))).collect())
+    };
+    let signal = |rng: &mut ChaCha8Rng| {
+        text(
+            [
+                "signal.odolab.pose",
+                "signal.x",
+                "signal.",
+                "customData.k",
+                "simulationTime",
+                "signal.FLEGACY.x",
+            ][rng.random_range(0..6)],
+        )
+    };
+    let options = |rng: &mut ChaCha8Rng| match rng.random_range(0..4) {
+        0 => Value::Map(vec![(text("noError"), Value::Bool(true))]),
+        1 => Value::Map(vec![(text("index"), any_integer(rng))]),
+        2 => any_value(rng, 1),
+        _ => Value::Null,
+    };
+    let param = |rng: &mut ChaCha8Rng| {
+        int([
+            1, 3, 5, 7, 11, 14, 15, 18, 20, 21, 26, 2000, 2012, 2039, 25, 34, 36, 39, -5,
+        ][rng.random_range(0..19)])
+    };
+    let mut args = match name {
+        "getObject" => vec![
+            text(
+                [
+                    "/PioneerP3DX",
+                    "/PioneerP3DX/ultrasonicSensor[3]",
+                    "/ultrasonicSensor{15}",
+                    "/PioneerP3DX/ultrasonicSensor[99]",
+                    "/wall[2]",
+                    "/Cylinder",
+                    "/x[",
+                    "/a{b}",
+                ][rng.random_range(0..8)],
+            ),
+            options(rng),
+        ],
+        "getObjectPosition"
+        | "getObjectOrientation"
+        | "getObjectQuaternion"
+        | "getObjectPose"
+        | "getObjectMatrix" => vec![handle(rng), handle(rng)],
+        "setObjectPosition" | "setObjectOrientation" => {
+            vec![handle(rng), floats(rng, 3), handle(rng)]
         }
-        "getObjectAlias" | "getObjectParent" | "getJointPosition" | "getJointVelocity"
-        | "getShapeGeomInfo" => vec![handle(rng)],
+        "setObjectQuaternion" => vec![handle(rng), floats(rng, 4), handle(rng)],
+        "setObjectPose" => vec![handle(rng), floats(rng, 7), handle(rng)],
+        "setObjectMatrix" => vec![handle(rng), floats(rng, 12), handle(rng)],
+        "getObjectFloatParam" | "getObjectInt32Param" => vec![handle(rng), param(rng)],
+        "getInt32Param" | "getBoolParam" | "getFloatParam" => vec![param(rng)],
+        "checkProximitySensor" => vec![handle(rng), handle(rng)],
+        n if n.starts_with("set") && n.ends_with("Property") => {
+            let value = match n {
+                "setFloatArrayProperty" => {
+                    let n = rng.random_range(0..6);
+                    floats(rng, n)
+                }
+                "setIntArrayProperty" => Value::Array(vec![any_integer(rng), int(3)]),
+                "setFloatProperty" => Value::Float(any_float(rng)),
+                "setIntProperty" | "setLongProperty" => any_integer(rng),
+                "setBoolProperty" => Value::Bool(rng.random()),
+                _ => text(&any_text(rng)),
+            };
+            vec![handle(rng), signal(rng), value, options(rng)]
+        }
+        n if n.ends_with("Property") => vec![handle(rng), signal(rng), options(rng)],
+        n if n.ends_with("Signal") => {
+            vec![text(&any_text(rng)), Value::Float(any_float(rng))]
+        }
+        "wait" => vec![
+            Value::Float(rng.random_range(-0.1..0.3)),
+            Value::Bool(rng.random()),
+        ],
+        "getObjectAlias"
+        | "getObjectParent"
+        | "getJointPosition"
+        | "getJointVelocity"
+        | "getShapeGeomInfo"
+        | "getObjectVelocity"
+        | "readProximitySensor"
+        | "handleProximitySensor"
+        | "getObjectType"
+        | "getJointTargetVelocity" => {
+            vec![handle(rng)]
+        }
         "setJointTargetVelocity" => vec![handle(rng), Value::Float(any_float(rng))],
         "setStepping" => vec![Value::Bool(rng.random())],
-        "addLog" => vec![int(450), text(&any_text(rng))],
+        "addLog" => vec![
+            int([450, 200, 300, 0xf000 | 300, 12345][rng.random_range(0..5)]),
+            text(&any_text(rng)),
+        ],
         _ => vec![],
     };
+    // Ill-typed: one argument swapped for anything, or one dropped or added.
+    if rng.random_bool(0.2) {
+        match rng.random_range(0..3) {
+            0 if !args.is_empty() => {
+                let at = rng.random_range(0..args.len());
+                args[at] = any_value(rng, 2);
+            }
+            1 => {
+                args.pop();
+            }
+            _ => args.push(any_value(rng, 1)),
+        }
+    }
     (format!("sim.{name}"), args)
 }
 

@@ -13,6 +13,7 @@ pub mod backend;
 pub mod client;
 pub mod codec;
 pub mod server;
+pub mod sim_names;
 
 /// CoppeliaSim's constants (`simConst.h`) that the experiment and the twin use.
 pub mod consts {
@@ -30,6 +31,8 @@ pub mod consts {
     pub const HANDLE_ALL: i64 = -2;
     pub const HANDLE_SELF: i64 = -4;
     pub const HANDLE_PARENT: i64 = -11;
+    pub const HANDLE_SCENE: i64 = -12;
+    pub const HANDLE_APP: i64 = -13;
 
     pub const JOINTFLOATPARAM_VELOCITY: i64 = 2012;
 
@@ -39,6 +42,7 @@ pub mod consts {
     pub const VERBOSITY_ERRORS: i64 = 200;
     pub const VERBOSITY_WARNINGS: i64 = 300;
     pub const VERBOSITY_SCRIPTINFOS: i64 = 450;
+    pub const VERBOSITY_INFOS: i64 = 500;
 
     /// Every constant above under its `sim.` name, for `zmqRemoteApi.info`.
     pub const ALL: &[(&str, i64)] = &[
@@ -70,6 +74,8 @@ pub mod consts {
         ("handle_all", HANDLE_ALL),
         ("handle_self", HANDLE_SELF),
         ("handle_parent", HANDLE_PARENT),
+        ("handle_scene", HANDLE_SCENE),
+        ("handle_app", HANDLE_APP),
         ("jointfloatparam_velocity", JOINTFLOATPARAM_VELOCITY),
         ("primitiveshape_none", PRIMITIVESHAPE_NONE),
         ("primitiveshape_cylinder", PRIMITIVESHAPE_CYLINDER),

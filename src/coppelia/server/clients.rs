@@ -15,8 +15,21 @@ pub struct StepWait {
     pub was_running: bool,
 }
 
+/// A `sim.wait(dt, simulationTime)` in progress: `sim-1.lua`'s loop `while
+/// sim.getSimulationTime() - st < dt do sim.step() end`, one step (with its wait rounds) after
+/// another until the time has passed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WaitUntil {
+    /// Simulation time: started at `start`, lasts `dt`.
+    SimTime { start: f64, dt: f64 },
+    /// System time.
+    SystemTime { start: Instant, dt: f64 },
+}
+
 #[derive(Debug, Clone)]
 pub struct ClientInfo {
+    /// A pending `sim.wait`.
+    pub wait_until: Option<WaitUntil>,
     /// `sim.setStepping(true)` adds one, `(false)` removes one; > 0 means stepping.
     pub stepping_level: i64,
     /// While stepping, the simulation waits until this client's `desired_step` is ahead of it.
@@ -56,6 +69,7 @@ impl Clients {
             .map
             .entry(uuid.to_owned())
             .or_insert_with(|| ClientInfo {
+                wait_until: None,
                 stepping_level: 0,
                 desired_step: current_step,
                 step_wait: None,

@@ -39,6 +39,7 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
         robot_alias: robot_alias.clone(),
         log: !args.quiet,
         queue_window: !args.no_queue_window,
+        observer: None,
     })
     .map_err(|e| {
         bad_input(format!(

@@ -3,22 +3,25 @@
 //! Errors are worded as CoppeliaSim words them (`in sim.getObject: object does not exist…`,
 //! `No such function: …`); a function that is not listed here does not exist for the twin.
 
-use super::model::{Part, PathError};
+use super::args::Args;
+use super::model::PathError;
+use super::objects;
+use super::observe::Quantity;
+use super::params;
+use super::properties;
+use super::sensors;
 use super::state::{Outcome, TwinState};
-use crate::coppelia::codec::{Value, as_f64, as_i64, as_text, get, int, kind, text};
-use crate::coppelia::consts;
-use glam::{DAffine3, DQuat, EulerRot};
+use crate::coppelia::codec::{Value, as_i64, get, int, text};
+use crate::coppelia::{consts, sim_names};
 use std::time::Instant;
 
-/// Every emulated `sim` function (README lists the same).
+/// The emulated `sim` functions of the scene, stepping and logging (README lists the same);
+/// [`properties::FUNCTIONS`] are the signal functions. [`served`] lists them all.
 pub const SIM_FUNCTIONS: &[&str] = &[
     "getObject",
+    "getObjectHandle",
     "getObjectAlias",
     "getObjectParent",
-    "getObjectPosition",
-    "getObjectOrientation",
-    "getObjectQuaternion",
-    "getObjectPose",
     "getJointPosition",
     "getJointVelocity",
     "setJointTargetVelocity",
@@ -28,6 +31,7 @@ pub const SIM_FUNCTIONS: &[&str] = &[
     "getSimulationState",
     "setStepping",
     "step",
+    "wait",
     "startSimulation",
     "pauseSimulation",
     "stopSimulation",
@@ -35,13 +39,33 @@ pub const SIM_FUNCTIONS: &[&str] = &[
     "addLog",
 ];
 
+/// Every `sim` function the twin serves.
+pub fn served() -> impl Iterator<Item = &'static str> {
+    SIM_FUNCTIONS
+        .iter()
+        .chain(properties::FUNCTIONS)
+        .chain(objects::FUNCTIONS)
+        .chain(sensors::FUNCTIONS)
+        .chain(params::FUNCTIONS)
+        .copied()
+}
+
 /// The largest wheel speed the twin accepts, rad/s (the physics is not made for more).
 pub const MAX_TARGET_VELOCITY: f64 = 1.0e4;
 
-/// `zmqRemoteApi.info("sim")`: `{name: {func: {}} | {const: value}}`.
+/// `zmqRemoteApi.info("sim")`: `{name: {func: {}} | {const: value}}` — every function and
+/// constant of CoppeliaSim's `sim` ([`sim_names`]), served or not, so attribute lookups succeed
+/// as against CoppeliaSim; calling one the twin does not simulate answers an error saying so.
 pub fn sim_info() -> Value {
-    let mut map: Vec<(Value, Value)> = SIM_FUNCTIONS
+    let mut functions: Vec<&str> = sim_names::FUNCTIONS
         .iter()
+        .copied()
+        .chain(served())
+        .collect();
+    functions.sort_unstable();
+    functions.dedup();
+    let mut map: Vec<(Value, Value)> = functions
+        .into_iter()
         .map(|f| {
             (
                 text(f),
@@ -50,11 +74,48 @@ pub fn sim_info() -> Value {
         })
         .collect();
     map.extend(
-        consts::ALL
-            .iter()
-            .map(|(name, v)| (text(name), Value::Map(vec![(text("const"), int(*v))]))),
+        constants().map(|(name, v)| (text(name), Value::Map(vec![(text("const"), int(v))]))),
     );
     Value::Map(map)
+}
+
+/// Every constant of `sim`: CoppeliaSim's, then the older names the twin also knows
+/// ([`consts::ALL`] entries CoppeliaSim no longer lists, e.g. `pure_primitive_cylinder`).
+pub fn constants() -> impl Iterator<Item = (&'static str, i64)> {
+    let listed = |n: &str| sim_names::CONSTANTS.iter().any(|(m, _)| *m == n);
+    sim_names::CONSTANTS
+        .iter()
+        .copied()
+        .chain(consts::ALL.iter().copied().filter(move |(n, _)| !listed(n)))
+}
+
+/// A `sim` constant's value by name.
+pub fn constant(name: &str) -> Option<i64> {
+    constants().find(|(n, _)| *n == name).map(|(_, v)| v)
+}
+
+/// The level of an `addLog` verbosity (its low 12 bits; `sim.verbosity_undecorated` 0xf000 and
+/// `sim.verbosity_onlyterminal` 0x10000 may be or-ed in).
+fn verbosity_name(verbosity: i64) -> Option<&'static str> {
+    if verbosity < 0 || verbosity & !0x1ffff != 0 {
+        return None;
+    }
+    Some(match verbosity & 0xfff {
+        100 => "none",
+        200 => "errors",
+        300 => "warnings",
+        400 => "loadinfos",
+        410 => "questions",
+        420 => "scripterrors",
+        430 => "scriptwarnings",
+        450 => "scriptinfos",
+        500 => "infos",
+        600 => "debug",
+        700 => "trace",
+        800 => "tracelua",
+        900 => "traceall",
+        _ => return None,
+    })
 }
 
 /// `sim`, or a versioned `sim-N`.
@@ -67,123 +128,8 @@ fn is_sim_module(module: &str) -> bool {
     }
 }
 
-/// A call's arguments, with CoppeliaSim-worded checks.
-struct Args<'a> {
-    func: &'a str,
-    values: &'a [Value],
-}
-
-impl Args<'_> {
-    fn error(&self, message: impl std::fmt::Display) -> String {
-        format!("in {}: {message}", self.func)
-    }
-
-    fn count(&self, min: usize, max: usize) -> Result<(), String> {
-        let n = self.values.len();
-        if n < min {
-            Err(self.error(format!("not enough arguments ({n} given, {min} expected).")))
-        } else if n > max {
-            Err(self.error(format!(
-                "too many arguments ({n} given, at most {max} expected)."
-            )))
-        } else {
-            Ok(())
-        }
-    }
-
-    fn wrong_type(&self, i: usize, expected: &str) -> String {
-        let got = self.values.get(i).map_or("nothing", kind);
-        self.error(format!(
-            "one of the function's argument type is not correct (argument {}: {expected} \
-             expected, got {got}).",
-            i + 1
-        ))
-    }
-
-    fn present(&self, i: usize) -> Option<&Value> {
-        self.values.get(i).filter(|v| !matches!(v, Value::Null))
-    }
-
-    fn int(&self, i: usize) -> Result<i64, String> {
-        self.present(i)
-            .and_then(as_i64)
-            .ok_or_else(|| self.wrong_type(i, "an integer"))
-    }
-
-    fn int_or(&self, i: usize, default: i64) -> Result<i64, String> {
-        match self.present(i) {
-            None => Ok(default),
-            Some(_) => self.int(i),
-        }
-    }
-
-    fn number(&self, i: usize) -> Result<f64, String> {
-        let x = self
-            .present(i)
-            .and_then(as_f64)
-            .ok_or_else(|| self.wrong_type(i, "a number"))?;
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err(self.error(format!("argument {} is not a finite number.", i + 1)))
-        }
-    }
-
-    fn string(&self, i: usize) -> Result<String, String> {
-        self.present(i)
-            .and_then(as_text)
-            .ok_or_else(|| self.wrong_type(i, "a string"))
-    }
-
-    /// Lua truthiness: everything but false and nil is true.
-    fn truthy(&self, i: usize) -> bool {
-        !matches!(
-            self.values.get(i),
-            None | Some(Value::Null) | Some(Value::Bool(false))
-        )
-    }
-
-    /// An object handle that exists.
-    fn object(&self, i: usize, state: &TwinState) -> Result<Part, String> {
-        let h = self.int(i)?;
-        state
-            .model
-            .by_handle(h)
-            .map(|o| o.part)
-            .ok_or_else(|| self.error(format!("object does not exist (handle {h}).")))
-    }
-
-    fn joint(&self, i: usize, state: &TwinState) -> Result<Part, String> {
-        let part = self.object(i, state)?;
-        if part.is_joint() {
-            Ok(part)
-        } else {
-            Err(self.error("object is not a joint."))
-        }
-    }
-
-    /// A `relativeTo` handle: the world (-1, the default), the parent (-11) or an object.
-    fn frame(&self, i: usize, of: Part, state: &TwinState) -> Result<Option<Part>, String> {
-        match self.int_or(i, consts::HANDLE_WORLD)? {
-            consts::HANDLE_WORLD => Ok(None),
-            consts::HANDLE_PARENT => {
-                let parent = state.model.parent_handle(of);
-                Ok(state.model.by_handle(parent).map(|o| o.part))
-            }
-            _ => self.object(i, state).map(Some),
-        }
-    }
-}
-
 fn floats(xs: &[f64]) -> Value {
     Value::Array(xs.iter().map(|&x| Value::Float(x)).collect())
-}
-
-fn pose_of(args: &Args, state: &TwinState) -> Result<DAffine3, String> {
-    args.count(1, 2)?;
-    let part = args.object(0, state)?;
-    let frame = args.frame(1, part, state)?;
-    Ok(state.model.pose_in(part, frame, state.simulation.sim()))
 }
 
 /// Runs `sim.<name>` (or a `zmqRemoteApi.` function) for client `uuid`.
@@ -218,10 +164,25 @@ pub fn call(
                 "sim" => state.info.clone(),
                 _ => name
                     .strip_prefix("sim.")
-                    .and_then(|c| consts::ALL.iter().find(|(n, _)| *n == c))
-                    .map_or(Value::Null, |(_, v)| int(*v)),
+                    .and_then(constant)
+                    .map_or(Value::Null, int),
             }])
         }),
+        "sim.wait" => {
+            // sim-1: `float timeLeft = sim.wait(float dt, bool simulationTime=true)`.
+            let checked = args.count(1, 2).and_then(|()| {
+                let dt = args.number(0)?;
+                let sim_time = match args.present(1) {
+                    None => true,
+                    Some(_) => args.boolean(1)?,
+                };
+                Ok((dt, sim_time))
+            });
+            return match checked {
+                Ok((dt, sim_time)) => state.begin_wait(uuid, dt, sim_time),
+                Err(e) => Outcome::Err(e),
+            };
+        }
         "sim.step" => {
             // `client.step(wait)` of older clients sends the wait flag.
             return match args.count(0, 1) {
@@ -233,6 +194,24 @@ pub fn call(
             Some(name) if SIM_FUNCTIONS.contains(&name) => {
                 sim_function(state, uuid, &args, name, now)
             }
+            Some(name) if properties::FUNCTIONS.contains(&name) => {
+                properties::call(state, &args, name)
+                    .unwrap_or_else(|| Err(format!("No such function: {func}")))
+            }
+            Some(name) if objects::FUNCTIONS.contains(&name) => objects::call(state, &args, name)
+                .unwrap_or_else(|| Err(format!("No such function: {func}"))),
+            Some(name) if sensors::FUNCTIONS.contains(&name) => sensors::call(state, &args, name)
+                .unwrap_or_else(|| Err(format!("No such function: {func}"))),
+            Some(name) if params::FUNCTIONS.contains(&name) => {
+                params::call(state, &args, name, now)
+                    .unwrap_or_else(|| Err(format!("No such function: {func}")))
+            }
+            // CoppeliaSim has it; the twin does not simulate it: a failing call, as the add-on
+            // reports one, never a made-up value.
+            Some(name) if sim_names::FUNCTIONS.contains(&name) => Err(args.error(format!(
+                "the odolab twin does not simulate sim.{name} (it serves the calls of P3DX \
+                 programs: see the twin's API coverage in the guide, docs/src/coppeliasim.md)."
+            ))),
             _ => Err(format!("No such function: {func}")),
         },
     };
@@ -250,16 +229,28 @@ fn sim_function(
     now: Instant,
 ) -> Result<Vec<Value>, String> {
     match name {
-        "getObject" => {
-            // An optional options map ({index, proxy, noError}); only noError changes anything.
+        // sim-1 keeps the older name: `int handle = sim.getObjectHandle(string path, map
+        // options={})`.
+        "getObject" | "getObjectHandle" => {
+            // An optional options map {index, proxy, noError}; a proxy (a script's relative
+            // paths) means nothing to unassociated code.
             args.count(1, 2)?;
             let path = args.string(0)?;
-            let no_error = match args.present(1) {
-                Some(Value::Map(m)) => matches!(get(m, "noError"), Some(Value::Bool(true))),
-                Some(_) => return Err(args.wrong_type(1, "a map of options")),
-                None => false,
-            };
-            match state.model.find(&path) {
+            let (no_error, index) =
+                match args.present(1) {
+                    Some(Value::Map(m)) => (
+                        matches!(get(m, "noError"), Some(Value::Bool(true))),
+                        match get(m, "index") {
+                            None => 0,
+                            Some(v) => as_i64(v).and_then(|i| usize::try_from(i).ok()).ok_or_else(
+                                || args.error("option `index` is not an index (0, 1, 2, …)."),
+                            )?,
+                        },
+                    ),
+                    Some(_) => return Err(args.wrong_type(1, "a map of options")),
+                    None => (false, 0),
+                };
+            match state.model.find(&path, index) {
                 Ok(o) => Ok(vec![int(o.handle)]),
                 Err(_) if no_error => Ok(vec![int(-1)]),
                 Err(PathError::NotFound) => Err(args.error(format!(
@@ -269,8 +260,8 @@ fn sim_function(
                 ))),
                 Err(PathError::Unsupported) => Err(args.error(format!(
                     "object does not exist, or alias/path is ill formatted: '{path}' (the odolab \
-                     twin resolves absolute paths and unique aliases; no relative paths, \
-                     wildcards or indices)."
+                     twin resolves absolute paths, aliases and [n]/{{n}} indices; no relative \
+                     paths or wildcards)."
                 ))),
             }
         }
@@ -285,39 +276,18 @@ fn sim_function(
             let part = args.object(0, state)?;
             Ok(vec![int(state.model.parent_handle(part))])
         }
-        "getObjectPosition" => {
-            let pose = pose_of(args, state)?;
-            Ok(vec![floats(&pose.translation.to_array())])
-        }
-        "getObjectOrientation" => {
-            let pose = pose_of(args, state)?;
-            let (a, b, g) = DQuat::from_affine3(&pose).to_euler(EulerRot::XYZ);
-            Ok(vec![floats(&[a, b, g])])
-        }
-        "getObjectQuaternion" => {
-            let q = DQuat::from_affine3(&pose_of(args, state)?);
-            Ok(vec![floats(&[q.x, q.y, q.z, q.w])])
-        }
-        "getObjectPose" => {
-            let pose = pose_of(args, state)?;
-            let (p, q) = (pose.translation, DQuat::from_affine3(&pose));
-            Ok(vec![floats(&[p.x, p.y, p.z, q.x, q.y, q.z, q.w])])
-        }
-        "getJointPosition" => {
+        "getJointPosition" | "getJointVelocity" => {
             args.count(1, 1)?;
             let s = state.simulation.current();
-            Ok(vec![Value::Float(match args.joint(0, state)? {
-                Part::LeftMotor => s.angle_l,
-                _ => s.angle_r,
-            })])
-        }
-        "getJointVelocity" => {
-            args.count(1, 1)?;
-            let s = state.simulation.current();
-            Ok(vec![Value::Float(match args.joint(0, state)? {
-                Part::LeftMotor => s.omega_l,
-                _ => s.omega_r,
-            })])
+            let side = args.joint(0, state)?.side().expect("a joint has a side");
+            let (quantity, value) = match (name, side) {
+                ("getJointPosition", 0) => (Quantity::Position, s.angle_l),
+                ("getJointPosition", _) => (Quantity::Position, s.angle_r),
+                (_, 0) => (Quantity::Velocity, s.omega_l),
+                _ => (Quantity::Velocity, s.omega_r),
+            };
+            state.served_read(uuid, side, quantity, value);
+            Ok(vec![Value::Float(value)])
         }
         "setJointTargetVelocity" => {
             // A third argument (motion parameters) is accepted and ignored.
@@ -331,7 +301,7 @@ fn sim_function(
                 )));
             }
             let side = joint.side().expect("a joint has a side");
-            state.simulation.sim_mut().set_wheel_target(side, v);
+            state.set_wheel_target(side, v);
             Ok(vec![])
         }
         "getShapeGeomInfo" => {
@@ -389,9 +359,44 @@ fn sim_function(
             args.count(2, 2)?;
             let verbosity = args.int(0)?;
             let message = args.string(1)?;
-            state.note(&format!("[addLog {verbosity}] {message}"));
+            verbosity_name(verbosity).ok_or_else(|| {
+                args.error(format!(
+                    "invalid verbosity level {verbosity} (sim.verbosity_errors, _warnings, \
+                     _scriptinfos, …, optionally | sim.verbosity_undecorated)."
+                ))
+            })?;
+            // CoppeliaSim's console shows messages up to its verbosity (infos by default);
+            // debug and trace messages are not shown.
+            if verbosity & 0xfff <= consts::VERBOSITY_INFOS {
+                state.note(&format!("[addLog {verbosity}] {message}"));
+            }
             Ok(vec![])
         }
         other => Err(format!("No such function: sim.{other}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_twins_own_constants_agree_with_coppeliasims_table() {
+        for (name, value) in consts::ALL {
+            if let Some((_, v)) = sim_names::CONSTANTS.iter().find(|(n, _)| n == name) {
+                assert_eq!(v, value, "sim.{name}");
+            }
+        }
+        assert_eq!(constant("handleflag_wxyzquat"), Some(0x0100_0000));
+        assert_eq!(constant("handle_scene"), Some(-12));
+        assert_eq!(constant("objfloatparam_objbbox_max_x"), Some(18));
+        assert_eq!(constant("pure_primitive_cylinder"), Some(5));
+    }
+
+    #[test]
+    fn every_served_function_is_one_of_coppeliasims() {
+        for f in served() {
+            assert!(sim_names::FUNCTIONS.contains(&f), "sim.{f}");
+        }
     }
 }

@@ -7,10 +7,17 @@
 //! requests in windows of `msgQueueTimeout_running` × clients (see `state.rs`) and steps when no
 //! stepping client holds the step any more.
 
+pub mod args;
 pub mod clients;
 pub mod command;
 pub mod functions;
 pub mod model;
+pub mod objects;
+pub mod observe;
+pub mod params;
+pub mod properties;
+pub mod sensors;
+pub mod signals;
 pub mod simulation;
 pub mod state;
 
@@ -51,6 +58,8 @@ pub struct TwinOptions {
     /// Serve requests for the add-on's window (2 ms × clients) before each step, as CoppeliaSim
     /// does; false (`--no-queue-window`) steps at once on the acknowledgement.
     pub queue_window: bool,
+    /// Receives one [`observe::Observation`] per simulation step (see [`observe`]).
+    pub observer: Option<observe::Observer>,
 }
 
 impl TwinOptions {
@@ -65,6 +74,7 @@ impl TwinOptions {
             robot_alias: DEFAULT_ROBOT_ALIAS.to_owned(),
             log: false,
             queue_window: true,
+            observer: None,
         }
     }
 }

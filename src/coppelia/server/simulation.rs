@@ -5,6 +5,7 @@
 use crate::coppelia::consts::{
     SIMULATION_ADVANCING_RUNNING, SIMULATION_PAUSED, SIMULATION_STOPPED,
 };
+use crate::frames::Pose2;
 use crate::sim::Sample;
 use crate::sim::builtin::BuiltinSim;
 use crate::sim::builtin::scene::Scene;
@@ -150,6 +151,21 @@ impl Simulation {
         self.stop_pending = false;
         self.sim = BuiltinSim::new(self.scene.clone(), self.seed);
         true
+    }
+
+    /// Places the robot base at `pose` (world frame). While stopped this changes the scene
+    /// itself (the next run starts there, as a pose set in CoppeliaSim's stopped scene is
+    /// saved with it); during a run it is a teleport the ground truth follows, undone by the
+    /// stop like everything a run changes.
+    pub fn place_base(&mut self, pose: Pose2) {
+        if self.state == RunState::Stopped {
+            self.scene.start.x = pose.x;
+            self.scene.start.y = pose.y;
+            self.scene.start.yaw_deg = pose.yaw.to_degrees();
+            self.sim = BuiltinSim::new(self.scene.clone(), self.seed);
+        } else {
+            self.sim.teleport(pose);
+        }
     }
 
     fn step_duration(&self) -> Duration {

@@ -28,9 +28,11 @@
 //! and fuzzed directly. It never panics on any input.
 
 use super::TwinOptions;
-use super::clients::{self, Clients, StepWait};
+use super::clients::{self, Clients, StepWait, WaitUntil};
 use super::functions;
 use super::model::Model;
+use super::observe::{Motor, Observation, Observer, Quantity, Window, WindowEnd};
+use super::signals::Signals;
 use super::simulation::{Advance, RunState, Simulation};
 use crate::coppelia::codec::{
     self, END, EXECUTED, Floats, Value, as_f64, as_i64, as_text, get, text,
@@ -93,6 +95,15 @@ pub struct TwinState {
     pub(super) clients: Clients,
     pub(super) model: Model,
     pub(super) info: Value,
+    /// Every client's signals (and custom data): kept across runs, as the add-on's are.
+    pub(super) signals: Signals,
+    /// The last `sim.setJointTargetVelocity` per motor (left, right) in this run.
+    targets: [Option<f64>; 2],
+    observer: Option<Observer>,
+    /// When the twin started (`sim.getSystemTime` counts from it).
+    started: Instant,
+    /// What clients read in the current window (only with an observer).
+    window: Window,
     realtime: bool,
     log: bool,
     /// `--no-queue-window`: a step happens on the acknowledgement that finds every stepping
@@ -105,11 +116,21 @@ pub struct TwinState {
 
 impl TwinState {
     pub fn new(options: &TwinOptions) -> Self {
+        let simulation = Simulation::new(options.scene.clone(), options.seed, options.stop_after);
         Self {
-            model: Model::new(&options.robot_alias, &options.scene.robot),
-            simulation: Simulation::new(options.scene.clone(), options.seed, options.stop_after),
+            model: Model::new(
+                &options.robot_alias,
+                &options.scene.robot,
+                simulation.sim().world(),
+            ),
+            simulation,
             clients: Clients::default(),
             info: functions::sim_info(),
+            signals: Signals::default(),
+            targets: [None, None],
+            observer: options.observer.clone(),
+            started: Instant::now(),
+            window: Window::default(),
             realtime: options.realtime,
             log: options.log,
             instant: !options.queue_window,
@@ -204,6 +225,59 @@ impl TwinState {
 
     pub fn simulation(&self) -> &Simulation {
         &self.simulation
+    }
+
+    /// When the twin started.
+    pub fn started(&self) -> Instant {
+        self.started
+    }
+
+    /// Whether stepped runs are paced to real time (`--realtime`).
+    pub fn realtime(&self) -> bool {
+        self.realtime
+    }
+
+    /// Every signal the clients have set (shared by all clients; survives stops).
+    pub fn signals(&self) -> &Signals {
+        &self.signals
+    }
+
+    /// The last `sim.setJointTargetVelocity` per motor (left, right) in this run.
+    pub fn wheel_targets(&self) -> [Option<f64>; 2] {
+        self.targets
+    }
+
+    /// `sim.setJointTargetVelocity` on motor `side` (0 left, 1 right).
+    pub(super) fn set_wheel_target(&mut self, side: usize, v: f64) {
+        self.simulation.sim_mut().set_wheel_target(side, v);
+        self.targets[side] = Some(v);
+    }
+
+    /// A wheel reading served to client `uuid`, for the observer.
+    pub(super) fn served_read(&mut self, uuid: &str, side: usize, quantity: Quantity, value: f64) {
+        if self.observer.is_some() && self.simulation.state() != RunState::Stopped {
+            let motor = if side == 0 { Motor::Left } else { Motor::Right };
+            self.window.read(uuid, motor, quantity, value);
+        }
+    }
+
+    /// Ends the current window: tells the observer what it showed and what happened in it.
+    fn end_window(&mut self, sample: crate::sim::Sample, step: u64, end: WindowEnd) {
+        let Some(observer) = &self.observer else {
+            return;
+        };
+        let window = std::mem::take(&mut self.window);
+        // A host that went away is no reason to stop serving.
+        let _ = observer.send(Observation {
+            run: self.simulation.run_id(),
+            step,
+            sample,
+            reads: window.reads,
+            reads_dropped: window.dropped,
+            targets: self.targets,
+            signals: self.signals.clone(),
+            end,
+        });
     }
 
     /// Answers one request.
@@ -365,7 +439,15 @@ impl TwinState {
     }
 
     fn advance(&mut self, now: Instant) {
-        if self.simulation.advance(now) == Advance::StoppedByTwin {
+        let (seen, step) = (self.simulation.current(), self.simulation.steps());
+        let advanced = self.simulation.advance(now);
+        let end = match advanced {
+            Advance::Stepped => WindowEnd::Stepped,
+            Advance::StoppedByTwin => WindowEnd::Stopped,
+        };
+        self.end_window(seen, step, end);
+        if advanced == Advance::StoppedByTwin {
+            self.targets = [None, None];
             // A Stop pressed in the GUI: every client keeps its stepping level.
             self.note("--stop-after reached: the twin pressed Stop (as the GUI's Stop button)");
         }
@@ -391,6 +473,10 @@ impl TwinState {
 
     pub(super) fn start_simulation(&mut self, now: Instant) {
         let was = self.simulation.state();
+        if was == RunState::Stopped {
+            // Reads while stopped belong to no window.
+            self.window = Window::default();
+        }
         if self.simulation.start(now) {
             self.note(if was == RunState::Paused {
                 "simulation resumed"
@@ -409,6 +495,12 @@ impl TwinState {
     /// A client's `sim.stopSimulation`: unlike the GUI's Stop, it resets every client's
     /// stepping (the add-on wraps it to do so).
     pub(super) fn stop_simulation(&mut self, why: &str) {
+        if self.simulation.state() != RunState::Stopped {
+            let (seen, step) = (self.simulation.current(), self.simulation.steps());
+            self.end_window(seen, step, WindowEnd::Stopped);
+            // The scene's initial state again: no motor has a target.
+            self.targets = [None, None];
+        }
         if self.simulation.stop() {
             self.note(&format!("simulation stopped {why}"));
         }
@@ -477,10 +569,67 @@ impl TwinState {
     }
 
     fn finish_step(&mut self, uuid: &str) -> Outcome {
-        if let Some(c) = self.clients.get_mut(uuid) {
-            c.step_wait = None;
+        let Some(c) = self.clients.get_mut(uuid) else {
+            return Outcome::Ret(vec![]);
+        };
+        c.step_wait = None;
+        let Some(until) = c.wait_until else {
+            return Outcome::Ret(vec![]);
+        };
+        // `sim.wait`: another step, until the time has passed.
+        let t = self.simulation.time();
+        let (done, left) = match until {
+            WaitUntil::SimTime { start, dt } => (t - start >= dt, t - start - dt),
+            WaitUntil::SystemTime { start, dt } => (
+                Instant::now().duration_since(start).as_secs_f64() >= dt,
+                0.0,
+            ),
+        };
+        if done {
+            c.wait_until = None;
+            return Outcome::Ret(vec![Value::Float(left)]);
         }
-        Outcome::Ret(vec![])
+        if matches!(until, WaitUntil::SimTime { .. })
+            && self.simulation.state() == RunState::Stopped
+        {
+            c.wait_until = None;
+            return Outcome::Err(
+                "in sim.wait: the simulation stopped during the wait, so its time will not pass \
+                 (CoppeliaSim would wait forever)."
+                    .to_owned(),
+            );
+        }
+        self.begin_step(uuid)
+    }
+
+    /// `sim.wait(dt, simulationTime)`: steps until `dt` seconds of simulation (or system) time
+    /// have passed, and returns by how much it overshot (sim-1's `sim.wait`).
+    pub(super) fn begin_wait(&mut self, uuid: &str, dt: f64, sim_time: bool) -> Outcome {
+        if sim_time && self.simulation.state() == RunState::Stopped {
+            return Outcome::Err(
+                "in sim.wait: the simulation is stopped, so its time does not pass (CoppeliaSim \
+                 would wait forever); start it first, or wait for system time."
+                    .to_owned(),
+            );
+        }
+        let until = if sim_time {
+            WaitUntil::SimTime {
+                start: self.simulation.time(),
+                dt,
+            }
+        } else {
+            WaitUntil::SystemTime {
+                start: Instant::now(),
+                dt,
+            }
+        };
+        if dt <= 0.0 {
+            return Outcome::Ret(vec![Value::Float(if sim_time { -dt } else { 0.0 })]);
+        }
+        if let Some(c) = self.clients.get_mut(uuid) {
+            c.wait_until = Some(until);
+        }
+        self.begin_step(uuid)
     }
 }
 

@@ -40,6 +40,8 @@ pub struct BuiltinSim {
     last: Sample,
     /// The robot's pose in the world at the start: the origin of the initial frame.
     start: Pose2,
+    /// The base's world-frame velocity over the last step: (vx, vy) m/s and yaw rate rad/s.
+    velocity: (DVec2, f64),
 }
 
 impl BuiltinSim {
@@ -78,6 +80,7 @@ impl BuiltinSim {
             target_override: [None, None],
             last,
             start,
+            velocity: (DVec2::ZERO, 0.0),
         }
     }
 
@@ -116,6 +119,19 @@ impl BuiltinSim {
         self.step
     }
 
+    /// Moves the robot to `pose` (world frame) at once, as a teleport: the wheels keep turning
+    /// as they did, and what the simulator reports as ground truth is the new pose from now on.
+    pub fn teleport(&mut self, pose: Pose2) {
+        let pose = Pose2::new(pose.x, pose.y, wrap_pi(pose.yaw));
+        self.state.pose = pose;
+        self.last.gt_world = pose;
+    }
+
+    /// The base's world-frame velocity over the last step: ((vx, vy) m/s, yaw rate rad/s).
+    pub fn base_velocity(&self) -> (DVec2, f64) {
+        self.velocity
+    }
+
     /// Takes wheel `side` (0 left, 1 right) away from the drive program and holds it at
     /// `target` rad/s.
     pub fn set_wheel_target(&mut self, side: usize, target: f64) {
@@ -140,10 +156,16 @@ impl BuiltinSim {
         let t0 = self.step as f64 * dt;
         let (target_l, target_r) = self.targets(t0);
         let (start_l, start_r) = (self.state.angle_l, self.state.angle_r);
+        let from = self.state.pose;
         for _ in 0..self.substeps {
             self.physics.substep(&mut self.state, target_l, target_r);
         }
         self.step += 1;
+        let to = self.state.pose;
+        self.velocity = (
+            DVec2::new(to.x - from.x, to.y - from.y) / dt,
+            wrap_pi(to.yaw - from.yaw) / dt,
+        );
         // Like CoppeliaSim: the joint velocity is the angle change over the step / Δt, and the
         // measurement carries a little noise.
         let sigma = self.scene.truth.velocity_noise;

@@ -4,7 +4,7 @@
 //! rear 9..16 from right to left), in the robot frame (x forward, y left), metres and degrees.
 //! A real sonar is a cone, so each reading is the nearest of a small fan of rays.
 
-use super::world::World;
+use super::world::{RayHit, World};
 use crate::frames::Pose2;
 use glam::DVec2;
 
@@ -39,20 +39,41 @@ pub use crate::sim::drive::SonarReadings;
 
 /// Reads all 16 sensors for a robot at `pose` (world frame).
 pub fn read(world: &World, pose: Pose2) -> SonarReadings {
-    let (s, c) = pose.yaw.sin_cos();
-    let to_world = |x: f64, y: f64| DVec2::new(pose.x + c * x - s * y, pose.y + s * x + c * y);
     let mut out = [None; 16];
-    for (slot, &(x, y, heading_deg)) in out.iter_mut().zip(LAYOUT.iter()) {
-        let origin = to_world(x, y);
-        *slot = (0..RAYS_PER_SENSOR)
-            .filter_map(|i| {
-                let frac = i as f64 / (RAYS_PER_SENSOR - 1) as f64 * 2.0 - 1.0;
-                let a = pose.yaw + (heading_deg + frac * CONE_HALF_ANGLE_DEG).to_radians();
-                world.raycast(origin, DVec2::from_angle(a), RANGE)
-            })
-            .min_by(f64::total_cmp);
+    for (i, slot) in out.iter_mut().enumerate() {
+        *slot = echo(world, pose, i).map(|e| e.distance);
     }
     out
+}
+
+/// What one sensor detects: the nearest hit of its fan of rays.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Echo {
+    pub distance: f64,
+    /// The ray's direction relative to the sensor's heading, radians (counter-clockwise).
+    pub off_axis: f64,
+    pub hit: RayHit,
+}
+
+/// Sensor `index` (0..16, the stock scene's `ultrasonicSensor[index]`) of a robot at `pose`.
+pub fn echo(world: &World, pose: Pose2, index: usize) -> Option<Echo> {
+    let (x, y, heading_deg) = LAYOUT[index];
+    let (s, c) = pose.yaw.sin_cos();
+    let origin = DVec2::new(pose.x + c * x - s * y, pose.y + s * x + c * y);
+    (0..RAYS_PER_SENSOR)
+        .filter_map(|i| {
+            let frac = i as f64 / (RAYS_PER_SENSOR - 1) as f64 * 2.0 - 1.0;
+            let off_axis = (frac * CONE_HALF_ANGLE_DEG).to_radians();
+            let a = pose.yaw + heading_deg.to_radians() + off_axis;
+            world
+                .raycast_hit(origin, DVec2::from_angle(a), RANGE)
+                .map(|hit| Echo {
+                    distance: hit.distance,
+                    off_axis,
+                    hit,
+                })
+        })
+        .min_by(|a, b| a.distance.total_cmp(&b.distance))
 }
 
 #[cfg(test)]

@@ -233,11 +233,57 @@ impl World {
 
     /// Distance from `origin` along the unit vector `dir` to the nearest surface, up to `max`.
     pub fn raycast(&self, origin: DVec2, dir: DVec2, max: f64) -> Option<f64> {
+        self.raycast_hit(origin, dir, max).map(|h| h.distance)
+    }
+
+    /// The nearest surface along the unit vector `dir` from `origin`, up to `max`: how far,
+    /// which shape (an index into [`World::shapes`]) and the surface's outward normal there.
+    pub fn raycast_hit(&self, origin: DVec2, dir: DVec2, max: f64) -> Option<RayHit> {
         self.shapes
             .iter()
-            .filter_map(|s| s.ray(origin, dir))
-            .filter(|&d| d <= max)
-            .min_by(f64::total_cmp)
+            .enumerate()
+            .filter_map(|(i, s)| s.ray(origin, dir).map(|d| (i, d)))
+            .filter(|&(_, d)| d <= max)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(shape, distance)| RayHit {
+                distance,
+                shape,
+                normal: self.shapes[shape].normal_at(origin + dir * distance, dir),
+            })
+    }
+}
+
+/// Where a ray met a surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayHit {
+    pub distance: f64,
+    /// Index into [`World::shapes`].
+    pub shape: usize,
+    /// The surface's outward unit normal at the hit point (facing the ray).
+    pub normal: DVec2,
+}
+
+impl Shape {
+    /// The outward normal at boundary point `p`, for a ray along `dir` (a ray starting inside
+    /// the shape gets the normal facing it).
+    fn normal_at(&self, p: DVec2, dir: DVec2) -> DVec2 {
+        let n = match *self {
+            Shape::Box { min, max } => {
+                // The face p lies on: the one it is closest to.
+                let faces = [
+                    ((p.x - min.x).abs(), DVec2::NEG_X),
+                    ((p.x - max.x).abs(), DVec2::X),
+                    ((p.y - min.y).abs(), DVec2::NEG_Y),
+                    ((p.y - max.y).abs(), DVec2::Y),
+                ];
+                faces
+                    .into_iter()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map_or(-dir, |(_, n)| n)
+            }
+            Shape::Cylinder { centre, .. } => (p - centre).try_normalize().unwrap_or(-dir),
+        };
+        if n.dot(dir) > 0.0 { -dir } else { n }
     }
 }
 
