@@ -133,7 +133,12 @@ fn swapped_wheels_fail_with_exit_1_naming_the_first_failed_criterion() {
     );
     let err = c.stderr();
     let last = err.trim_end().lines().last().unwrap_or_default();
-    assert!(last.starts_with("odolab check: FAIL — "), "{err}");
+    assert_eq!(
+        last,
+        "odolab check: FAIL — matches_reference: max deviation from the reference 8.431e-1 m \
+         (allowed 1.0e-6 m)",
+        "{err}"
+    );
 }
 
 #[test]
@@ -144,6 +149,13 @@ fn a_program_that_publishes_nothing_is_still_run_shown_and_fails() {
     assert_eq!(j["verdict"], "fail");
     assert_eq!(j["student_poses"], 0);
     assert!(j["student_max_deviation_from_reference_m"].is_null());
+    assert_eq!(j["mistakes"], serde_json::json!(["nothing_published"]));
+    let diagnosis = j["diagnosis"][0].as_str().unwrap_or_default();
+    assert!(
+        diagnosis.contains("sim.setFloatArrayProperty(sim.handle_scene, 'signal.odolab.pose'"),
+        "says what to add: {diagnosis}"
+    );
+    assert!(c.stderr().contains("FAIL — estimate_published: nothing published"), "{}", c.stderr());
     // The reference still ran over the whole check.
     assert_eq!(j["steps"], 40);
     assert!(size(&c.rrd) > 10_000);

@@ -6,14 +6,11 @@
 use super::diagnosis::Diagnosis;
 use super::program::Exit;
 use super::trace::CheckTrace;
-use super::verdict::{Criterion, Thresholds, Verdict};
+use super::verdict::{Thresholds, Verdict, program_exit};
 use crate::metrics::RunSummary;
 use crate::metrics::standard::StandardMetrics;
 use crate::report::{Provenance, Report};
 use serde_json::{Map, Value, json};
-
-/// The criterion that the program ran to its end by itself, with status 0.
-pub const PROGRAM_CRITERION: &str = "program exited normally";
 
 /// What became of the program, for the verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,25 +38,20 @@ impl Conclusion {
     pub fn judge(trace: &CheckTrace, thresholds: &Thresholds, program: ProgramEnd) -> Self {
         let diagnosis = super::diagnosis::diagnose(trace);
         let mut verdict = super::verdict::judge(trace, &diagnosis, thresholds);
-        let (exit, criterion) = match program {
-            ProgramEnd::NotRun => (None, None),
-            ProgramEnd::Ended(e) => (Some(e), Some((e.success(), e.describe()))),
-            ProgramEnd::Unknown => (
-                None,
-                Some((
-                    false,
-                    "odolab could not tell how the program ended".to_owned(),
-                )),
-            ),
+        let exit = match program {
+            ProgramEnd::NotRun => None,
+            ProgramEnd::Ended(e) => {
+                let mut c = program_exit(e.code(), matches!(e, Exit::TimedOut { .. }));
+                // odolab's own words: they say who stopped it and why.
+                c.detail = e.describe();
+                verdict.push(c);
+                Some(e)
+            }
+            ProgramEnd::Unknown => {
+                verdict.push(program_exit(None, false));
+                None
+            }
         };
-        if let Some((passed, detail)) = criterion {
-            verdict.criteria.push(Criterion {
-                name: PROGRAM_CRITERION.to_owned(),
-                passed,
-                detail,
-            });
-        }
-        verdict.pass = verdict.criteria.iter().all(|c| c.passed);
         Conclusion {
             diagnosis,
             verdict,
@@ -90,7 +82,7 @@ impl Conclusion {
 
     /// The first failed criterion, as one line (None on pass).
     pub fn failure_line(&self) -> Option<String> {
-        let c = self.verdict.criteria.iter().find(|c| !c.passed)?;
+        let c = self.verdict.first_failed()?;
         Some(format!("FAIL — {}: {}", c.name, c.detail))
     }
 
@@ -227,7 +219,7 @@ impl CheckReport<'_> {
                 c.diagnosis
                     .mistakes
                     .iter()
-                    .map(|m| format!("{m:?}"))
+                    .map(|m| m.code())
                     .collect::<Vec<_>>()
             ),
         );
