@@ -155,7 +155,12 @@ fn a_program_that_publishes_nothing_is_still_run_shown_and_fails() {
         diagnosis.contains("sim.setFloatArrayProperty(sim.handle_scene, 'signal.odolab.pose'"),
         "says what to add: {diagnosis}"
     );
-    assert!(c.stderr().contains("FAIL — estimate_published: nothing published"), "{}", c.stderr());
+    assert!(
+        c.stderr()
+            .contains("FAIL — estimate_published: nothing published"),
+        "{}",
+        c.stderr()
+    );
     // The reference still ran over the whole check.
     assert_eq!(j["steps"], 40);
     assert!(size(&c.rrd) > 10_000);

@@ -235,7 +235,6 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         let program = program.clone();
         let press_stop = press_stop.clone();
         let conclusion = conclusion.clone();
-        let thresholds = thresholds.clone();
         Box::new(move |steps: &[ObservedStep]| {
             press_stop();
             let exit = program

@@ -121,6 +121,7 @@ impl Sink for CheckSink {
             pose,
             previous: self.previous,
             ape: None,
+            reference_ape: (rec.odo.position() - rec.gt.position()).length(),
             deviation: None,
             yaw_deviation_deg: None,
             experiments: None,

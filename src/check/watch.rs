@@ -459,7 +459,6 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
     let conclusion: Arc<Mutex<Option<Conclusion>>> = Arc::default();
     let conclude: super::sink::Conclude = {
         let conclusion = conclusion.clone();
-        let thresholds = thresholds.clone();
         let coverage = coverage.clone();
         Box::new(move |steps: &[ObservedStep]| {
             let trace = CheckTrace {

@@ -527,17 +527,30 @@ fn check_tab() -> Node {
                 78,
                 Vertical,
                 "how yours compares",
-                &[1.0, 1.0, 1.4, 1.0],
+                &[1.0, 1.0, 1.7, 1.0],
                 vec![
-                    series(
-                        73,
-                        "yours − reference, same readings: implementation error [m, deg]",
-                        &[c::YOURS_DEVIATION, c::YOURS_YAW_DEVIATION],
+                    container(
+                        79,
+                        Horizontal,
+                        "implementation error",
+                        &[],
+                        vec![
+                            series(
+                                73,
+                                "yours − reference ODO (same readings): position [m]",
+                                &[c::YOURS_DEVIATION],
+                            ),
+                            series(
+                                80,
+                                "yours − reference ODO: heading [deg]",
+                                &[c::YOURS_YAW_DEVIATION],
+                            ),
+                        ],
                     ),
                     series(
                         74,
-                        "APE against GT: yours and the reference ODO [m]",
-                        &[c::YOURS_APE, paths::APE_NOW],
+                        "against GT (APE): yours and the reference ODO [m]",
+                        &[c::YOURS_APE, c::REFERENCE_APE],
                     ),
                     Node::View(ViewSpec {
                         id: id(75),

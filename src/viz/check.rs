@@ -32,6 +32,9 @@ pub const YOURS_APE: &str = "plots/yours/ape";
 pub const YOURS_DEVIATION: &str = "plots/yours/deviation";
 /// |wrap(yaw_yours − yaw_reference)|, deg.
 pub const YOURS_YAW_DEVIATION: &str = "plots/yours/yaw_deviation";
+/// The reference's APE beside yours (the same values as `plots/ape`, in the check's root so
+/// its colour can be ODO's: `plots/ape` is magenta like yours).
+pub const REFERENCE_APE: &str = "plots/yours/reference_ape";
 /// E1–E3 as published, and as they should be from the student's own path.
 pub const YOURS_EXPERIMENTS: &str = "world/yours_experiments";
 /// The diagnosis and verdict (markdown), static; replaced at the end of the check.
@@ -68,6 +71,8 @@ pub struct YoursFrame {
     /// Where it was at the previous step drawn (the path's segment starts there).
     pub previous: Option<Pose2>,
     pub ape: Option<f64>,
+    /// The reference's APE at this step.
+    pub reference_ape: f64,
     pub deviation: Option<f64>,
     pub yaw_deviation_deg: Option<f64>,
     /// E1–E3 published, and the correct ones from the student's path: (published, correct).
@@ -117,7 +122,12 @@ impl CheckView {
                 (
                     YOURS_YAW_DEVIATION,
                     "yours vs reference: |yaw_yours − yaw_ref| [deg]",
-                    style::GT_COLOR,
+                    DEVIATION_COLOR,
+                ),
+                (
+                    REFERENCE_APE,
+                    "reference ODO vs GT: ‖p_odo − p_gt‖ [m]",
+                    style::ODO_COLOR,
                 ),
             ] {
                 rec.log_static(
@@ -175,6 +185,7 @@ impl CheckView {
                 rec.log(YAW_YOURS, &Scalars::single(p.yaw.to_degrees()))?;
             }
             for (path, v) in [
+                (REFERENCE_APE, Some(f.reference_ape)),
                 (YOURS_APE, f.ape),
                 (YOURS_DEVIATION, f.deviation),
                 (YOURS_YAW_DEVIATION, f.yaw_deviation_deg),
