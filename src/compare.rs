@@ -10,26 +10,11 @@ use crate::estimator::{Estimator, EstimatorConfig, StepRecord};
 use crate::frames::ExperimentParams;
 use crate::metrics::RunSummary;
 use crate::metrics::standard::{StandardAccumulator, StandardMetrics};
-use crate::odometry::{InputMode, Integrator};
+use crate::odometry::VARIANTS;
 use crate::pipeline::Sink;
 use crate::steering::Position;
 use crate::viz::compare::CompareView;
 use serde::Serialize;
-
-/// Every integrator with every input, in table order.
-pub const VARIANTS: [(Integrator, InputMode); 6] = [
-    (Integrator::Euler, InputMode::Velocity),
-    (Integrator::Rk2, InputMode::Velocity),
-    (Integrator::Exact, InputMode::Velocity),
-    (Integrator::Euler, InputMode::Encoder),
-    (Integrator::Rk2, InputMode::Encoder),
-    (Integrator::Exact, InputMode::Encoder),
-];
-
-/// A variant's name in entity paths and tables: `euler_velocity`.
-pub fn variant_name(integrator: Integrator, input: InputMode) -> String {
-    format!("{}_{}", integrator.name(), input.name())
-}
 
 /// One variant's results.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -144,7 +129,7 @@ impl Sink for Compare {
     }
 
     fn finish(&mut self, _summary: &RunSummary) -> anyhow::Result<()> {
-        // Before the recording's own sink finishes (see `export::Both`): the file must hold
+        // Before the recording's own sink finishes (see `run::RunSinks`): the file must hold
         // the last steps, and close when that sink lets it go.
         if let Some(view) = self.view.take() {
             view.finish()?;

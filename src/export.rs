@@ -17,6 +17,7 @@ use crate::frames::{ExperimentParams, Pose2, wrap_pi};
 use crate::metrics::RunSummary;
 use crate::pipeline::Sink;
 use crate::steering::Position;
+use clap::Args;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -274,40 +275,26 @@ impl Sink for ExportSink {
     }
 }
 
-/// Two sinks as one: every event goes to the first, then to the second if there is one;
-/// `finish` goes to the second first.
-pub struct Both<A, B>(pub A, pub Option<B>);
+/// `odolab export`'s flags.
+#[derive(Debug, Clone, Args)]
+pub struct ExportArgs {
+    /// The recording (an .rrd written by `odolab run`)
+    #[arg(value_name = "RUN.rrd")]
+    pub recording: PathBuf,
 
-impl<A: Sink, B: Sink> Sink for Both<A, B> {
-    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
-        self.0.record(rec)?;
-        self.1.as_mut().map_or(Ok(()), |b| b.record(rec))
-    }
+    /// What to write: tum (gt.tum, odo.tum, e1–e3.tum), csv (steps.csv), kitti (gt.txt, …,
+    /// times.txt); several comma-separated
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["tum", "csv"])]
+    pub format: Vec<Format>,
 
-    fn segment_break(&mut self) -> anyhow::Result<()> {
-        self.0.segment_break()?;
-        self.1.as_mut().map_or(Ok(()), |b| b.segment_break())
-    }
-
-    fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
-        self.0.experiment_changed(params, at)?;
-        self.1
-            .as_mut()
-            .map_or(Ok(()), |b| b.experiment_changed(params, at))
-    }
-
-    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
-        // Both finish even if one fails: each flushes what it holds. The second first: it may
-        // log into the first's streams (`--compare` into the recording's).
-        let b = self.1.as_mut().map_or(Ok(()), |b| b.finish(summary));
-        let a = self.0.finish(summary);
-        b.and(a)
-    }
+    /// The directory to write into (created if needed; files of the same names are replaced)
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
 }
 
 /// `odolab export RUN.rrd --format … --out DIR`: the run computed again from the recording's
 /// raw measurements, written as `odolab run --export` would have.
-pub fn command(args: &crate::cli::ExportArgs) -> anyhow::Result<u8> {
+pub fn command(args: &ExportArgs) -> anyhow::Result<u8> {
     let run = crate::recording::read_raw_run(&args.recording)?;
     let records = crate::replay::records(&run);
     let mut writer = ExportWriter::create(&args.out, &args.format)?;

@@ -26,7 +26,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => odolab::run::replay(&args),
         Command::Export(args) => odolab::export::command(&args),
         Command::Calibrate(args) => odolab::calibration::command::calibrate(&args),
-        Command::ServeSim(args) => odolab::coppelia::server::command::serve_sim(&args),
+        Command::ServeSim(args) => odolab::serve_sim::serve_sim(&args),
     };
     match result {
         Ok(code) => ExitCode::from(code),

@@ -213,6 +213,21 @@ impl Odometry {
     }
 }
 
+/// Every integrator with every input, in table order (`--compare`'s variants).
+pub const VARIANTS: [(Integrator, InputMode); 6] = [
+    (Integrator::Euler, InputMode::Velocity),
+    (Integrator::Rk2, InputMode::Velocity),
+    (Integrator::Exact, InputMode::Velocity),
+    (Integrator::Euler, InputMode::Encoder),
+    (Integrator::Rk2, InputMode::Encoder),
+    (Integrator::Exact, InputMode::Encoder),
+];
+
+/// A variant's name in entity paths and tables: `euler_velocity`.
+pub fn variant_name(integrator: Integrator, input: InputMode) -> String {
+    format!("{}_{}", integrator.name(), input.name())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,19 +1,23 @@
 //! `odolab run`: wires the resolved settings to a source, the estimator and the sinks, runs the
 //! loop, reports. Every decision about the settings is made in `config`.
 
-use crate::cli::{ReplayArgs, RunArgs};
+use crate::cli::ReplayArgs;
 use crate::compare::Compare;
 use crate::config::RunSettings;
+use crate::config::flags::RunArgs;
 use crate::config::geometry::Origin;
 use crate::config::values::Finite;
 use crate::controls::{Keyboard, LEGEND};
 use crate::error::EXIT_INTERRUPTED;
 use crate::estimator::EstimatorConfig;
-use crate::export::{Both, ExportSink, ExportWriter, RUN_FORMATS};
-use crate::pipeline::{self, Ending, LoopOptions, Pacing};
+use crate::estimator::StepRecord;
+use crate::export::{ExportSink, ExportWriter, RUN_FORMATS};
+use crate::frames::ExperimentParams;
+use crate::metrics::RunSummary;
+use crate::pipeline::{self, Ending, LoopOptions, Pacing, Sink};
 use crate::progress::Progress;
 use crate::report::{Provenance, Report};
-use crate::sim::replay::Replay;
+use crate::steering::Position;
 use crate::terminal;
 use crate::viz::compare::CompareView;
 use crate::viz::experiment_doc::RunDescription;
@@ -27,7 +31,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub fn run(args: &RunArgs) -> anyhow::Result<u8> {
     let settings = RunSettings::resolve(args)?;
     let stop = install_ctrl_c()?;
-    let sim = crate::sim::open(&settings.source, stop.clone())?;
+    let sim = crate::source::open(&settings.source, stop.clone())?;
     execute(&settings, sim, stop)
 }
 
@@ -102,11 +106,8 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
         .or(Some((raw.noise.k_l, recorded.clone())));
     g.noise_k_right = g.noise_k_right.take().or(Some((raw.noise.k_r, recorded)));
     let stop = install_ctrl_c()?;
-    let sim = Box::new(Replay::new(
-        raw,
-        args.recording.display().to_string(),
-        follow_parameters,
-    ));
+    let sim =
+        crate::source::open_recording(raw, args.recording.display().to_string(), follow_parameters);
     execute(&settings, sim, stop)
 }
 
@@ -203,7 +204,11 @@ fn execute(
         false => None,
     };
     let sink = Progress::new(
-        Both(Both(sink, export), compare),
+        RunSinks {
+            recording: sink,
+            export,
+            compare,
+        },
         settings.duration,
         keyboard.is_some(),
     );
@@ -212,7 +217,7 @@ fn execute(
     let outcome = outcome?;
 
     crate::outln!("\nsummary:\n{}", outcome.summary);
-    let compare = outcome.sink.inner().1.as_ref().map(Compare::rows);
+    let compare = outcome.sink.inner().compare.as_ref().map(Compare::rows);
     if let Some(rows) = compare {
         crate::outln!(
             "every integrator and input on the same measurements (--compare):\n{}",
@@ -230,13 +235,13 @@ fn execute(
             .map_err(|e| anyhow::anyhow!("cannot write the summary to {}: {e}", path.display()))?;
         crate::outln!("summary written to {}", path.display());
     }
-    if let Some(export) = &outcome.sink.inner().0.1 {
+    if let Some(export) = &outcome.sink.inner().export {
         crate::outln!(
             "exported the trajectories (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and steps.csv to {}",
             export.writer().dir().display()
         );
     }
-    if let Some(file) = outcome.sink.inner().0.0.saved_file() {
+    if let Some(file) = outcome.sink.inner().recording.saved_file() {
         // The file holds the initial state and every step after it: the summary's step count + 1.
         crate::outln!(
             "saved the initial state and {} steps to {} ({:.1} KB, {:.0} B/step); open it with \
@@ -265,6 +270,50 @@ fn execute(
     }
     drop(outcome.sink);
     Ok(0)
+}
+
+/// A run's sinks as the loop's one sink: the recording (viewer, web, file), and beside it
+/// `--export`'s files and `--compare`'s variants when asked for.
+struct RunSinks {
+    recording: RerunSink,
+    export: Option<ExportSink>,
+    compare: Option<Compare>,
+}
+
+impl RunSinks {
+    /// The sinks asked for, in the order every event reaches them.
+    fn each(&mut self) -> impl Iterator<Item = &mut dyn Sink> {
+        let recording: &mut dyn Sink = &mut self.recording;
+        std::iter::once(recording)
+            .chain(self.export.as_mut().map(|e| e as &mut dyn Sink))
+            .chain(self.compare.as_mut().map(|c| c as &mut dyn Sink))
+    }
+}
+
+impl Sink for RunSinks {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        self.each().try_for_each(|s| s.record(rec))
+    }
+
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        self.each().try_for_each(|s| s.segment_break())
+    }
+
+    fn experiment_changed(&mut self, params: ExperimentParams, at: Position) -> anyhow::Result<()> {
+        self.each()
+            .try_for_each(|s| s.experiment_changed(params, at))
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        // Each finishes even if another failed: each flushes what it holds. In reverse order:
+        // `--compare` logs its last steps into the recording's streams, which close last. The
+        // first failure in that order is the one reported.
+        let mut sinks: Vec<&mut dyn Sink> = self.each().collect();
+        sinks.reverse();
+        let results: Vec<anyhow::Result<()>> =
+            sinks.into_iter().map(|s| s.finish(summary)).collect();
+        results.into_iter().collect()
+    }
 }
 
 /// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every

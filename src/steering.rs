@@ -4,13 +4,17 @@
 //! Every wait is sliced by [`STOP_CHECK`], so Ctrl-C (the `stop` flag) and keys are acted on
 //! within that, however slow the pace.
 
-use crate::config::values::SPEED_RANGE;
 use crate::controls::{Control, KEYS, ParamKey, Teleop};
 use crate::frames::ExperimentParams;
 use crate::terminal::{say, set_run_state};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+/// The slowest and fastest pace a run accepts (× real time): from a step every few minutes
+/// to far beyond what any simulator here steps. The keys stay inside it; `--speed` is checked
+/// against it.
+pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e4);
 
 /// The longest the loop waits before it looks at the stop flag (and the keys) again.
 pub const STOP_CHECK: Duration = Duration::from_millis(50);

@@ -6,15 +6,17 @@ mod common;
 use common::{ServeSim, assert_bad_input, odolab, rrd, stderr};
 use odolab::calibration::{self, SquareDrive};
 use odolab::odometry::WheelGeometry;
-use odolab::sim::builtin::scene::Scene;
 use odolab::sim::drive::Turn;
 use rerun::components::Position2D;
+use std::io::Write;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 const NOMINAL: WheelGeometry = WheelGeometry::symmetric(0.0975, 0.1655);
 
-/// A square scene whose robot differs from the nominal one only in its wheels and track: no
-/// slip, no noise, no motor lag.
-fn scene(direction: &str, left: f64, right: f64, half_track: f64) -> Scene {
+/// A square scene file whose robot differs from the nominal one only in its wheels and track:
+/// no slip, no noise, no motor lag.
+fn scene(direction: &str, left: f64, right: f64, half_track: f64) -> tempfile::NamedTempFile {
     let text = format!(
         "[truth]\nwheel_radius_left = {left}\nwheel_radius_right = {right}\n\
          half_track = {half_track}\nmotor_time_constant = 0.0\nslip_accel = 0.0\n\
@@ -22,7 +24,9 @@ fn scene(direction: &str, left: f64, right: f64, half_track: f64) -> Scene {
          [start]\nx = -2.0\ny = 0.0\nyaw_deg = 0.0\n[arena]\nwidth = 10.0\nheight = 10.0\n\
          [drive]\nprogram = \"square\"\nside = 4.0\ndirection = \"{direction}\"\n"
     );
-    Scene::parse(&text, "test", "test").unwrap()
+    let mut file = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
+    file.write_all(text.as_bytes()).unwrap();
+    file
 }
 
 /// UMBmark on the ideal robot with these true wheels and track; asserts the corrected geometry
@@ -33,14 +37,19 @@ fn recovers(left: f64, right: f64, half_track: f64) -> (WheelGeometry, f64, f64)
         speed: 4.0,
         turn_speed: 0.25,
     };
-    let cw =
-        calibration::square_scene(&scene("cw", left, right, half_track), Turn::Cw, drive).unwrap();
-    let ccw = calibration::square_scene(&scene("ccw", left, right, half_track), Turn::Ccw, drive)
-        .unwrap();
-    let mut laps = calibration::BuiltinLaps {
-        cw: &cw,
-        ccw: &ccw,
+    let (cw, ccw) = (
+        scene("cw", left, right, half_track),
+        scene("ccw", left, right, half_track),
+    );
+    let square = |file: &tempfile::NamedTempFile, turn| {
+        let path = file.path().to_str().unwrap();
+        calibration::square_scene("--scene", path, turn, drive).unwrap()
+    };
+    let mut laps = calibration::SourceLaps {
+        cw: square(&cw, Turn::Cw).source,
+        ccw: square(&ccw, Turn::Ccw).source,
         first_seed: 1,
+        stop: Arc::new(AtomicBool::new(false)),
     };
     let c = calibration::calibrate(&mut laps, 4.0, 1, NOMINAL).unwrap();
     let g = c.corrected;

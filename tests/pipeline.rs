@@ -6,8 +6,8 @@ use odolab::frames::Experiments;
 use odolab::metrics::RunSummary;
 use odolab::odometry::{InputMode, Integrator, WheelGeometry};
 use odolab::pipeline::{self, Ending, LoopOptions, Pacing, Sink};
-use odolab::sim::builtin::BuiltinSim;
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::Simulator;
+use odolab::source::{self, Source};
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -31,6 +31,16 @@ impl Sink for SlowSink {
     }
 }
 
+/// The built-in simulator on `scene`, opened as `odolab run` opens it.
+fn builtin(scene: &str) -> Box<dyn Simulator> {
+    let source = Source::Builtin {
+        scene: scene.to_owned(),
+        seed: None,
+        drive: None,
+    };
+    source::open(&source, Arc::new(AtomicBool::new(false))).unwrap()
+}
+
 fn config() -> EstimatorConfig {
     EstimatorConfig {
         // The built-in scenes' nominal P3DX.
@@ -44,7 +54,7 @@ fn config() -> EstimatorConfig {
 
 #[test]
 fn a_slow_sink_applies_backpressure_and_loses_nothing() {
-    let mut sim = BuiltinSim::new(Scene::load("circle").unwrap(), None);
+    let mut sim = builtin("circle");
     let steps = Arc::new(Mutex::new(Vec::new()));
     let finished = Arc::new(Mutex::new(None));
     let sink = SlowSink {
@@ -60,7 +70,7 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
+    let outcome = pipeline::run(sim.as_mut(), config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::Duration);
     assert!(outcome.backpressure_waits > 0, "the channel never filled");
     let got = steps.lock().unwrap().clone();
@@ -74,7 +84,7 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
 
 #[test]
 fn a_stop_request_ends_the_run_and_still_flushes() {
-    let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+    let mut sim = builtin("arena");
     let steps = Arc::new(Mutex::new(Vec::new()));
     let finished = Arc::new(Mutex::new(None));
     let stop = Arc::new(AtomicBool::new(false));
@@ -100,7 +110,7 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
         })
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
+    let outcome = pipeline::run(sim.as_mut(), config(), &options, sink).unwrap();
     stopper.join().unwrap();
     assert_eq!(outcome.ending, Ending::Interrupted);
     let n = steps.lock().unwrap().len() as u64;
@@ -131,7 +141,7 @@ impl Sink for FailingSink {
 
 #[test]
 fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
-    let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+    let mut sim = builtin("arena");
     let seen = Arc::new(Mutex::new(0));
     let sink = FailingSink {
         fail_at: 100,
@@ -143,7 +153,7 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         stop: Arc::new(AtomicBool::new(false)),
         controls: None,
     };
-    let outcome = pipeline::run(&mut sim, config(), &options, sink).unwrap();
+    let outcome = pipeline::run(sim.as_mut(), config(), &options, sink).unwrap();
     assert_eq!(outcome.ending, Ending::SinkFailed);
     assert_eq!(
         format!("{:#}", outcome.fault.expect("the sink's error")),

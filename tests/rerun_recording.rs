@@ -1078,9 +1078,9 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
             .collect()
     };
     let positions = rerun::Points2D::descriptor_positions().component;
-    let variants: Vec<String> = odolab::compare::VARIANTS
+    let variants: Vec<String> = odolab::odometry::VARIANTS
         .iter()
-        .map(|(i, m)| format!("world/compare/{}", odolab::compare::variant_name(*i, *m)))
+        .map(|(i, m)| format!("world/compare/{}", odolab::odometry::variant_name(*i, *m)))
         .collect();
     let label_places: Vec<_> = variants
         .iter()
@@ -1094,7 +1094,7 @@ fn the_compare_views_labels_never_cover_each_other_gt_s_label_nor_a_dot() {
     let gt_marker = at(Track::Gt.pose(), Arrows2D::descriptor_origins().component);
     // Placed when GT's is: every 4th step.
     assert_eq!(gt_label.len(), 151);
-    let texts: Vec<String> = odolab::compare::VARIANTS
+    let texts: Vec<String> = odolab::odometry::VARIANTS
         .iter()
         .map(|(i, m)| format!("{} {}", i.name(), m.name()))
         .collect();

@@ -2,7 +2,7 @@
 //! the recording of the lesson.
 
 use super::{
-    BuiltinLaps, Calibration, CoppeliaLaps, DEFAULT_SIDE, SquareDrive,
+    Calibration, DEFAULT_PAUSE, DEFAULT_SIDE, SourceLaps, SquareDrive,
     calibrate as run_calibration, square_scene,
 };
 use crate::cli::CalibrateArgs;
@@ -12,10 +12,8 @@ use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S};
 use crate::error::bad_input;
 use crate::odometry::WheelGeometry;
 use crate::sim::Geometry;
-use crate::sim::Simulator;
-use crate::sim::builtin::BuiltinSim;
-use crate::sim::builtin::scene::{Scene, Truth};
 use crate::sim::drive::Turn;
+use crate::source::{self, Source};
 use crate::viz::outputs::{self, OutputOptions, RERUN_VERSION, VIEWER_INSTALL};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -55,7 +53,7 @@ pub struct CalibrationReport<'a> {
     /// The geometry odometry used before.
     pub geometry_before: WheelGeometry,
     /// The scene's true robot (built-in simulator: `[truth]` of the clockwise scene; unknown
-    /// for CoppeliaSim).
+    /// for CoppeliaSim: the simulator does not tell).
     pub truth: Option<TrueGeometry>,
     /// Corrected minus true, relative to true.
     pub corrected_vs_truth_rel: Option<[f64; 3]>,
@@ -72,7 +70,7 @@ pub struct TrueGeometry {
 }
 
 impl TrueGeometry {
-    pub fn of(truth: &Truth) -> Self {
+    pub fn of(truth: &WheelGeometry) -> Self {
         Self {
             wheel_radius_left_m: truth.wheel_radius_left,
             wheel_radius_right_m: truth.wheel_radius_right,
@@ -122,24 +120,20 @@ impl<'a> CalibrationReport<'a> {
 /// `calibrate`'s resolved settings.
 #[derive(Debug, Clone)]
 pub struct Settings {
-    pub cw: Scene,
-    pub ccw: Scene,
+    /// Where the laps are driven: the clockwise and counter-clockwise squares' sources, their
+    /// drive programs set to the squares (see [`SourceLaps`]).
+    pub cw: Source,
+    pub ccw: Source,
     pub drive: SquareDrive,
     pub runs: u32,
+    /// The built-in simulator's noise seed of the first lap (unused with CoppeliaSim).
     pub first_seed: u64,
+    /// The true robot, where the simulator tells it (the clockwise scene's `[truth]`).
+    pub truth: Option<TrueGeometry>,
     pub geometry: GeometryChoice,
     pub out: PathBuf,
     pub summary: Option<PathBuf>,
     pub outputs: OutputOptions,
-    /// Where the laps are driven.
-    pub sim: SimChoice,
-}
-
-/// The simulator `calibrate` drives.
-#[derive(Debug, Clone)]
-pub enum SimChoice {
-    Builtin,
-    Coppelia(BackendOptions),
 }
 
 impl Settings {
@@ -158,12 +152,7 @@ impl Settings {
             speed: args.drive_speed.map_or(DEFAULT_DRIVE_SPEED, |v| v.0),
             turn_speed: args.turn_speed.map_or(DEFAULT_TURN_SPEED, |v| v.0),
         };
-        let load = |flag: &str, spec: &Option<String>, default: &str, turn: Turn| {
-            let scene = Scene::load(spec.as_deref().unwrap_or(default)).map_err(bad_input)?;
-            square_scene(&scene, turn, drive)
-                .map_err(|e| bad_input(format!("--side {} ({flag}): {e}", drive.side)))
-        };
-        let sim = match args.sim.unwrap_or_default() {
+        let (cw, ccw, first_seed, truth) = match args.sim.unwrap_or_default() {
             SimKind::Builtin => {
                 let coppelia_only = [
                     ("--sim-url", args.sim_url.is_some()),
@@ -175,7 +164,24 @@ impl Settings {
                          has no such setting"
                     )));
                 }
-                SimChoice::Builtin
+                let scene = |spec: &Option<String>, default: &str| {
+                    spec.clone().unwrap_or_else(|| default.to_owned())
+                };
+                let cw = square_scene(
+                    "--scene-cw",
+                    &scene(&args.scene_cw, "square-cw"),
+                    Turn::Cw,
+                    drive,
+                )?;
+                let ccw = square_scene(
+                    "--scene-ccw",
+                    &scene(&args.scene_ccw, "square-ccw"),
+                    Turn::Ccw,
+                    drive,
+                )?;
+                let first_seed = args.seed.map_or(cw.seed, |s| s.0);
+                let truth = cw.truth.as_ref().map(TrueGeometry::of);
+                (cw.source, ccw.source, first_seed, truth)
             }
             SimKind::Coppelia => {
                 let builtin_only = [
@@ -189,7 +195,7 @@ impl Settings {
                          its start and its arena are the scene CoppeliaSim has loaded"
                     )));
                 }
-                SimChoice::Coppelia(BackendOptions {
+                let options = BackendOptions {
                     url: args
                         .sim_url
                         .clone()
@@ -198,19 +204,16 @@ impl Settings {
                         args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
                     ),
                     ..BackendOptions::default()
-                })
-            }
-        };
-        // The built-in scenes; with CoppeliaSim their squares are not driven (and not checked
-        // against an arena: CoppeliaSim's is not known).
-        let (cw, ccw) = match sim {
-            SimChoice::Builtin => (
-                load("--scene-cw", &args.scene_cw, "square-cw", Turn::Cw)?,
-                load("--scene-ccw", &args.scene_ccw, "square-ccw", Turn::Ccw)?,
-            ),
-            SimChoice::Coppelia(_) => {
-                let scene = |name: &str| Scene::load(name).map_err(bad_input);
-                (scene("square-cw")?, scene("square-ccw")?)
+                };
+                // CoppeliaSim's arena is not known here: its squares are not checked. Each
+                // lap drives odolab's square program with the default rests.
+                let square = |turn: Turn| {
+                    Source::Coppelia(BackendOptions {
+                        program: Some(drive.program(turn, DEFAULT_PAUSE)),
+                        ..options.clone()
+                    })
+                };
+                (square(Turn::Cw), square(Turn::Ccw), 0, None)
             }
         };
         let mut outputs = OutputOptions {
@@ -223,11 +226,12 @@ impl Settings {
             outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
         }
         Ok(Settings {
-            first_seed: args.seed.map_or(cw.seed, |s| s.0),
             cw,
             ccw,
             drive,
             runs: args.runs.unwrap_or(DEFAULT_RUNS),
+            first_seed,
+            truth,
             geometry: GeometryChoice::resolve(&args.geometry)?,
             out: args
                 .out
@@ -235,62 +239,58 @@ impl Settings {
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_OUT)),
             summary: args.summary.clone(),
             outputs,
-            sim,
         })
     }
 
     /// The true robot, where it is known (the built-in simulator's `[truth]`).
     pub fn truth(&self) -> Option<TrueGeometry> {
-        match self.sim {
-            SimChoice::Builtin => Some(TrueGeometry::of(&self.cw.truth)),
-            SimChoice::Coppelia(_) => None,
-        }
+        self.truth
     }
 
     /// Runs the experiment: before, correction, after; `read` is the geometry the simulator
     /// reports.
     pub fn run(&self, read: &Geometry, stop: Arc<AtomicBool>) -> anyhow::Result<Calibration> {
         let wheels = self.geometry.apply(read);
-        match &self.sim {
-            SimChoice::Builtin => run_calibration(
-                &mut BuiltinLaps {
-                    cw: &self.cw,
-                    ccw: &self.ccw,
-                    first_seed: self.first_seed,
-                },
-                self.drive.side,
-                self.runs,
-                wheels,
-            ),
-            SimChoice::Coppelia(options) => run_calibration(
-                &mut CoppeliaLaps {
-                    options: options.clone(),
-                    drive: self.drive,
-                    stop,
-                },
-                self.drive.side,
-                self.runs,
-                wheels,
-            ),
-        }
+        run_calibration(
+            &mut SourceLaps {
+                cw: self.cw.clone(),
+                ccw: self.ccw.clone(),
+                first_seed: self.first_seed,
+                stop,
+            },
+            self.drive.side,
+            self.runs,
+            wheels,
+        )
     }
 
     /// The geometry the simulator reports (CoppeliaSim: read over one connection), and what
     /// the laps run on, for the first line.
     pub fn read_geometry(&self, stop: Arc<AtomicBool>) -> anyhow::Result<(Geometry, String)> {
-        Ok(match &self.sim {
-            SimChoice::Builtin => (
-                BuiltinSim::new(self.cw.clone(), None).geometry(),
-                format!(
-                    "the built-in simulator (scenes `{}` and `{}`)",
-                    self.cw.name, self.ccw.name
-                ),
-            ),
-            SimChoice::Coppelia(options) => {
-                let sim = crate::coppelia::backend::CoppeliaSim::connect(options, stop)?;
+        Ok(match &self.cw {
+            Source::Builtin { .. } => {
+                let cw = source::open(&self.cw, stop.clone())?;
+                let ccw = source::open(&self.ccw, stop)?;
+                (
+                    cw.geometry(),
+                    format!(
+                        "the built-in simulator (scenes `{}` and `{}`)",
+                        cw.name(),
+                        ccw.name()
+                    ),
+                )
+            }
+            Source::Coppelia(options) => {
+                // Read with the scene's own program: no square is driven yet.
+                let options = BackendOptions {
+                    program: None,
+                    ..options.clone()
+                };
+                let url = options.url.clone();
+                let sim = source::open(&Source::Coppelia(options), stop)?;
                 (
                     sim.geometry(),
-                    format!("CoppeliaSim at {} (odolab's square program)", options.url),
+                    format!("CoppeliaSim at {url} (odolab's square program)"),
                 )
             }
         })
@@ -363,7 +363,7 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
         .iter()
         .chain(outputs.file.as_ref().map(|(rec, _)| rec));
     for rec in streams {
-        crate::viz::calibration::log_lesson(rec, &c, &report)?;
+        super::lesson::log_lesson(rec, &c, &report)?;
     }
     if let Some(live) = &outputs.live {
         live.flush_blocking()?;

@@ -1,7 +1,8 @@
-//! The UMBmark experiment on the built-in simulator: drive the clockwise and counter-clockwise
-//! squares N times each, measure every run's return-position error against ground truth, and
-//! conclude with [`Umbmark`]. `command` wires it to the CLI, the terminal, the JSON, the geometry
-//! file and the recording.
+//! The UMBmark experiment: drive the clockwise and counter-clockwise squares N times each (on
+//! the built-in simulator or CoppeliaSim, each lap a source opened by `crate::source`), measure
+//! every run's return-position error against ground truth, and conclude with [`Umbmark`].
+//! `command` wires it to the CLI, the terminal, the JSON and the geometry file; `lesson` is its
+//! recording.
 //!
 //! The squares are the simulator's open-loop `square` program, planned with the nominal geometry;
 //! odometry (the estimator, fed exactly as in `run`) believes a square that closes up to what it
@@ -9,16 +10,16 @@
 //! ε = GT − ODO at the end of the lap, in the initial frame: what UMBmark measures.
 
 pub mod command;
+pub mod lesson;
 
-use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
+use crate::error::bad_input;
 use crate::estimator::{Estimator, EstimatorConfig};
 use crate::frames::{Experiments, Pose2};
 use crate::odometry::{InputMode, Integrator, WheelGeometry};
-use crate::sim::builtin::BuiltinSim;
-use crate::sim::builtin::scene::Scene;
-use crate::sim::builtin::world::World;
+use crate::sim::arena::Arena;
 use crate::sim::drive::{Drive, Program, Turn};
-use crate::sim::{Sample, SimEvent, Simulator};
+use crate::sim::{Sample, SimEvent, Simulator, SourceProvenance};
+use crate::source::{self, Source};
 use crate::umbmark::Umbmark;
 use crate::uncertainty::{Consistency, ConsistencyAccumulator, DEFAULT_K, WheelNoise};
 use glam::DVec2;
@@ -37,43 +38,108 @@ pub struct SquareDrive {
     pub turn_speed: f64,
 }
 
-/// The scene `base` (a square scene) driving the square `drive` in `direction`; refused with a
-/// message if the square does not fit the arena from the scene's start.
-pub fn square_scene(base: &Scene, direction: Turn, drive: SquareDrive) -> Result<Scene, String> {
-    let pause = match base.drive {
-        Drive::Square { pause, .. } => pause,
-        _ => DEFAULT_PAUSE,
-    };
-    let mut scene = base.clone();
-    scene.drive = Drive::Square {
-        side: drive.side,
-        direction,
-        speed: drive.speed,
-        turn_speed: drive.turn_speed,
-        pause,
-    };
-    let world = World::from_scene(&scene);
-    let start = DVec2::new(scene.start.x, scene.start.y);
-    let mut heading = scene.start.yaw_deg.to_radians();
-    let mut corner = start;
-    // The planned square, every 5 cm, must keep the robot's disc off the walls and obstacles.
+impl SquareDrive {
+    /// The `square` program driving this square in `direction`, resting `pause` seconds
+    /// between its moves.
+    pub fn program(&self, direction: Turn, pause: f64) -> Drive {
+        Drive::Square {
+            side: self.side,
+            direction,
+            speed: self.speed,
+            turn_speed: self.turn_speed,
+            pause,
+        }
+    }
+
+    /// The pause of a scene's own drive program when it is a square (else [`DEFAULT_PAUSE`]):
+    /// the square driven keeps the rests its scene gives the motors.
+    pub fn pause_of(drive: Option<Drive>) -> f64 {
+        match drive {
+            Some(Drive::Square { pause, .. }) => pause,
+            _ => DEFAULT_PAUSE,
+        }
+    }
+}
+
+/// Refused with a message if the `side` m square in `direction`, driven from the start of
+/// `scene` (its start pose `start` in the world, its `arena` in the initial frame), does not keep
+/// the robot inside the arena: the planned square, every 5 cm.
+pub fn square_fits(
+    arena: &Arena,
+    start: Pose2,
+    scene: &str,
+    direction: Turn,
+    side: f64,
+) -> Result<(), String> {
+    // The plan in the initial frame: from the origin, heading 0.
+    let mut heading = 0.0_f64;
+    let mut corner = DVec2::ZERO;
     for _ in 0..4 {
         let dir = DVec2::from_angle(heading);
-        let samples = (drive.side / 0.05).ceil() as usize;
+        let samples = (side / 0.05).ceil() as usize;
         for k in 0..=samples {
-            let p = corner + dir * (drive.side * k as f64 / samples as f64);
-            if world.collides(p.x, p.y, scene.truth.collision_radius) {
+            let p = corner + dir * (side * k as f64 / samples as f64);
+            if arena.blocks(p) {
+                // Said in the scene's own (world) coordinates, where its author placed it.
+                let at = DVec2::new(start.x, start.y) + DVec2::from_angle(start.yaw).rotate(p);
                 return Err(format!(
-                    "a {} m square from the start of scene `{}` ({:.2}, {:.2}) leaves its arena \
-                     (it reaches ({:.2}, {:.2})); accepted: a side that fits, e.g. {} m",
-                    drive.side, scene.name, start.x, start.y, p.x, p.y, DEFAULT_SIDE
+                    "a {side} m square from the start of scene `{scene}` ({:.2}, {:.2}) leaves \
+                     its arena (it reaches ({:.2}, {:.2})); accepted: a side that fits, e.g. {} m",
+                    start.x, start.y, at.x, at.y, DEFAULT_SIDE
                 ));
             }
         }
-        corner += dir * drive.side;
+        corner += dir * side;
         heading += direction.sign() * std::f64::consts::FRAC_PI_2;
     }
-    Ok(scene)
+    Ok(())
+}
+
+/// A square scene as [`SourceLaps`] drives it, with what the simulator tells of it.
+#[derive(Debug, Clone)]
+pub struct SquareScene {
+    /// The built-in simulator on the scene, its drive program the square.
+    pub source: Source,
+    /// The scene's noise seed.
+    pub seed: u64,
+    /// The scene's true robot.
+    pub truth: Option<WheelGeometry>,
+}
+
+/// The built-in simulator's scene `scene` (a file or a built-in name) driving the square
+/// `drive` in `direction`, keeping the rests of the scene's own square program; refused (bad
+/// input, naming `flag`) if the square leaves the scene's arena.
+pub fn square_scene(
+    flag: &str,
+    scene: &str,
+    direction: Turn,
+    drive: SquareDrive,
+) -> anyhow::Result<SquareScene> {
+    let base = Source::Builtin {
+        scene: scene.to_owned(),
+        seed: None,
+        drive: None,
+    };
+    // Nothing to interrupt: the built-in simulator opens at once.
+    let mut sim = source::open(&base, Arc::new(AtomicBool::new(false)))?;
+    let start = sim.initial()?.gt_world;
+    if let Some(arena) = sim.arena() {
+        square_fits(&arena, start, &sim.name(), direction, drive.side)
+            .map_err(|e| bad_input(format!("--side {} ({flag}): {e}", drive.side)))?;
+    }
+    // The noise seed it runs with when none is given: the scene's own.
+    let SourceProvenance::Builtin { seed, .. } = sim.provenance() else {
+        anyhow::bail!("scene `{scene}` did not open on the built-in simulator");
+    };
+    Ok(SquareScene {
+        source: Source::Builtin {
+            scene: scene.to_owned(),
+            seed: None,
+            drive: Some(drive.program(direction, SquareDrive::pause_of(sim.drive()))),
+        },
+        seed,
+        truth: sim.true_wheels(),
+    })
 }
 
 /// The default square side, metres (the paper's 4 m).
@@ -170,20 +236,6 @@ pub fn drive_lap(
     })
 }
 
-/// Drives one lap of `scene`'s square on the built-in simulator with noise seed `seed`,
-/// odometry using `wheels`.
-pub fn run_square(scene: &Scene, seed: u64, wheels: WheelGeometry) -> SquareRun {
-    let mut sim = BuiltinSim::new(scene.clone(), Some(seed));
-    let nominal = sim.geometry();
-    let direction = match scene.drive {
-        Drive::Square { direction, .. } => direction,
-        _ => Turn::Ccw,
-    };
-    let steps = lap_steps(&scene.drive, nominal.wheels(), nominal.dt);
-    drive_lap(&mut sim, steps, wheels, direction, seed)
-        .expect("the built-in simulator neither fails nor stops")
-}
-
 /// Where the laps are driven.
 pub trait Laps {
     /// Lap `index` (0-based) of the square in `direction`, odometry using `wheels`.
@@ -195,67 +247,52 @@ pub trait Laps {
     ) -> anyhow::Result<SquareRun>;
 }
 
-/// The built-in simulator: the scenes' squares, lap i with noise seed `first_seed + i`.
-pub struct BuiltinLaps<'a> {
-    pub cw: &'a Scene,
-    pub ccw: &'a Scene,
+/// Laps driven on sources opened from settings, one source per lap so that every lap starts
+/// where the scene puts the robot: the built-in simulator on the square's scene, lap i with noise
+/// seed `first_seed + i`; CoppeliaSim (or `odolab serve-sim`), where each lap starts the
+/// simulation, drives the square with odolab's program (planned with the geometry CoppeliaSim
+/// reports) and stops it.
+pub struct SourceLaps {
+    /// The clockwise and counter-clockwise squares' sources, their drive programs set to the
+    /// squares (for CoppeliaSim, `BackendOptions::program`).
+    pub cw: Source,
+    pub ccw: Source,
+    /// The built-in simulator's noise seed of lap 0 (unused for CoppeliaSim).
     pub first_seed: u64,
-}
-
-impl Laps for BuiltinLaps<'_> {
-    fn lap(
-        &mut self,
-        direction: Turn,
-        index: u64,
-        wheels: WheelGeometry,
-    ) -> anyhow::Result<SquareRun> {
-        let scene = match direction {
-            Turn::Cw => self.cw,
-            Turn::Ccw => self.ccw,
-        };
-        Ok(run_square(
-            scene,
-            self.first_seed.wrapping_add(index),
-            wheels,
-        ))
-    }
-}
-
-/// CoppeliaSim (or `odolab serve-sim`): each lap starts the simulation, drives the square with
-/// odolab's `square` program (planned with the geometry CoppeliaSim reports) and stops it, so
-/// the robot starts every lap where the scene puts it.
-pub struct CoppeliaLaps {
-    pub options: BackendOptions,
-    pub drive: SquareDrive,
+    /// Ctrl-C: ends a CoppeliaSim lap between two steps.
     pub stop: Arc<AtomicBool>,
 }
 
-impl Laps for CoppeliaLaps {
+impl Laps for SourceLaps {
     fn lap(
         &mut self,
         direction: Turn,
         index: u64,
         wheels: WheelGeometry,
     ) -> anyhow::Result<SquareRun> {
-        let program = Drive::Square {
-            side: self.drive.side,
-            direction,
-            speed: self.drive.speed,
-            turn_speed: self.drive.turn_speed,
-            pause: DEFAULT_PAUSE,
+        let mut lap = match direction {
+            Turn::Cw => self.cw.clone(),
+            Turn::Ccw => self.ccw.clone(),
         };
-        let options = BackendOptions {
-            program: Some(program),
-            ..self.options.clone()
+        // What the lap is known by: its noise seed on the built-in simulator, else its index.
+        let (label, program) = match &mut lap {
+            Source::Builtin { seed, drive, .. } => {
+                let s = self.first_seed.wrapping_add(index);
+                *seed = Some(s);
+                (s, *drive)
+            }
+            Source::Coppelia(options) => (index, options.program),
         };
-        let mut sim = CoppeliaSim::connect(&options, self.stop.clone())?;
+        let program =
+            program.ok_or_else(|| anyhow::anyhow!("a calibration lap's source has no square"))?;
+        let mut sim = source::open(&lap, self.stop.clone())?;
         let read = sim.geometry();
         let steps = lap_steps(&program, read.wheels(), read.dt);
-        let lap = drive_lap(&mut sim, steps, wheels, direction, index);
-        if lap.is_err() {
+        let run = drive_lap(sim.as_mut(), steps, wheels, direction, label);
+        if run.is_err() {
             let _ = sim.finish();
         }
-        lap
+        run
     }
 }
 

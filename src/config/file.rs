@@ -6,7 +6,7 @@
 //! objects, the flags that were given (not `null`, not `false`) replace the file's values, and
 //! the union deserializes back.
 
-use crate::cli::RunArgs;
+use crate::config::flags::RunArgs;
 use crate::error::bad_input;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
@@ -120,8 +120,8 @@ fn one_line(s: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use crate::cli::RunArgs;
     use crate::config::RunSettings;
+    use crate::config::flags::RunArgs;
     use std::io::Write;
 
     fn resolve(text: &str) -> anyhow::Result<RunSettings> {

@@ -4,7 +4,7 @@
 //! input is refused before anything starts), [`GeometryChoice::apply`] fills what was not
 //! chosen from the geometry read from the simulator once it is open.
 
-use crate::cli::GeometryArgs;
+use crate::config::flags::GeometryArgs;
 use crate::config::values::{Metres, NoiseK};
 use crate::odometry::WheelGeometry;
 use crate::sim::Geometry;

@@ -4,16 +4,17 @@
 //! `--save`, the pacing — so `run` only wires.
 
 mod file;
+pub mod flags;
 pub mod geometry;
 pub mod values;
 
-use crate::cli::RunArgs;
+use crate::config::flags::RunArgs;
 use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S, ObjectPaths};
 use crate::error::bad_input;
 pub use crate::frames::ExperimentParams;
 use crate::odometry::{InputMode, Integrator};
 use crate::pipeline::Pacing;
-use crate::sim::Source;
+use crate::source::Source;
 use crate::viz::outputs::OutputOptions;
 use geometry::GeometryChoice;
 use serde::{Deserialize, Serialize};
@@ -182,6 +183,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                     .clone()
                     .unwrap_or_else(|| crate::sim::DEFAULT_SCENE.to_owned()),
                 seed: args.seed.map(|s| s.0),
+                drive: None,
             })
         }
         SimKind::Coppelia => {
@@ -251,7 +253,8 @@ mod tests {
             s.source,
             Source::Builtin {
                 scene: "arena".into(),
-                seed: None
+                seed: None,
+                drive: None,
             }
         );
         assert_eq!(s.duration, 60.0);

@@ -1,6 +1,7 @@
 //! The numbers a setting accepts, each defined once: the same type parses a flag (clap's
 //! `value_parser`) and a config-file key (serde), with the same rule and the same message.
 
+use crate::steering::SPEED_RANGE;
 use serde::de::{self, Deserializer, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 use std::fmt;
@@ -119,10 +120,6 @@ checked_number!(
     "a wheel speed in rad/s > 0 and at most 20",
     |v| not_positive(v).or((v > MAX_WHEEL_SPEED).then_some("is too fast"))
 );
-
-/// The slowest and fastest pace a run accepts (× real time): from a step every few minutes
-/// to far beyond what any simulator here steps.
-pub const SPEED_RANGE: (f64, f64) = (1e-3, 1e4);
 
 checked_number!(
     /// A pace, sim seconds per wall-clock second.

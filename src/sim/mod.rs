@@ -1,24 +1,20 @@
 //! What a simulator gives odolab: the geometry read once, then one [`Sample`] per step — and the
-//! vocabulary the rest of the program speaks about simulators: [`drive`] programs, the
-//! [`arena`], and [`open`], the one place a source is built.
+//! vocabulary the rest of the program speaks about simulators: [`drive`] programs and the
+//! [`arena`]. It knows no wire and no screen: the sources implement [`Simulator`] (the embedded
+//! P3DX simulator [`builtin`], the CoppeliaSim backend `crate::coppelia`, a recording replayed
+//! `crate::replay`), and `crate::source` — above them all — builds the one a command reads.
 //!
-//! Two sources implement [`Simulator`]: the embedded P3DX simulator ([`builtin`]) and the
-//! CoppeliaSim ZMQ Remote API backend (`crate::coppelia`). Outside `sim/`, only the twin server
-//! (`coppelia::server`, built on the built-in simulator by design) reaches into [`builtin`].
+//! Outside `sim/`, only `crate::source` (which opens it) and the twin server
+//! (`coppelia::server`, built on the built-in simulator by design) reach into [`builtin`].
 
 pub mod arena;
 pub mod builtin;
 pub mod drive;
-pub mod replay;
 
-use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
-use crate::error::bad_input;
 use crate::frames::Pose2;
 use crate::odometry::{WheelGeometry, WheelReading};
 use arena::Arena;
 use serde::Serialize;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 /// The built-in simulator's scene when none is named.
 pub const DEFAULT_SCENE: &str = "arena";
@@ -93,6 +89,17 @@ pub trait Simulator: Send {
     fn arena(&self) -> Option<Arena> {
         None
     }
+    /// The robot as the simulator truly moves it — its wheels' radii and its half-track —
+    /// when the simulator knows and tells (the built-in simulator's scene `[truth]`); None:
+    /// unknown (CoppeliaSim reports only the nominal [`Geometry`]).
+    fn true_wheels(&self) -> Option<WheelGeometry> {
+        None
+    }
+    /// The drive program the simulator runs the robot with, when it is one of odolab's
+    /// ([`drive::Drive`]: the built-in scene's `[drive]`); None: not known here.
+    fn drive(&self) -> Option<drive::Drive> {
+        None
+    }
     /// The state at the start of the run, before the first step.
     fn initial(&mut self) -> anyhow::Result<Sample>;
     /// Advances one step and reads it.
@@ -140,25 +147,4 @@ pub enum SourceProvenance {
         recording: String,
         recorded_source: Option<String>,
     },
-}
-
-/// Which simulator a run reads, with what only that simulator needs.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Source {
-    /// The built-in simulator on a scene (a file or a built-in name), with the noise seed (the
-    /// scene's own when None).
-    Builtin { scene: String, seed: Option<u64> },
-    /// CoppeliaSim (or `odolab serve-sim`) over the ZMQ Remote API.
-    Coppelia(BackendOptions),
-}
-
-/// Builds the simulator `source` names; `stop` (Ctrl-C) can end its waits while connecting.
-pub fn open(source: &Source, stop: Arc<AtomicBool>) -> anyhow::Result<Box<dyn Simulator>> {
-    match source {
-        Source::Builtin { scene, seed } => {
-            let scene = builtin::scene::Scene::load(scene).map_err(bad_input)?;
-            Ok(Box::new(builtin::BuiltinSim::new(scene, *seed)))
-        }
-        Source::Coppelia(options) => Ok(Box::new(CoppeliaSim::connect(options, stop)?)),
-    }
 }

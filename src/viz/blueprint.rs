@@ -750,7 +750,7 @@ fn layout_messages(
     log_node(&rec, root, framing)?;
     if framing.compare {
         // The variants' paths show their whole history, as the tracks' do.
-        for i in 0..crate::compare::VARIANTS.len() {
+        for i in 0..crate::odometry::VARIANTS.len() {
             rec.log(
                 ViewContents::blueprint_base_visualizer_path_for_entity(
                     id(COMPARE_XY),

@@ -6,8 +6,8 @@
 use super::labels;
 use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
 use super::style::{POSE_ARROW_LENGTH, POSE_RADIUS_UI};
-use crate::compare::{VARIANTS, variant_name};
 use crate::estimator::StepRecord;
+use crate::odometry::{VARIANTS, variant_name};
 use glam::DVec2;
 use rerun::{
     Color, EntityPath, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TimeColumn,

@@ -118,11 +118,9 @@ pub const YAW_LIMIT_VALUES: [f64; 2] = [180.0, -180.0];
 mod tests {
     use super::*;
     use crate::estimator::{Estimator, EstimatorConfig};
-    use crate::frames::{ExperimentParams, Experiments};
-    use crate::odometry::{InputMode, Integrator};
-    use crate::sim::Simulator;
-    use crate::sim::builtin::BuiltinSim;
-    use crate::sim::builtin::scene::Scene;
+    use crate::frames::{ExperimentParams, Experiments, Pose2};
+    use crate::odometry::{InputMode, Integrator, WheelGeometry};
+    use crate::sim::Sample;
     use crate::viz::columns::ColumnBuffer;
     use crate::viz::frame::Framer;
     use crate::viz::frames3d::{BASES_EVERY, DETAIL_EVERY};
@@ -145,15 +143,26 @@ mod tests {
 
     #[test]
     fn a_live_viewer_gets_tab_5s_moving_frames_every_step_and_a_file_fewer() {
-        let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
-        let first = sim.initial().unwrap();
+        // A robot on a gentle left arc, 20 steps a second (what is counted is rows, not values).
+        let sample = |k: u32| {
+            let t = f64::from(k) * 0.05;
+            Sample {
+                t,
+                omega_l: 4.0,
+                omega_r: 4.4,
+                angle_l: 4.0 * t,
+                angle_r: 4.4 * t,
+                gt_world: Pose2::new(0.4 * t, 0.01 * t * t, 0.05 * t),
+            }
+        };
+        let first = sample(0);
         let params = ExperimentParams {
             rot_deg: 90.0,
             tx: 2.0,
             ty: 3.0,
         };
         let config = EstimatorConfig {
-            wheels: sim.geometry().wheels(),
+            wheels: WheelGeometry::symmetric(0.0975, 0.1655),
             noise: crate::uncertainty::WheelNoise::default(),
             integrator: Integrator::Euler,
             input: InputMode::Velocity,
@@ -161,7 +170,7 @@ mod tests {
         };
         let (mut estimator, rec0) = Estimator::start(config, &first);
         let mut records = vec![rec0];
-        records.extend((0..40).map(|_| estimator.update(&sim.advance())));
+        records.extend((1..=40).map(|k| estimator.update(&sample(k))));
         let (live, live_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
         let (file, file_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
         let (mut framer, writer, mut buffer) = (

@@ -2,7 +2,6 @@
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
-pub mod calibration;
 pub mod columns;
 pub mod compare;
 pub mod diagnostics;

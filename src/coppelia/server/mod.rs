@@ -8,7 +8,6 @@
 //! stepping client holds the step any more.
 
 pub mod clients;
-pub mod command;
 pub mod functions;
 pub mod model;
 pub mod simulation;

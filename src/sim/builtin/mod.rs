@@ -11,8 +11,9 @@ pub mod sonar;
 pub mod world;
 
 use crate::frames::{Pose2, to_initial_frame, wrap_pi};
+use crate::odometry::WheelGeometry;
 use crate::sim::arena::Arena;
-use crate::sim::drive::Program;
+use crate::sim::drive::{Drive, Program};
 use crate::sim::{Geometry, Sample, SimEvent, Simulator};
 use glam::DVec2;
 use physics::{Physics, RobotState};
@@ -183,7 +184,22 @@ impl Simulator for BuiltinSim {
                 .iter()
                 .map(|shape| shape.outline().into_iter().map(to_initial).collect())
                 .collect(),
+            robot_radius: self.scene.truth.collision_radius,
         })
+    }
+
+    /// The scene's `[truth]`: the wheels and track the physics drives with.
+    fn true_wheels(&self) -> Option<WheelGeometry> {
+        let t = &self.scene.truth;
+        Some(WheelGeometry {
+            wheel_radius_left: t.wheel_radius_left,
+            wheel_radius_right: t.wheel_radius_right,
+            half_track: t.half_track,
+        })
+    }
+
+    fn drive(&self) -> Option<Drive> {
+        Some(self.scene.drive)
     }
 
     fn provenance(&self) -> crate::sim::SourceProvenance {

@@ -3,9 +3,9 @@
 //! E_max,syst circles, the squares themselves (GT and ODO before/after, lap by lap), and the
 //! numbers. Its own layout (blueprint id `odolab-calibration`), timeline `calibration_run`.
 
-use super::blueprint::{self, Node, ViewKind, ViewSpec};
-use crate::calibration::command::CalibrationReport;
-use crate::calibration::{Calibration, SquareRun};
+use super::command::CalibrationReport;
+use super::{Calibration, SquareRun};
+use crate::viz::blueprint::{self, Node, ViewKind, ViewSpec};
 use rerun::blueprint::components::ContainerKind;
 use rerun::{Color, LineStrips2D, Points2D, RecordingStream, TextDocument, Transform3D};
 use uuid::Uuid;

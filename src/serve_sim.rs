@@ -1,17 +1,17 @@
-//! `odolab serve-sim`: check the flags, bind, say where, serve until Ctrl-C.
+//! `odolab serve-sim`: check the flags, bind, say where, serve the twin
+//! (`coppelia::server`) until Ctrl-C.
 
-use super::{DEFAULT_ROBOT_ALIAS, Twin, TwinOptions};
 use crate::cli::ServeSimArgs;
+use crate::coppelia::server::{DEFAULT_ROBOT_ALIAS, Twin, TwinOptions};
 use crate::error::bad_input;
-use crate::sim::builtin::scene::{DEFAULT_SCENE, Scene};
+use crate::sim::DEFAULT_SCENE;
 use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Runs the server; returns the exit code.
 pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
-    let scene = Scene::load(args.scene.as_deref().unwrap_or(DEFAULT_SCENE))
-        .map_err(|e| bad_input(e.to_string()))?;
+    let scene = crate::source::load_scene(args.scene.as_deref().unwrap_or(DEFAULT_SCENE))?;
     let bind = args
         .bind
         .clone()

@@ -1,0 +1,262 @@
+//! `run`'s settings as the user gives them: the flags, and the same keys in a `--config` TOML
+//! file ([`RunArgs`] is what the file deserializes into: same keys, same value types from
+//! [`super::values`]). Each setting is defined once, here; `cli` flattens these into the
+//! commands, `config` resolves them (defaults, precedence, checks).
+
+use super::SimKind;
+use super::values::{
+    Checked, Finite, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout,
+    value_enum,
+};
+use crate::odometry::{InputMode, Integrator};
+use crate::sim::drive::DriveProgram;
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use std::net::IpAddr;
+use std::path::PathBuf;
+
+/// Where `--connect` streams when no URL is given: a viewer started with plain `rerun`.
+pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+#[derive(Debug, Clone, Default, Args, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RunArgs {
+    /// Experiment settings from a TOML file with the same keys as these flags (`rot-deg = 45` or
+    /// `rot_deg = 45`); flags given here override the file.
+    #[arg(long, value_name = "FILE.toml")]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
+
+    /// Scene for the built-in simulator: a .toml file or a built-in name (arena, square-cw,
+    /// square-ccw, circle, figure8) [default: arena]
+    #[arg(long, value_name = "SCENE")]
+    pub scene: Option<String>,
+
+    /// Simulated seconds to run [default: 60]
+    #[arg(long, value_name = "SECONDS", value_parser = Seconds::parse, allow_negative_numbers = true)]
+    pub duration: Option<Seconds>,
+
+    /// How each step's motion is integrated [default: euler]
+    #[arg(long, value_enum)]
+    #[serde(deserialize_with = "value_enum")]
+    pub integrator: Option<Integrator>,
+
+    /// What odometry integrates: measured wheel velocity × Δt, or encoder (joint-angle)
+    /// increments [default: velocity]
+    #[arg(long, value_enum)]
+    #[serde(deserialize_with = "value_enum")]
+    pub input: Option<InputMode>,
+
+    /// ROT_DEG: rotation of the experiments' R = Rz(ROT_DEG), degrees [default: 90]
+    #[arg(long, value_name = "DEG", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub rot_deg: Option<Finite>,
+
+    /// TX: x of the experiments' translation T, metres [default: 2]
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub tx: Option<Finite>,
+
+    /// TY: y of the experiments' translation T, metres [default: 3]
+    #[arg(long, value_name = "METRES", value_parser = Finite::parse, allow_negative_numbers = true)]
+    pub ty: Option<Finite>,
+
+    /// Seed of the simulator's noise [default: the scene's `seed`]
+    #[arg(long, value_name = "N", value_parser = Seed::parse, allow_negative_numbers = true)]
+    pub seed: Option<Seed>,
+
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub geometry: GeometryArgs,
+
+    /// Also write the summary as JSON to this file
+    #[arg(long, value_name = "FILE.json")]
+    pub summary: Option<PathBuf>,
+
+    /// Also integrate the same measurements with every integrator and input (euler, rk2, exact
+    /// × velocity, encoder) and show them side by side: in the summary, the JSON's `compare`,
+    /// and a Compare tab
+    #[arg(long)]
+    #[serde(default)]
+    pub compare: bool,
+
+    /// Also write the trajectories as TUM files (gt.tum, odo.tum, e1.tum, e2.tum, e3.tum) and
+    /// every step as steps.csv into this directory, as `odolab export` does
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
+
+    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the five tabs
+    /// [default when no other output is chosen: odolab.rrd]
+    #[arg(
+        long,
+        value_name = "FILE.rrd",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub save: Option<PathBuf>,
+
+    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub spawn: bool,
+
+    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_CONNECT_URL,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub connect: Option<String>,
+
+    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub web: bool,
+
+    /// Address --web listens on; a LAN address (or 0.0.0.0) lets a whole class connect
+    /// [default: 127.0.0.1]
+    #[arg(
+        long,
+        value_name = "ADDR",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub bind: Option<IpAddr>,
+
+    /// HTTP port of the --web viewer page [default: 9090]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_port: Option<u16>,
+
+    /// gRPC port of the --web live stream [default: 9877]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub grpc_port: Option<u16>,
+
+    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames;
+    /// 6 Compare with --compare) [default: 1]
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = Tab::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub tab: Option<Tab>,
+
+    /// With --web: exit when the run ends instead of serving the viewer until Ctrl-C
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub no_linger: bool,
+
+    /// Pace: simulated seconds per wall-clock second with a live viewer (2 = twice real time)
+    /// [default: 1]
+    #[arg(long, value_name = "FACTOR", value_parser = Speed::parse, allow_negative_numbers = true, help_heading = "Pacing")]
+    pub speed: Option<Speed>,
+
+    /// Run as fast as possible even with a live viewer (without one, runs are always unpaced)
+    #[arg(long, help_heading = "Pacing")]
+    pub fast: bool,
+
+    /// Benchmarks only: steps per file chunk (real time writes a chunk every 10 s = 200 steps)
+    #[arg(long, hide = true, value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
+    pub file_chunk_steps: Option<u64>,
+
+    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API
+    /// [default: builtin]
+    #[arg(long, value_enum, help_heading = "Simulator")]
+    #[serde(deserialize_with = "value_enum")]
+    pub sim: Option<SimKind>,
+
+    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia)
+    /// [default: tcp://127.0.0.1:23000]
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
+    pub sim_url: Option<SimUrl>,
+
+    /// Seconds to wait for CoppeliaSim to answer, on connecting and on every call
+    /// (--sim coppelia) [default: 5]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_timeout: Option<Timeout>,
+
+    /// Let CoppeliaSim run freely and poll its time instead of stepping it (--sim coppelia)
+    /// [default: off: odolab steps the simulation]
+    #[arg(long, help_heading = "Simulator")]
+    pub no_stepping: bool,
+
+    /// Set CoppeliaSim's request window before each step (sim.setThreadSwitchTiming, the
+    /// add-on's 2 ms by default) to SECONDS for the run, restored to 0.002 at its end; the
+    /// setting is global: other connected clients see it too (--sim coppelia, stepping)
+    /// [default: leave it]
+    #[arg(long, value_name = "SECONDS", value_parser = QueueWindow::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_queue_window: Option<QueueWindow>,
+
+    /// Command the wheels each step with a built-in drive program (--sim coppelia)
+    /// [default: the scene's own script drives]
+    #[arg(long, value_enum, value_name = "PROGRAM", help_heading = "Simulator")]
+    #[serde(deserialize_with = "value_enum")]
+    pub drive: Option<DriveProgram>,
+
+    /// CoppeliaSim object path of the robot base
+    /// [default: /PioneerP3DX, then /Pioneer3DX, then Pioneer_p3dx]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
+    pub base_path: Option<String>,
+
+    /// Object path of the left motor joint [default: BASE/leftMotor]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
+    pub left_motor_path: Option<String>,
+
+    /// Object path of the right motor joint [default: BASE/rightMotor]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
+    pub right_motor_path: Option<String>,
+
+    /// Object path of the right wheel's primitive cylinder, whose diameter gives R
+    /// [default: RIGHT_MOTOR/rightWheel]
+    #[arg(long, value_name = "PATH", help_heading = "Simulator")]
+    pub right_wheel_path: Option<String>,
+}
+
+/// The geometry odometry uses when it should not be the one read from the simulator (a
+/// calibrated robot's): shared by every subcommand that runs the estimator. Precedence, per
+/// value: `--wheel-radius-left`/`-right`, then `--wheel-radius`, then `--geometry FILE`, then
+/// what the simulator reports.
+#[derive(Debug, Clone, Default, PartialEq, Args, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
+pub struct GeometryArgs {
+    /// Odometry's radius of both wheels, metres [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius: Option<Metres>,
+
+    /// Odometry's left wheel radius, metres (over --wheel-radius)
+    /// [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius_left: Option<Metres>,
+
+    /// Odometry's right wheel radius, metres (over --wheel-radius)
+    /// [default: the radius read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub wheel_radius_right: Option<Metres>,
+
+    /// Odometry's half-track L_half (half the distance between the wheels), metres
+    /// [default: the half-track read from the simulator]
+    #[arg(long, value_name = "METRES", value_parser = Metres::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub half_track: Option<Metres>,
+
+    /// Odometry geometry from a TOML file with the keys wheel_radius_left, wheel_radius_right,
+    /// half_track, noise_k_left, noise_k_right (any of them; `odolab calibrate` writes one);
+    /// the flags override it
+    #[arg(long, value_name = "FILE.toml", help_heading = "Odometry geometry")]
+    pub geometry: Option<PathBuf>,
+
+    /// k_l = k_r of the covariance's per-wheel error model: the variance of a wheel's travel
+    /// per metre travelled, metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k: Option<NoiseK>,
+
+    /// k_l of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_left: Option<NoiseK>,
+
+    /// k_r of the error model (over --noise-k), metres [default: 1e-5]
+    #[arg(long, value_name = "METRES", value_parser = NoiseK::parse, allow_negative_numbers = true, help_heading = "Odometry geometry")]
+    pub noise_k_right: Option<NoiseK>,
+}
