@@ -11,7 +11,8 @@
 //! - relative links resolve, anchors included; the README stays a front page.
 
 use clap::{Args, CommandFactory};
-use odolab::cli::{Cli, RunArgs};
+use odolab::cli::Cli;
+use odolab::config::flags::RunArgs;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

@@ -26,7 +26,7 @@ from collections import defaultdict
 LAYERS = [
     # What the user runs: each command wires the layers below; none of them imports another's
     # internals, and nothing below imports them.
-    ("commands", ["main", "cli", "run", "export", "calibration", "serve_sim"]),
+    ("commands", ["main", "cli", "run", "export", "calibration", "serve_sim", "check"]),
     # The settings resolved, and the source they name opened (above sim/ and every backend).
     ("settings and sources", ["config", "source"]),
     # The stepping loop and what it feeds: viewer/file streams, summary, exports, --compare,
