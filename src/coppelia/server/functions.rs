@@ -101,6 +101,8 @@ fn verbosity_name(verbosity: i64) -> Option<&'static str> {
         return None;
     }
     Some(match verbosity & 0xfff {
+        // Only flags (CoppeliaSim's C++ client logs with a bare sim.verbosity_undecorated).
+        0 if verbosity != 0 => "default",
         100 => "none",
         200 => "errors",
         300 => "warnings",
