@@ -99,5 +99,13 @@ mod tests {
         for rear in &r[8..16] {
             assert!(rear.is_none(), "{r:?}");
         }
+        // The echo behind a reading: the east wall (shape 3), its normal facing the robot, the
+        // nearest ray the one straight along x (sensor 4 looks 10° left, its cone reaches 0°).
+        let e = echo(&world, Pose2::new(1.5, 0.0, 0.0), 3).unwrap();
+        assert_eq!(Some(e.distance), r[3]);
+        assert_eq!(e.hit.shape, 3);
+        assert_eq!(e.hit.normal, DVec2::NEG_X);
+        assert!((e.off_axis + 10f64.to_radians()).abs() < 1e-12);
+        assert!((e.distance - 0.334).abs() < 1e-12);
     }
 }
