@@ -22,13 +22,11 @@ use crate::cli::{CheckArgs, ReferenceArgs, ThresholdArgs, ViewerArgs};
 use crate::coppelia::server::{self, TwinOptions};
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
-use crate::export::Both;
 use crate::frames::ExperimentParams;
 use crate::odometry::{InputMode, Integrator};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
-use crate::sim::builtin::BuiltinSim;
-use crate::sim::builtin::scene::{DEFAULT_SCENE, Scene};
 use crate::sim::{Geometry, Simulator, SourceProvenance};
+use crate::source::{Source, load_scene};
 use crate::viz::check::CheckView;
 use crate::viz::experiment_doc::RunDescription;
 use crate::viz::outputs::{self, OutputOptions};
@@ -113,8 +111,8 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
              my_odometry.py`",
         ));
     }
-    let scene_name = args.scene.as_deref().unwrap_or(DEFAULT_SCENE);
-    let scene = Scene::load(scene_name).map_err(|e| bad_input(e.to_string()))?;
+    let scene_name = args.scene.as_deref().unwrap_or(crate::sim::DEFAULT_SCENE);
+    let scene = load_scene(scene_name)?;
     let seed = args.seed.map_or(scene.seed, |s| s.0);
     let bind = args
         .bind
@@ -202,9 +200,17 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
     for notice in &outputs.notices {
         crate::outln!("{notice}");
     }
-    let scenery = BuiltinSim::new(scene.clone(), Some(seed))
-        .arena()
-        .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
+    // The arena the twin serves, as the built-in simulator knows it (for the views' framing).
+    let scenery = crate::source::open(
+        &Source::Builtin {
+            scene: scene_name.to_owned(),
+            seed: Some(seed),
+            drive: None,
+        },
+        stop.clone(),
+    )?
+    .arena()
+    .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
     let run_sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
     let (live, file) = run_sink.stream_handles();
     let view = if live.is_some() || file.is_some() {
@@ -287,7 +293,10 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         &mut observed,
         estimator,
         &options,
-        Both(run_sink, Some(check_sink)),
+        sink::CheckSinks {
+            recording: run_sink,
+            check: check_sink,
+        },
     );
     let outcome = match outcome {
         Ok(o) => o,
@@ -302,8 +311,7 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
     let ended = observed.ended();
     drop(twin);
 
-    let Both(run_sink, check_sink) = &outcome.sink;
-    let check_sink = check_sink.as_ref().expect("the check's sink");
+    let (run_sink, check_sink) = (&outcome.sink.recording, &outcome.sink.check);
     let conclusion = conclusion
         .lock()
         .ok()

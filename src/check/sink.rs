@@ -189,3 +189,30 @@ impl Sink for CheckSink {
 pub fn exit_criterion(exit: &Exit) -> (bool, String) {
     (exit.success(), exit.describe())
 }
+
+/// The check's sinks as the loop's one sink: the recording (`run`'s viewer sink: GT, the
+/// reference, every tab) and the check's beside it, which logs into the recording's streams —
+/// so it finishes first, while the recording is still open.
+pub struct CheckSinks {
+    pub recording: crate::viz::sink::RerunSink,
+    pub check: CheckSink,
+}
+
+impl Sink for CheckSinks {
+    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
+        self.recording.record(rec)?;
+        self.check.record(rec)
+    }
+
+    fn segment_break(&mut self) -> anyhow::Result<()> {
+        self.recording.segment_break()?;
+        self.check.segment_break()
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
+        // Both finish even if one fails: each flushes what it holds.
+        let check = self.check.finish(summary);
+        let recording = self.recording.finish(summary);
+        check.and(recording)
+    }
+}

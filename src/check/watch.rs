@@ -22,7 +22,6 @@ use crate::coppelia::codec::{Value, text};
 use crate::coppelia::consts::{HANDLE_SCENE, HANDLE_WORLD, SIMULATION_STOPPED};
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
-use crate::export::Both;
 use crate::frames::{Pose2, wrap_pi};
 use crate::pipeline::{self, Ending, LoopOptions, Pacing};
 use crate::sim::{Geometry, Sample, SimEvent, Simulator, SourceProvenance};
@@ -497,11 +496,13 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         &mut watcher,
         estimator,
         &options,
-        Both(run_sink, Some(check_sink)),
+        super::sink::CheckSinks {
+            recording: run_sink,
+            check: check_sink,
+        },
     )?;
     let cov = coverage.lock().map(|c| *c).unwrap_or_default();
-    let Both(run_sink, check_sink) = &outcome.sink;
-    let check_sink = check_sink.as_ref().expect("the check's sink");
+    let (run_sink, check_sink) = (&outcome.sink.recording, &outcome.sink.check);
     let conclusion = conclusion
         .lock()
         .ok()

@@ -9,7 +9,6 @@
 
 pub mod args;
 pub mod clients;
-pub mod command;
 pub mod functions;
 pub mod model;
 pub mod objects;
