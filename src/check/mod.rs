@@ -2,5 +2,8 @@
 //! step, diagnosed and judged.
 
 pub mod diagnosis;
+pub mod each;
+pub mod reports;
+pub mod rubric;
 pub mod trace;
 pub mod verdict;
