@@ -237,7 +237,7 @@ pub fn graded_from_summary(name: &str, path: &str, summary: &Value) -> Graded {
         });
     }
     let timed_out = summary
-        .get("program_timed_out")
+        .pointer("/program/timed_out")
         .and_then(Value::as_bool)
         .unwrap_or(false)
         || criteria
@@ -589,7 +589,7 @@ mod tests {
         let summary: Value = serde_json::from_str(
             r#"{"verdict": "fail", "student_max_deviation_from_reference_m": 0.03,
                 "student_ape_trans_rmse_m": 0.25, "diagnosis": ["a", "b"],
-                "mistakes": ["wheels_swapped"],
+                "mistakes": ["wheels_swapped"], "program": {"timed_out": true},
                 "criteria": [{"name": "estimate_published", "passed": true, "detail": "ok"},
                              {"name": "program_exit", "passed": false,
                               "detail": "stopped: it ran past --timeout"}]}"#,

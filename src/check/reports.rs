@@ -3,12 +3,10 @@
 //! reporters show), Gradescope's autograder `results.json` (`score`, `tests` with `name`,
 //! `score`, `max_score`, `status`, `output`), and the grades CSV (one row per submission).
 //!
-//! Pure formatting: [`Graded`] is what one check came to — built from the verdict and diagnosis
-//! in the check itself, or read back from a child check's summary JSON by `--each`.
+//! Pure formatting: [`Graded`] is what one check came to, read back from its summary JSON.
 
-use super::diagnosis::Diagnosis;
 use super::rubric::Rubric;
-use super::verdict::{Criterion, Verdict};
+use super::verdict::Criterion;
 use quick_xml::Writer;
 use quick_xml::events::{BytesDecl, BytesText, Event};
 use serde_json::{Value, json};
@@ -42,31 +40,6 @@ pub struct Graded {
 }
 
 impl Graded {
-    /// A check that judged: its verdict and diagnosis.
-    pub fn judged(name: &str, path: &str, verdict: &Verdict, diagnosis: &Diagnosis) -> Self {
-        Self {
-            name: name.to_owned(),
-            path: path.to_owned(),
-            criteria: verdict.criteria.clone(),
-            error: None,
-            max_deviation_from_reference_m: diagnosis.max_deviation_from_reference_m,
-            ape_rmse_m: diagnosis.student_ape_trans_rmse_m,
-            mistakes: diagnosis
-                .mistakes
-                .iter()
-                .map(|m| m.code().to_owned())
-                .collect(),
-            sentences: diagnosis.sentences.clone(),
-            timed_out: verdict
-                .criteria
-                .iter()
-                .any(|c| c.name == "program_exit" && c.detail.contains("--timeout")),
-            exit_code: Some(if verdict.pass { 0 } else { 1 }),
-            wall_s: 0.0,
-            recording: None,
-        }
-    }
-
     /// Passed every criterion.
     pub fn passed(&self) -> bool {
         self.error.is_none() && !self.criteria.is_empty() && self.criteria.iter().all(|c| c.passed)
