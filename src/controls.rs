@@ -180,8 +180,9 @@ impl Drop for Keyboard {
     }
 }
 
-/// Puts the terminal back as it was (once; later calls do nothing).
-fn restore() {
+/// Puts the terminal back as it was (once; later calls do nothing): on drop, on a panic, and
+/// before a third Ctrl-C ends the process at once.
+pub(crate) fn restore() {
     if let Some(saved) = SAVED.lock().ok().and_then(|mut s| s.take()) {
         let _ = termios::tcsetattr(std::io::stdin(), OptionalActions::Now, &saved);
     }

@@ -270,14 +270,27 @@ fn execute(
 /// Ctrl-C (and SIGTERM) set a flag that every wait of the run checks at least every
 /// [`crate::steering::STOP_CHECK`]. A second Ctrl-C does not cut the run short: what was acquired is
 /// still being written, and the file must get its footer (every wait that follows is bounded).
+/// A third ends the process at once (exit 130): the way out of a finish that cannot end (a
+/// bug, or a simulator that stopped answering with a long `--sim-timeout`).
 pub(crate) fn install_ctrl_c() -> anyhow::Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
+    let presses = std::sync::atomic::AtomicU32::new(0);
     ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
-            terminal::say(
-                "odolab: stopping — closing the recording so that nothing acquired is lost",
-            );
+        flag.store(true, Ordering::SeqCst);
+        match presses.fetch_add(1, Ordering::SeqCst) {
+            0 => {}
+            1 => terminal::say(
+                "odolab: stopping — closing the recording so that nothing acquired is lost \
+                 (Ctrl-C once more exits at once, leaving it unfinished)",
+            ),
+            _ => {
+                crate::controls::restore();
+                terminal::say(
+                    "odolab: exiting at once: the recording and the simulator were not finished",
+                );
+                std::process::exit(EXIT_INTERRUPTED.into());
+            }
         }
     })?;
     Ok(stop)

@@ -484,3 +484,83 @@ fn ctrl_c_while_paused_mid_step_stops_the_simulation() {
     );
     interrupt_expecting_stopped(run, &mut other, "");
 }
+
+#[test]
+fn ctrl_c_while_a_run_that_ended_stops_the_simulation_does_not_cut_the_stop_short() {
+    // A run that reached its --duration is stopping CoppeliaSim when Ctrl-C comes: the stop
+    // was interrupted half-way ("could not stop the simulator cleanly"). The proxy holds the
+    // reply to the stop back, so the Ctrl-C lands while odolab waits for it.
+    let twin = common::twin("circle");
+    let (tx, stopping) = std::sync::mpsc::channel();
+    let proxy = common::Proxy::start(twin.endpoint(), move |func, reply| {
+        if func == "sim.stopSimulation" {
+            let _ = tx.send(());
+            std::thread::sleep(Duration::from_millis(1500));
+        }
+        reply
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("s.json");
+    let run = spawn_coppelia(
+        &proxy.endpoint,
+        "1",
+        &dir.path().join("s.rrd"),
+        &["--summary", json.to_str().unwrap()],
+    );
+    stopping
+        .recv_timeout(common::PATIENCE)
+        .expect("the run to stop the simulation");
+    common::interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("could not stop"), "{err}");
+    assert_eq!(summary_steps(&json), 20);
+    let mut control = SimApi::new(client(twin.endpoint()));
+    assert_eq!(
+        control.get_simulation_state().unwrap(),
+        consts::SIMULATION_STOPPED
+    );
+}
+
+#[test]
+fn a_third_ctrl_c_ends_a_run_whose_finish_cannot_end() {
+    // CoppeliaSim stops answering while odolab stops it, with a long --sim-timeout: the finish
+    // waits. The recording is already finished then; the third Ctrl-C exits at once.
+    let twin = common::twin("circle");
+    let (tx, stopping) = std::sync::mpsc::channel();
+    let (release, released) = std::sync::mpsc::channel::<()>();
+    let proxy = common::Proxy::start(twin.endpoint(), move |func, reply| {
+        if func == "sim.stopSimulation" {
+            let _ = tx.send(());
+            let _ = released.recv_timeout(common::PATIENCE);
+        }
+        reply
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("t.rrd");
+    let mut run = spawn_coppelia(&proxy.endpoint, "600", &rrd, &["--sim-timeout", "600"]);
+    let mut err = common::Lines::read(run.stderr.take().unwrap());
+    common::wait_for_sim_time(twin.endpoint(), 0.5);
+    common::interrupt(&run);
+    stopping
+        .recv_timeout(common::PATIENCE)
+        .expect("the run to stop the simulation");
+    common::interrupt(&run);
+    err.wait_for("Ctrl-C once more exits at once");
+    common::interrupt(&run);
+    let deadline = Instant::now() + common::PATIENCE;
+    while run.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the third Ctrl-C did not end it");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = release.send(());
+    assert_eq!(run.wait().unwrap().code(), Some(130));
+    let all = err.all();
+    assert!(all.contains("odolab: exiting at once"), "{all}");
+    // Written before the simulator was stopped: complete, every step in it.
+    let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
+    let steps = rows.get("/plots/x/gt").copied().unwrap_or(0);
+    assert!(steps > 10, "{rows:?}");
+    common::rrd::assert_every_step_kept(&rrd, steps as u64 - 1);
+}

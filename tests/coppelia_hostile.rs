@@ -277,10 +277,11 @@ fn a_huge_reply_is_refused_without_being_decoded() {
     let mut c = client(&server.endpoint);
     let e = c.call("sim.getSimulationTime", vec![]).unwrap_err();
     let msg = e.to_string();
-    assert!(
-        matches!(e, CallError::Protocol { .. })
-            && msg.contains("20000010 bytes long; at most 16777216 are accepted"),
-        "{msg}"
+    assert!(matches!(e, CallError::TooLarge { .. }), "{msg}");
+    assert_eq!(
+        msg,
+        "CoppeliaSim's reply to `sim.getSimulationTime` is larger than 16 MiB (20000010 \
+         bytes), the most odolab accepts in one reply; ask for less at a time"
     );
     // Many items in few bytes: refused by count.
     let mut reply = vec![0xa1, 0x63, b'r', b'e', b't', 0x9a];
@@ -294,6 +295,25 @@ fn a_huge_reply_is_refused_without_being_decoded() {
     assert!(
         e.to_string()
             .contains("more than 1048576 data items; at most that many are accepted"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_reply_beyond_zeromqs_limit_is_dropped_unread_and_the_call_times_out() {
+    // 70 MiB: past the 64 MiB the client lets ZeroMQ read. libzmq drops the connection without
+    // saying why, so the user sees the timeout (docs/src/coppeliasim.md says so).
+    let mut reply = vec![0xa1, 0x63, b'r', b'e', b't', 0x5a];
+    let n: u32 = 70 << 20;
+    reply.extend_from_slice(&n.to_be_bytes());
+    reply.resize(reply.len() + n as usize, 0);
+    let server = Scripted::start(move |_, _| Some(reply.clone()));
+    let mut c = common::client_with(&server.endpoint, |o| o.timeout = Duration::from_secs(2));
+    let e = c.call("sim.getObjectPose", vec![]).unwrap_err();
+    assert!(matches!(e, CallError::Timeout { .. }), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("no reply from CoppeliaSim at tcp://127.0.0.1:"),
         "{e}"
     );
 }
@@ -375,9 +395,13 @@ fn a_huge_args_array_is_refused_before_it_is_decoded() {
     big.extend_from_slice(&n.to_be_bytes());
     big.resize(big.len() + n as usize, 0);
     let e = err_of(&raw.roundtrip(&big));
-    assert!(
-        e.contains("bytes long; at most 1048576 are accepted"),
-        "{e}"
+    assert_eq!(
+        e,
+        format!(
+            "the request is larger than 1 MiB ({} bytes), the most the odolab twin accepts in \
+             one request",
+            big.len()
+        )
     );
     // Within the size limit, but 900 000 arguments: refused by count, before any is copied.
     let n: u32 = 900_000;
@@ -486,7 +510,7 @@ fn serve_sim_prints_a_clients_log_text_and_lang_as_safe_lines() {
         ])
     };
     // Over the request size limit: refused, nothing printed of it.
-    assert!(err_of(&raw.roundtrip(&hello(1 << 20))).contains("at most 1048576"));
+    assert!(err_of(&raw.roundtrip(&hello(1 << 20))).contains("larger than 1 MiB"));
     let hello = hello(5000);
     assert!(matches!(
         codec::decode_reply(&raw.roundtrip(&hello)),
@@ -540,7 +564,7 @@ fn serve_sim_memory_stays_bounded_under_huge_requests() {
     big.extend_from_slice(&n.to_be_bytes());
     big.resize(big.len() + n as usize, 0);
     for _ in 0..10 {
-        assert!(err_of(&raw.roundtrip(&big)).contains("at most 1048576"));
+        assert!(err_of(&raw.roundtrip(&big)).contains("larger than 1 MiB"));
     }
     for i in 0..20 {
         let uuid = format!("{i}{}", "u".repeat(32 << 10));
@@ -551,4 +575,174 @@ fn serve_sim_memory_stays_bounded_under_huge_requests() {
     println!("serve-sim peak RSS after the huge requests: {peak:.0} MiB");
     // The messages themselves (ZeroMQ's buffers) and the twin: well under 200 MiB.
     assert!(peak < 200.0, "serve-sim peaked at {peak:.0} MiB");
+}
+
+// ---------------------------------------------------------------------------------------------
+// What a step brings besides the time: wheel speeds, joint angles, the pose.
+
+/// A twin behind a proxy that answers `func` with `value` from its `from`-th call on (0 = the
+/// first; each sample asks for both joints, so a joint call's n-th pair is sample n).
+fn twin_answering(
+    func: &'static str,
+    from: usize,
+    value: Value,
+) -> (odolab::coppelia::server::TwinHandle, Proxy) {
+    let twin = twin("circle");
+    let mut n = 0;
+    let proxy = Proxy::start(twin.endpoint(), move |f, reply| {
+        if f != func {
+            return reply;
+        }
+        n += 1;
+        if n > from { ret1(value.clone()) } else { reply }
+    });
+    (twin, proxy)
+}
+
+fn pose7(p: [f64; 7]) -> Value {
+    Value::Array(p.iter().map(|&x| Value::Float(x)).collect())
+}
+
+/// Each value no simulation sends, with the call it comes from, how many of that call one
+/// sample makes, and how the message shows it.
+fn implausible_values() -> Vec<(&'static str, usize, Value, &'static str)> {
+    let (v, a, p) = (
+        "sim.getJointVelocity",
+        "sim.getJointPosition",
+        "sim.getObjectPose",
+    );
+    vec![
+        (
+            v,
+            2,
+            Value::Float(f64::NAN),
+            "NaN rad/s is not a wheel speed",
+        ),
+        (
+            v,
+            2,
+            Value::Float(f64::INFINITY),
+            "inf rad/s is not a wheel speed",
+        ),
+        (
+            v,
+            2,
+            Value::Float(-1500.0),
+            "-1500 rad/s is not a wheel speed",
+        ),
+        (a, 2, Value::Float(f64::NAN), "NaN rad is not a joint angle"),
+        (
+            a,
+            2,
+            Value::Float(f64::NEG_INFINITY),
+            "-inf rad is not a joint angle",
+        ),
+        (a, 2, Value::Float(1e12), "1e12 rad is not a joint angle"),
+        (
+            p,
+            1,
+            pose7([f64::NAN, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]),
+            "the position (NaN, 0, 0.1) m is not a place",
+        ),
+        (
+            p,
+            1,
+            pose7([0.5, f64::INFINITY, 0.1, 0.0, 0.0, 0.0, 1.0]),
+            "the position (0.5, inf, 0.1) m is not a place",
+        ),
+        (
+            p,
+            1,
+            pose7([2e6, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0]),
+            "the position (2e6, 0, 0.1) m is not a place",
+        ),
+        (
+            p,
+            1,
+            pose7([0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]),
+            "the orientation (0, 0, 0, 0) is not a unit quaternion",
+        ),
+        (
+            p,
+            1,
+            pose7([0.0, 0.0, 0.1, 0.0, 0.0, f64::NAN, 1.0]),
+            "the orientation (0, 0, NaN, 1) is not a unit quaternion",
+        ),
+    ]
+}
+
+fn assert_implausible(e: &anyhow::Error, func: &str, shown: &str) {
+    let msg = format!("{e:#}");
+    assert_eq!(exit_code_of(e), 3, "{msg}");
+    assert!(!msg.contains('\n'), "{msg}");
+    assert!(
+        msg.contains(&format!("`{func}`")) && msg.contains(shown) && msg.contains("accepted: "),
+        "{func}, {shown}: {msg}"
+    );
+}
+
+#[test]
+fn an_implausible_first_speed_angle_or_pose_is_a_protocol_failure() {
+    for (func, _, value, shown) in implausible_values() {
+        let (_twin, proxy) = twin_answering(func, 0, value);
+        let mut sim = connect(&proxy.endpoint).unwrap();
+        let e = sim.initial().unwrap_err();
+        assert_implausible(&e, func, shown);
+    }
+}
+
+#[test]
+fn an_implausible_later_speed_angle_or_pose_is_a_protocol_failure_at_its_step() {
+    for (func, per_sample, value, shown) in implausible_values() {
+        // The initial sample and three steps are read as sent; the fourth step brings it.
+        let (_twin, proxy) = twin_answering(func, 4 * per_sample, value);
+        let mut sim = connect(&proxy.endpoint).unwrap();
+        sim.initial().unwrap();
+        for _ in 0..3 {
+            assert!(matches!(sim.step().unwrap(), SimEvent::Sample(_)), "{func}");
+        }
+        let e = sim.step().unwrap_err();
+        assert_implausible(&e, func, shown);
+    }
+}
+
+#[test]
+fn nan_wheel_speeds_from_2_s_on_end_odolab_run_with_exit_3_keeping_every_step_before() {
+    // As reported: a run of 10 s whose wheel speeds turn NaN at 2 s spun at 100 % CPU for
+    // ever in the sink's finish (a NaN extent), deaf to Ctrl-C. Each sample asks for both
+    // wheels: from the 41st sample on (t = 2 s, 0.05 s steps) they are NaN.
+    let (_twin, proxy) = twin_answering("sim.getJointVelocity", 2 * 40, Value::Float(f64::NAN));
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("nan.rrd");
+    let json = dir.path().join("nan.json");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["run", "--sim", "coppelia", "--sim-url", &proxy.endpoint])
+        .args(["--duration", "10", "--save", rrd.to_str().unwrap()])
+        .args(["--summary", json.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + common::PATIENCE;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("odolab run did not end within {:?}", common::PATIENCE);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().unwrap();
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let last = err.trim_end().lines().last().unwrap();
+    assert!(
+        last.starts_with("odolab: error: ")
+            && last.contains("`sim.getJointVelocity`")
+            && last.contains("/leftMotor`: NaN rad/s is not a wheel speed"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 39, "{summary}");
+    common::rrd::assert_every_step_kept(&rrd, 39);
 }

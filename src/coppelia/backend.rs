@@ -13,6 +13,7 @@
 use super::api::{self, SimApi};
 use super::client::{CallError, Client, ClientOptions};
 use super::consts::{HANDLE_WORLD, SIMULATION_PAUSED, SIMULATION_STOPPED, VERBOSITY_SCRIPTINFOS};
+use super::plausible;
 use crate::error::{Failure, bad_input};
 use crate::frames::{Pose2, wrap_pi};
 use crate::sim::drive::{Drive, DriveProgram, Program, Schedule};
@@ -122,11 +123,7 @@ pub const RESTART_WITHIN_S: f64 = 2.0;
 
 /// A time for a message: `1e308`, not 309 digits.
 fn shown_time(t: f64) -> String {
-    if t != 0.0 && !(1e-3..1e6).contains(&t.abs()) {
-        format!("{t:e}")
-    } else {
-        format!("{t}")
-    }
+    plausible::shown(t)
 }
 
 impl CoppeliaSim {
@@ -224,13 +221,35 @@ impl CoppeliaSim {
         if !(0.0..=MAX_SIM_TIME_S).contains(&t) {
             return Err(self.bad_time(&format!("{} s is not a simulation time", shown_time(t))));
         }
+        // Every other number is checked where it arrives, in the batch's order: the call and
+        // the object are named with the value.
+        let joint = |i: usize, check: fn(f64) -> Result<f64, String>, path: &str| {
+            check(n(i)?).map_err(|why| self.implausible(&calls[i].func, path, why))
+        };
+        let (left, right) = (&self.robot.left_motor.1, &self.robot.right_motor.1);
+        let omega_l = joint(1, plausible::wheel_speed, left)?;
+        let omega_r = joint(2, plausible::wheel_speed, right)?;
+        let angle_l = joint(3, plausible::joint_angle, left)?;
+        let angle_r = joint(4, plausible::joint_angle, right)?;
+        plausible::pose(&pose)
+            .map_err(|why| self.implausible(&calls[5].func, &self.robot.base.1, why))?;
         Ok(Sample {
             t,
-            omega_l: n(1)?,
-            omega_r: n(2)?,
-            angle_l: n(3)?,
-            angle_r: n(4)?,
+            omega_l,
+            omega_r,
+            angle_l,
+            angle_r,
             gt_world: Pose2::new(pose.position[0], pose.position[1], wrap_pi(pose.yaw())),
+        })
+    }
+
+    /// A value no simulation sends, from `func` about the object at `path`: a protocol
+    /// failure (exit 3).
+    fn implausible(&self, func: &str, path: &str, why: String) -> anyhow::Error {
+        sim_failure(CallError::Protocol {
+            func: func.to_owned(),
+            endpoint: self.options.url.clone(),
+            detail: format!("`{path}`: {why}"),
         })
     }
 
@@ -482,6 +501,9 @@ impl Simulator for CoppeliaSim {
             return Ok(());
         }
         let deadline = Instant::now() + self.options.timeout;
+        // A run that ended by itself (--duration, a lap's end) is being finished when Ctrl-C
+        // comes: it must not interrupt the stop half-way (every call is bounded by the deadline).
+        self.api.client_mut().clear_interrupt();
         if self.found_stopped {
             if self.window_set {
                 anyhow::bail!(

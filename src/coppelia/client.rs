@@ -15,6 +15,7 @@
 //! talks to the server from a [`Client::sibling`] with a fresh uuid.
 
 use super::codec::{self, EXECUTED, Hello, Reply, Value};
+use super::retry_interrupted;
 use crate::untrusted;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -76,6 +77,18 @@ pub enum CallError {
         func: String,
         endpoint: String,
         detail: String,
+    },
+    /// The reply is larger than odolab reads ([`codec::REPLY_LIMITS`]): it was received, not
+    /// decoded.
+    #[error(
+        "CoppeliaSim's reply to `{func}` is larger than {} MiB ({bytes} bytes), the most odolab \
+         accepts in one reply; ask for less at a time",
+        .limit >> 20
+    )]
+    TooLarge {
+        func: String,
+        bytes: usize,
+        limit: usize,
     },
     /// The interrupt flag (Ctrl-C) was set while the call was waiting for the simulation.
     #[error("interrupted while `{func}` waited for the simulation")]
@@ -156,9 +169,10 @@ const LONG_WAIT: Duration = Duration::from_secs(2);
 /// How long the goodbye (`_*end*_`) may take: the run's data is already safe by then.
 const END_TIMEOUT: Duration = Duration::from_millis(300);
 
-/// ZeroMQ drops a connection whose message is larger than this without reading it into memory
-/// (the call then times out). Replies between [`codec::REPLY_LIMITS`]' size and this one are
-/// read and refused with a message saying so.
+/// ZeroMQ drops a connection whose message is larger than this without reading it into memory:
+/// the reply never arrives and the call times out (libzmq tells no reason the socket could ask
+/// for; docs/src/coppeliasim.md says what the user sees). Replies between
+/// [`codec::REPLY_LIMITS`]' size and this one are read and refused as [`CallError::TooLarge`].
 const MAX_WIRE_REPLY_BYTES: i64 = 64 << 20;
 
 /// How often a call waiting for its reply looks at the interrupt flag (Ctrl-C).
@@ -281,12 +295,13 @@ impl Client {
                     break;
                 }
             }
-            let bytes = self.sockets[0]
-                .as_ref()
-                .expect("readable socket")
-                .recv_bytes(0)
-                .map_err(|e| self.transport(func, e))?;
+            let socket = self.sockets[0].as_ref().expect("readable socket");
+            let bytes =
+                retry_interrupted(|| socket.recv_bytes(0)).map_err(|e| self.transport(func, e))?;
             self.unreachable = false;
+            if let Some(e) = too_large(func, &bytes) {
+                return Err(e);
+            }
             next = match codec::decode_reply(&bytes) {
                 Ok(Reply::Ret(_)) => return Ok(()),
                 Ok(Reply::Err(message)) => {
@@ -312,6 +327,12 @@ impl Client {
     /// A flag (Ctrl-C) that ends a call stuck in wait rounds.
     pub fn set_interrupt(&mut self, flag: Arc<AtomicBool>) {
         self.interrupt = Some(flag);
+    }
+
+    /// No flag any more: what follows (stopping the simulation at the end of a run) must not
+    /// be cut short by a Ctrl-C that arrives meanwhile; it is bounded by the timeout.
+    pub fn clear_interrupt(&mut self) {
+        self.interrupt = None;
     }
 
     fn interrupted(&self) -> bool {
@@ -353,7 +374,7 @@ impl Client {
             socket
                 .set_maxmsgsize(MAX_WIRE_REPLY_BYTES)
                 .map_err(transport)?;
-            socket.connect(&self.endpoint).map_err(transport)?;
+            retry_interrupted(|| socket.connect(&self.endpoint)).map_err(transport)?;
             self.sockets[index] = Some(socket);
         }
         Ok(self.sockets[index].as_ref().expect("just created"))
@@ -370,13 +391,12 @@ impl Client {
 
     fn send(&mut self, index: usize, func: &str, bytes: &[u8]) -> Result<(), CallError> {
         let endpoint = self.endpoint.clone();
-        self.socket(index, func)?
-            .send(bytes, 0)
-            .map_err(|e| CallError::Transport {
-                func: func.to_owned(),
-                endpoint,
-                detail: e.to_string(),
-            })?;
+        let socket = self.socket(index, func)?;
+        retry_interrupted(|| socket.send(bytes, 0)).map_err(|e| CallError::Transport {
+            func: func.to_owned(),
+            endpoint,
+            detail: e.to_string(),
+        })?;
         self.traffic.exchanges += 1;
         Ok(())
     }
@@ -496,11 +516,13 @@ impl Client {
                 .clamp(1, i64::MAX as u128) as i64;
             for i in self.readable(&open, wait_ms, &calls[open[0]].func)? {
                 let func = calls[i].func.as_str();
-                let bytes = self.sockets[i]
-                    .as_ref()
-                    .expect("readable socket")
-                    .recv_bytes(0)
+                let socket = self.sockets[i].as_ref().expect("readable socket");
+                let bytes = retry_interrupted(|| socket.recv_bytes(0))
                     .map_err(|e| self.transport(func, e))?;
+                if let Some(e) = too_large(func, &bytes) {
+                    pending[i].result = Some(Err(e));
+                    continue;
+                }
                 let follow_up = match codec::decode_reply(&bytes) {
                     Ok(Reply::Ret(values)) => {
                         pending[i].result = Some(Ok(values));
@@ -622,6 +644,16 @@ impl Client {
             let _ = socket.poll(zmq::POLLIN, END_TIMEOUT.as_millis() as i64);
         }
     }
+}
+
+/// A reply larger than odolab reads, as an error naming the call.
+fn too_large(func: &str, bytes: &[u8]) -> Option<CallError> {
+    let limit = codec::REPLY_LIMITS.max_bytes;
+    (bytes.len() > limit).then(|| CallError::TooLarge {
+        func: func.to_owned(),
+        bytes: bytes.len(),
+        limit,
+    })
 }
 
 impl Drop for Client {

@@ -3,6 +3,7 @@
 //! - [`codec`]: CBOR requests and replies, shared by both sides.
 //! - [`client`]: REQ sockets with timeouts, wait/repeat handling, pipelined reads.
 //! - [`api`]: typed `sim.*` calls for the experiment, and a generic call.
+//! - [`plausible`]: what odolab believes of the numbers a step brings (speeds, angles, poses).
 //! - [`backend`]: [`backend::CoppeliaSim`], the [`crate::sim::Simulator`] behind
 //!   `odolab run --sim coppelia`.
 //! - [`server`]: the twin behind `odolab serve-sim`: the built-in simulator answering the same
@@ -12,6 +13,7 @@ pub mod api;
 pub mod backend;
 pub mod client;
 pub mod codec;
+pub mod plausible;
 pub mod server;
 
 /// CoppeliaSim's constants (`simConst.h`) that the experiment and the twin use.
@@ -79,6 +81,20 @@ pub mod consts {
         ("verbosity_warnings", VERBOSITY_WARNINGS),
         ("verbosity_scriptinfos", VERBOSITY_SCRIPTINFOS),
     ];
+}
+
+/// Runs a ZeroMQ call again while a signal interrupts it. libzmq's send, receive and connect
+/// first look at the socket's command mailbox with a `poll` that a signal handler's return
+/// interrupts (EINTR, whatever SA_RESTART says), and then did nothing: no message sent or
+/// taken. A Ctrl-C landing in that instant used to be a transport error — the call "failed for
+/// want of an answer" — and the run's end then left CoppeliaSim running (issue 19).
+pub fn retry_interrupted<T>(mut call: impl FnMut() -> zmq::Result<T>) -> zmq::Result<T> {
+    loop {
+        match call() {
+            Err(zmq::Error::EINTR) => continue,
+            other => return other,
+        }
+    }
 }
 
 /// The endpoint CoppeliaSim's ZMQ remote API server listens on by default.

@@ -41,11 +41,19 @@ fn rgb(c: [u8; 3]) -> Color {
 
 /// The grid spacing for a framed rectangle: 1 m, or the first of 2, 5, 10, 20, 50 … m that
 /// keeps the lines at most [`MAX_GRID_LINES`] across its larger side.
+///
+/// A rectangle that is not finite (a NaN or an infinite extent: no such framing should reach
+/// here, but a finish must never hang on one) gets 1 m, and [`grid_lines`] no lines.
 pub fn grid_spacing(rect: Rect) -> f64 {
     let size = (rect.max - rect.min).max_element();
+    if !size.is_finite() {
+        return 1.0;
+    }
+    // 1, 2, 5, 10, …: about 3 steps a decade, so a finite size ends within ~925 steps even at
+    // f64::MAX (spacing reaches at most f64::MAX / 16 before size / spacing <= 16).
     let mut spacing = 1.0;
     for step in [2.0, 2.5, 2.0].into_iter().cycle() {
-        if size / spacing <= MAX_GRID_LINES {
+        if size / spacing <= MAX_GRID_LINES || !(spacing * step).is_finite() {
             return spacing;
         }
         spacing *= step;
@@ -59,8 +67,18 @@ pub type GridLine = (f64, [DVec2; 2]);
 /// The grid lines (metres, initial frame) covering `rect` at `spacing`: vertical lines first,
 /// then horizontal ones.
 pub fn grid_lines(rect: Rect, spacing: f64) -> (Vec<GridLine>, Vec<GridLine>) {
+    let finite = rect.min.is_finite() && rect.max.is_finite() && spacing.is_finite();
+    let size = (rect.max - rect.min).max_element();
+    if !finite || spacing <= 0.0 || size / spacing > 4.0 * MAX_GRID_LINES {
+        // Nothing sensible to draw (and a line count that could exhaust memory).
+        return (Vec::new(), Vec::new());
+    }
     let lo = (rect.min / spacing).floor() * spacing;
     let hi = (rect.max / spacing).ceil() * spacing;
+    if !(lo.is_finite() && hi.is_finite()) {
+        // Rounded out past f64::MAX.
+        return (Vec::new(), Vec::new());
+    }
     let marks = |a: f64, b: f64| {
         let n = ((b - a) / spacing).round() as i64;
         (0..=n).map(move |k| a + k as f64 * spacing)
@@ -351,6 +369,33 @@ mod tests {
         assert_eq!(grid_spacing(rect(0.0, 0.0, 17.0, 1.0)), 2.0);
         assert_eq!(grid_spacing(rect(-20.0, -20.0, 20.0, 5.0)), 5.0);
         assert_eq!(grid_spacing(rect(0.0, 0.0, 150.0, 1.0)), 10.0);
+    }
+
+    #[test]
+    fn a_rectangle_that_is_not_finite_gets_a_spacing_and_no_lines_at_once() {
+        // A NaN extent made the spacing loop for ever inside the sink's finish (issue 19).
+        for bad in [
+            rect(f64::NAN, 0.0, 1.0, 1.0),
+            rect(0.0, 0.0, f64::NAN, f64::NAN),
+            rect(0.0, 0.0, f64::INFINITY, 1.0),
+            rect(f64::NEG_INFINITY, 0.0, 1.0, 1.0),
+            rect(-f64::MAX, -f64::MAX, f64::MAX, f64::MAX),
+        ] {
+            let spacing = grid_spacing(bad);
+            assert_eq!(spacing, 1.0, "{bad:?}");
+            assert_eq!(grid_lines(bad, spacing), (vec![], vec![]), "{bad:?}");
+        }
+        // The largest finite sizes end too, with at most 16 lines across.
+        let huge = rect(0.0, 0.0, f64::MAX, 1.0);
+        let spacing = grid_spacing(huge);
+        assert!(
+            spacing.is_finite() && f64::MAX / spacing <= 16.0,
+            "{spacing}"
+        );
+        let (v, _) = grid_lines(huge, spacing);
+        assert!(v.len() <= 18, "{}", v.len());
+        // A spacing far too fine for the rectangle draws nothing rather than millions.
+        assert_eq!(grid_lines(rect(0.0, 0.0, 1e6, 1.0), 1e-3).0.len(), 0);
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod model;
 pub mod simulation;
 pub mod state;
 
+use crate::coppelia::retry_interrupted;
 use crate::sim::builtin::scene::Scene;
 use anyhow::Context;
 use state::TwinState;
@@ -215,16 +216,17 @@ impl Twin {
         if let Some(hold) = response.hold {
             std::thread::sleep(hold);
         }
-        self.socket.send(response.bytes, 0)?;
+        // A signal (Ctrl-C, or one meant for another thread) must not lose the reply.
+        retry_interrupted(|| self.socket.send(&response.bytes, 0))?;
         Ok(response.client)
     }
 
     /// One request; extra frames of a multipart message are read and make it malformed.
     fn receive(&self) -> anyhow::Result<Vec<u8>> {
-        let first = self.socket.recv_bytes(0)?;
+        let first = retry_interrupted(|| self.socket.recv_bytes(0))?;
         let mut extra = false;
         while self.socket.get_rcvmore()? {
-            self.socket.recv_bytes(0)?;
+            retry_interrupted(|| self.socket.recv_bytes(0))?;
             extra = true;
         }
         // Not CBOR (0xff is a lone "break"): the handler answers it with an error.

@@ -209,6 +209,17 @@ impl TwinState {
     /// Answers one request.
     pub fn handle(&mut self, request: &[u8], now: Instant) -> Response {
         let err = |message: String| Response::now(codec::encode_err(&message));
+        let limit = codec::REQUEST_LIMITS.max_bytes;
+        if request.len() > limit {
+            // Read, so it can be answered (ZeroMQ drops larger ones than `MAX_MESSAGE_BYTES`
+            // unread, and the client never hears why: docs/src/coppeliasim.md).
+            return err(format!(
+                "the request is larger than {} MiB ({} bytes), the most the odolab twin accepts \
+                 in one request",
+                limit >> 20,
+                request.len()
+            ));
+        }
         // Bounded before anything is copied or decoded (a huge `args` array costs only its
         // bytes to refuse).
         let value = match codec::decode_within(request, &codec::REQUEST_LIMITS) {
