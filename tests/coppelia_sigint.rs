@@ -97,7 +97,7 @@ fn main() {
         "only {handled} of {sent} signals were handled"
     );
     println!(
-        "coppelia_signals: {steps} steps with their reads, {sent} SIGINTs sent, {handled} \
+        "coppelia_sigint: {steps} steps with their reads, {sent} SIGINTs sent, {handled} \
          handled (the rest coalesced): no call failed"
     );
 }
