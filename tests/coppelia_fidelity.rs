@@ -541,7 +541,8 @@ fn a_third_ctrl_c_ends_a_run_whose_finish_cannot_end() {
     let rrd = dir.path().join("t.rrd");
     let mut run = spawn_coppelia(&proxy.endpoint, "600", &rrd, &["--sim-timeout", "600"]);
     let mut err = common::Lines::read(run.stderr.take().unwrap());
-    common::wait_for_sim_time(twin.endpoint(), 0.5);
+    // 20 steps at the twin: odolab has recorded at least 19 of them.
+    common::wait_for_sim_time(twin.endpoint(), 1.0);
     common::interrupt(&run);
     stopping
         .recv_timeout(common::PATIENCE)
@@ -561,6 +562,6 @@ fn a_third_ctrl_c_ends_a_run_whose_finish_cannot_end() {
     // Written before the simulator was stopped: complete, every step in it.
     let rows = common::rrd::rows_per_entity(&common::rrd::read(&rrd).recording);
     let steps = rows.get("/plots/x/gt").copied().unwrap_or(0);
-    assert!(steps > 10, "{rows:?}");
+    assert!(steps >= 20, "{rows:?}");
     common::rrd::assert_every_step_kept(&rrd, steps as u64 - 1);
 }
