@@ -418,8 +418,9 @@ fn every_odolab_command_in_the_docs_parses_and_every_flag_exists() {
                     line.push_str(block.lines[k].trim());
                 }
                 k += 1;
-                let is_command = block.lang != "console" || line.starts_with("$ ");
-                if is_command {
+                // Console blocks are run (below): a flag there that does not exist fails by its
+                // output, and one may show a refused command on purpose.
+                if block.lang != "console" {
                     check_line(&doc, block.line + 1 + first, &line, &mut problems);
                 }
             }
