@@ -174,6 +174,31 @@ pub struct BlueprintArgs {
     pub tab: Tab,
 }
 
+/// Grading with `check`: a class's folder (`--each`) and the reports course tools read. `check`
+/// flattens it into its arguments; [`crate::check::grade`] acts on it.
+#[derive(Debug, Clone, Default, Args)]
+pub struct GradingArgs {
+    /// Check every program this glob pattern names, in turn, each against a fresh twin: `{}` in
+    /// the command is the program's path, `{port}` the twin's (then each gets a free port of its
+    /// own), `{dir}` its folder; --save names the folder for each one's .rrd, .json and .log,
+    /// --summary the grades (.csv or .json) [e.g. 'submissions/*/odometry.py']
+    #[arg(long, value_name = "GLOB", help_heading = "Grading")]
+    pub each: Option<String>,
+
+    /// Write a JUnit XML report: one test case per criterion (one test suite per submission)
+    #[arg(long, value_name = "FILE.xml", help_heading = "Grading")]
+    pub junit: Option<PathBuf>,
+
+    /// Write Gradescope's autograder results.json (with --each: a folder, one NAME.json each)
+    #[arg(long, value_name = "FILE", help_heading = "Grading")]
+    pub gradescope: Option<PathBuf>,
+
+    /// Points per criterion for the reports, from a TOML file (e.g. scenes/rubric.toml)
+    /// [default: 1 point per criterion]
+    #[arg(long, value_name = "FILE.toml", help_heading = "Grading")]
+    pub rubric: Option<PathBuf>,
+}
+
 #[derive(Debug, Clone, Default, Args)]
 pub struct ServeSimArgs {
     /// Scene to serve: a .toml file or a built-in name (arena, square-cw, square-ccw, circle,

@@ -3,6 +3,7 @@
 
 pub mod diagnosis;
 pub mod each;
+pub mod grade;
 pub mod reports;
 pub mod rubric;
 pub mod trace;
