@@ -5,9 +5,8 @@
 //! `run`'s settings ([`RunArgs`]) are also what a `--config` file deserializes into: they are
 //! defined once, in `config::flags`, and flattened here into every command that takes them.
 
-use crate::config::SimKind;
-use crate::config::flags::{DEFAULT_CONNECT_URL, GeometryArgs, RunArgs};
-use crate::config::values::{Checked, Metres, Seconds, Seed, SimUrl, Tab, Timeout, WheelSpeed};
+use crate::config::flags::{GeometryArgs, RerunArgs, RunArgs, SimulatorArgs};
+use crate::config::values::{Checked, Metres, Seconds, Seed, Tab, WheelSpeed};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -62,7 +61,33 @@ pub enum Command {
     /// CoppeliaSim:
     /// clockwise and counter-clockwise squares, the corrected wheel radii and half-track, and
     /// the squares again with them (before/after).
+    // The flags it shares with `run`, said of what calibrate records and drives.
+    #[command(mut_args(said_of_calibrate))]
     Calibrate(Box<CalibrateArgs>),
+}
+
+/// The help of the flags `calibrate` shares with `run` ([`RerunArgs`], [`SimulatorArgs`]), said
+/// of what calibrate records and drives (in place: the flags keep their order in `--help`).
+fn said_of_calibrate(arg: clap::Arg) -> clap::Arg {
+    let help = match arg.get_id().as_str() {
+        "save" => {
+            "Save the lesson (return points before/after, the squares, the numbers) to this \
+             .rrd [default when no other output is chosen: calibration.rrd]"
+        }
+        "spawn" => "Start the native Rerun viewer (`rerun` on PATH) and stream the lesson to it",
+        "connect" => {
+            "Stream the lesson to a running Rerun viewer [default URL: \
+             rerun+http://127.0.0.1:9876/proxy]"
+        }
+        "sim" => {
+            "Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API \
+             (odolab drives its `square` program there; the scene's start and arena are \
+             CoppeliaSim's) [default: builtin]"
+        }
+        "sim_timeout" => "Seconds to wait for CoppeliaSim to answer (--sim coppelia) [default: 5]",
+        _ => return arg,
+    };
+    arg.help(help)
 }
 
 #[derive(Debug, Clone, Args)]
@@ -116,42 +141,11 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
 
-    /// Save the lesson (return points before/after, the squares, the numbers) to this .rrd
-    /// [default when no other output is chosen: calibration.rrd]
-    #[arg(
-        long,
-        value_name = "FILE.rrd",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub save: Option<PathBuf>,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
 
-    /// Start the native Rerun viewer (`rerun` on PATH) and stream the lesson to it
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub spawn: bool,
-
-    /// Stream the lesson to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
-    #[arg(
-        long,
-        value_name = "URL",
-        num_args = 0..=1,
-        default_missing_value = DEFAULT_CONNECT_URL,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub connect: Option<String>,
-
-    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API (odolab
-    /// drives its `square` program there; the scene's start and arena are CoppeliaSim's)
-    /// [default: builtin]
-    #[arg(long, value_enum, help_heading = "Simulator")]
-    pub sim: Option<SimKind>,
-
-    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia) [default: tcp://127.0.0.1:23000]
-    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
-    pub sim_url: Option<SimUrl>,
-
-    /// Seconds to wait for CoppeliaSim to answer (--sim coppelia) [default: 5]
-    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
-    pub sim_timeout: Option<Timeout>,
+    #[command(flatten)]
+    pub simulator: SimulatorArgs,
 
     /// The geometry odometry starts from (a previous calibration's file, say) [default: what
     /// the simulator reports]

@@ -44,9 +44,9 @@ pub fn replay(args: &ReplayArgs) -> anyhow::Result<u8> {
     let refused = [
         ("--scene", flags.scene.is_some()),
         ("--seed", flags.seed.is_some()),
-        ("--sim", flags.sim.is_some()),
-        ("--sim-url", flags.sim_url.is_some()),
-        ("--sim-timeout", flags.sim_timeout.is_some()),
+        ("--sim", flags.simulator.sim.is_some()),
+        ("--sim-url", flags.simulator.sim_url.is_some()),
+        ("--sim-timeout", flags.simulator.sim_timeout.is_some()),
         ("--no-stepping", flags.no_stepping),
         ("--sim-queue-window", flags.sim_queue_window.is_some()),
         ("--drive", flags.drive.is_some()),

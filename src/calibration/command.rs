@@ -8,7 +8,7 @@ use super::{
 use crate::cli::CalibrateArgs;
 use crate::config::SimKind;
 use crate::config::geometry::{GeometryChoice, GeometryFile};
-use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S};
+use crate::coppelia::backend::BackendOptions;
 use crate::error::bad_input;
 use crate::odometry::WheelGeometry;
 use crate::sim::Geometry;
@@ -152,11 +152,11 @@ impl Settings {
             speed: args.drive_speed.map_or(DEFAULT_DRIVE_SPEED, |v| v.0),
             turn_speed: args.turn_speed.map_or(DEFAULT_TURN_SPEED, |v| v.0),
         };
-        let (cw, ccw, first_seed, truth) = match args.sim.unwrap_or_default() {
+        let (cw, ccw, first_seed, truth) = match args.simulator.sim.unwrap_or_default() {
             SimKind::Builtin => {
                 let coppelia_only = [
-                    ("--sim-url", args.sim_url.is_some()),
-                    ("--sim-timeout", args.sim_timeout.is_some()),
+                    ("--sim-url", args.simulator.sim_url.is_some()),
+                    ("--sim-timeout", args.simulator.sim_timeout.is_some()),
                 ];
                 if let Some((flag, _)) = coppelia_only.iter().find(|(_, given)| *given) {
                     return Err(bad_input(format!(
@@ -195,16 +195,7 @@ impl Settings {
                          its start and its arena are the scene CoppeliaSim has loaded"
                     )));
                 }
-                let options = BackendOptions {
-                    url: args
-                        .sim_url
-                        .clone()
-                        .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0),
-                    timeout: std::time::Duration::from_secs_f64(
-                        args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
-                    ),
-                    ..BackendOptions::default()
-                };
+                let options = args.simulator.backend_options();
                 // CoppeliaSim's arena is not known here: its squares are not checked. Each
                 // lap drives odolab's square program with the default rests.
                 let square = |turn: Turn| {
@@ -216,15 +207,7 @@ impl Settings {
                 (square(Turn::Cw), square(Turn::Ccw), 0, None)
             }
         };
-        let mut outputs = OutputOptions {
-            save: args.save.clone(),
-            spawn: args.spawn,
-            connect: args.connect.clone(),
-            ..OutputOptions::default()
-        };
-        if !outputs.has_live_sink() && outputs.save.is_none() {
-            outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
-        }
+        let outputs = args.rerun.outputs(OutputOptions::default(), DEFAULT_SAVE);
         Ok(Settings {
             cw,
             ccw,

@@ -8,12 +8,15 @@ use super::values::{
     Checked, Finite, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout,
     value_enum,
 };
+use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S};
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
+use crate::viz::outputs::OutputOptions;
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use std::net::IpAddr;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Where `--connect` streams when no URL is given: a viewer started with plain `rerun`.
 pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
@@ -83,28 +86,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub export: Option<PathBuf>,
 
-    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the five tabs
-    /// [default when no other output is chosen: odolab.rrd]
-    #[arg(
-        long,
-        value_name = "FILE.rrd",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub save: Option<PathBuf>,
-
-    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub spawn: bool,
-
-    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
-    #[arg(
-        long,
-        value_name = "URL",
-        num_args = 0..=1,
-        default_missing_value = DEFAULT_CONNECT_URL,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub connect: Option<String>,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub rerun: RerunArgs,
 
     /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
     #[arg(long, help_heading = "Rerun outputs (any combination)")]
@@ -162,21 +146,9 @@ pub struct RunArgs {
     #[arg(long, hide = true, value_name = "STEPS", value_parser = clap::value_parser!(u64).range(1..))]
     pub file_chunk_steps: Option<u64>,
 
-    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API
-    /// [default: builtin]
-    #[arg(long, value_enum, help_heading = "Simulator")]
-    #[serde(deserialize_with = "value_enum")]
-    pub sim: Option<SimKind>,
-
-    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia)
-    /// [default: tcp://127.0.0.1:23000]
-    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
-    pub sim_url: Option<SimUrl>,
-
-    /// Seconds to wait for CoppeliaSim to answer, on connecting and on every call
-    /// (--sim coppelia) [default: 5]
-    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
-    pub sim_timeout: Option<Timeout>,
+    #[command(flatten)]
+    #[serde(flatten)]
+    pub simulator: SimulatorArgs,
 
     /// Let CoppeliaSim run freely and poll its time instead of stepping it (--sim coppelia)
     /// [default: off: odolab steps the simulation]
@@ -213,6 +185,89 @@ pub struct RunArgs {
     /// [default: RIGHT_MOTOR/rightWheel]
     #[arg(long, value_name = "PATH", help_heading = "Simulator")]
     pub right_wheel_path: Option<String>,
+}
+
+/// Where a command's Rerun recording goes: `run` and `calibrate` take the same flags (each
+/// command says in its help what it records).
+#[derive(Debug, Clone, Default, PartialEq, Args, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
+pub struct RerunArgs {
+    /// Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the five tabs
+    /// [default when no other output is chosen: odolab.rrd]
+    #[arg(
+        long,
+        value_name = "FILE.rrd",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub save: Option<PathBuf>,
+
+    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub spawn: bool,
+
+    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
+    #[arg(
+        long,
+        value_name = "URL",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_CONNECT_URL,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub connect: Option<String>,
+}
+
+impl RerunArgs {
+    /// The outputs these flags choose over `others` (the rest of a command's outputs), saving
+    /// to `default_save` when no output at all is chosen.
+    pub fn outputs(&self, others: OutputOptions, default_save: &str) -> OutputOptions {
+        let mut outputs = OutputOptions {
+            save: self.save.clone(),
+            spawn: self.spawn,
+            connect: self.connect.clone(),
+            ..others
+        };
+        if !outputs.has_live_sink() && outputs.save.is_none() {
+            outputs.save = Some(PathBuf::from(default_save));
+        }
+        outputs
+    }
+}
+
+/// Which simulator a command drives, and how CoppeliaSim is reached: `run` and `calibrate`
+/// take the same flags.
+#[derive(Debug, Clone, Default, PartialEq, Args, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
+pub struct SimulatorArgs {
+    /// Simulator: the built-in P3DX simulator, or CoppeliaSim over its ZMQ Remote API
+    /// [default: builtin]
+    #[arg(long, value_enum, help_heading = "Simulator")]
+    #[serde(deserialize_with = "value_enum")]
+    pub sim: Option<SimKind>,
+
+    /// CoppeliaSim's ZMQ Remote API endpoint (--sim coppelia)
+    /// [default: tcp://127.0.0.1:23000]
+    #[arg(long, value_name = "URL", value_parser = SimUrl::parse, help_heading = "Simulator")]
+    pub sim_url: Option<SimUrl>,
+
+    /// Seconds to wait for CoppeliaSim to answer, on connecting and on every call
+    /// (--sim coppelia) [default: 5]
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, allow_negative_numbers = true, help_heading = "Simulator")]
+    pub sim_timeout: Option<Timeout>,
+}
+
+impl SimulatorArgs {
+    /// CoppeliaSim's endpoint and answer timeout as given (their defaults otherwise), every
+    /// other backend option at its default.
+    pub fn backend_options(&self) -> BackendOptions {
+        BackendOptions {
+            url: self
+                .sim_url
+                .clone()
+                .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0),
+            timeout: Duration::from_secs_f64(self.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0)),
+            ..BackendOptions::default()
+        }
+    }
 }
 
 /// The geometry odometry uses when it should not be the one read from the simulator (a

@@ -9,7 +9,7 @@ pub mod geometry;
 pub mod values;
 
 use crate::config::flags::RunArgs;
-use crate::coppelia::backend::{BackendOptions, DEFAULT_TIMEOUT_S, ObjectPaths};
+use crate::coppelia::backend::{BackendOptions, ObjectPaths};
 use crate::error::bad_input;
 pub use crate::frames::ExperimentParams;
 use crate::odometry::{InputMode, Integrator};
@@ -19,7 +19,6 @@ use crate::viz::outputs::OutputOptions;
 use geometry::GeometryChoice;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use std::time::Duration;
 use values::Tab;
 
 pub const DEFAULT_ROT_DEG: f64 = 90.0;
@@ -124,10 +123,7 @@ impl RunSettings {
 
 fn outputs(args: &RunArgs) -> OutputOptions {
     let defaults = OutputOptions::default();
-    let mut outputs = OutputOptions {
-        save: args.save.clone(),
-        spawn: args.spawn,
-        connect: args.connect.clone(),
+    let others = OutputOptions {
         web: args.web,
         bind: args.bind.unwrap_or(defaults.bind),
         web_port: args.web_port.unwrap_or(defaults.web_port),
@@ -137,19 +133,17 @@ fn outputs(args: &RunArgs) -> OutputOptions {
             .file_chunk_steps
             .map_or(defaults.file_chunk_steps, |n| n as usize),
         tab: args.tab.map_or(defaults.tab, |t| t.0),
+        ..defaults
     };
-    if !outputs.has_live_sink() && outputs.save.is_none() {
-        outputs.save = Some(PathBuf::from(DEFAULT_SAVE));
-    }
-    outputs
+    args.rerun.outputs(others, DEFAULT_SAVE)
 }
 
 /// The source, with only the settings that concern it; a setting of the other one is an error
 /// rather than silently ignored.
 fn source(args: &RunArgs) -> anyhow::Result<Source> {
     let coppelia_only = [
-        ("--sim-url", args.sim_url.is_some()),
-        ("--sim-timeout", args.sim_timeout.is_some()),
+        ("--sim-url", args.simulator.sim_url.is_some()),
+        ("--sim-timeout", args.simulator.sim_timeout.is_some()),
         ("--no-stepping", args.no_stepping),
         ("--sim-queue-window", args.sim_queue_window.is_some()),
         ("--base-path", args.base_path.is_some()),
@@ -163,7 +157,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
     ];
     let first_given =
         |list: &[(&'static str, bool)]| list.iter().find(|(_, given)| *given).map(|(n, _)| *n);
-    match args.sim.unwrap_or_default() {
+    match args.simulator.sim.unwrap_or_default() {
         SimKind::Builtin => {
             if args.drive.is_some() {
                 return Err(bad_input(
@@ -194,13 +188,6 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                 )));
             }
             Ok(Source::Coppelia(BackendOptions {
-                url: args
-                    .sim_url
-                    .clone()
-                    .map_or_else(|| crate::coppelia::DEFAULT_URL.to_owned(), |u| u.0),
-                timeout: Duration::from_secs_f64(
-                    args.sim_timeout.map_or(DEFAULT_TIMEOUT_S, |t| t.0),
-                ),
                 stepping: !args.no_stepping,
                 queue_window: args.sim_queue_window.map(|w| w.0),
                 drive: args.drive,
@@ -211,6 +198,7 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                     right_motor: args.right_motor_path.clone(),
                     right_wheel: args.right_wheel_path.clone(),
                 },
+                ..args.simulator.backend_options()
             }))
         }
     }
@@ -221,6 +209,7 @@ mod tests {
     use super::*;
     use crate::config::values::{Finite, Speed};
     use std::io::Write;
+    use std::time::Duration;
 
     fn file(text: &str) -> tempfile::NamedTempFile {
         let mut f = tempfile::Builder::new().suffix(".toml").tempfile().unwrap();
@@ -344,5 +333,50 @@ mod tests {
         };
         assert_eq!(opts.drive, Some(crate::sim::drive::DriveProgram::Square));
         assert_eq!(opts.timeout, Duration::from_secs(2));
+    }
+
+    #[test]
+    fn the_flags_run_shares_with_calibrate_are_config_keys_as_the_others() {
+        let (_f, mut args) = with_file(
+            "sim = \"coppelia\"\nsim_url = \"tcp://127.0.0.1:5\"\nsim-timeout = 2.5\n\
+             save = \"from-file.rrd\"\nconnect = \"rerun+http://127.0.0.1:1/proxy\"\n",
+        );
+        args.rerun.save = Some(PathBuf::from("flag.rrd"));
+        let s = RunSettings::resolve(&args).unwrap();
+        let Source::Coppelia(opts) = &s.source else {
+            panic!("coppelia")
+        };
+        assert_eq!(opts.url, "tcp://127.0.0.1:5");
+        assert_eq!(opts.timeout, Duration::from_secs_f64(2.5));
+        // The flag over the file; the file's where no flag is given.
+        assert_eq!(s.outputs.save, Some(PathBuf::from("flag.rrd")));
+        assert_eq!(
+            s.outputs.connect.as_deref(),
+            Some("rerun+http://127.0.0.1:1/proxy")
+        );
+        // A bad value is named by its key; an unknown key gets the keys in --help's order.
+        for (text, needle) in [
+            (
+                "sim-timeout = \"soon\"\n",
+                "key `sim-timeout`: string \"soon\" is not accepted",
+            ),
+            ("spawn = 3\n", "key `spawn`: integer `3` is not accepted"),
+            ("sim = \"gazebo\"\n", "key `sim`: `gazebo` is not accepted"),
+            ("simulator = 1\n", "unknown key `simulator`"),
+            ("rerun = 1\n", "unknown key `rerun`"),
+        ] {
+            let (_f, args) = with_file(text);
+            let err = RunSettings::resolve(&args).unwrap_err();
+            let msg = format!("{err:#}");
+            assert!(msg.contains(needle), "{text:?} → {msg}");
+            assert_eq!(crate::error::exit_code_of(&err), 2);
+        }
+        let (_f, args) = with_file("simulator = 1\n");
+        let msg = format!("{:#}", RunSettings::resolve(&args).unwrap_err());
+        assert!(
+            msg.contains("summary, compare, export, save, spawn, connect, web,")
+                && msg.contains("file-chunk-steps, sim, sim-url, sim-timeout, no-stepping,"),
+            "{msg}"
+        );
     }
 }
