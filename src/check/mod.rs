@@ -15,6 +15,10 @@ pub mod summary;
 pub mod watch;
 
 pub mod diagnosis;
+pub mod each;
+pub mod grade;
+pub mod reports;
+pub mod rubric;
 pub mod trace;
 pub mod verdict;
 
