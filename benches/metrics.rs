@@ -53,7 +53,7 @@ fn headless_run(path: &std::path::Path) -> Duration {
         save: Some(path.to_owned()),
         ..OutputOptions::default()
     };
-    let outputs = outputs::open(&options, "bench").unwrap();
+    let outputs = outputs::open(&options, odolab::viz::paths::APP_ID, "bench").unwrap();
     let sink = RerunSink::new(outputs, &description, None).unwrap();
     let loop_options = LoopOptions {
         duration: Some(SECONDS),

@@ -138,6 +138,12 @@ pub fn read_raw_run(path: &Path) -> anyhow::Result<RawRun> {
     });
     match app.as_deref() {
         Some(APP_ID) => {}
+        Some(crate::viz::paths::CALIBRATION_APP_ID) => {
+            return Err(not_ours(
+                "it is the lesson of `odolab calibrate` (application id `odolab-calibrate`), \
+                 not a run",
+            ));
+        }
         Some(other) => return Err(not_ours(&format!("its application id is `{other}`"))),
         None => return Err(not_ours("it has no recording store")),
     }

@@ -134,7 +134,11 @@ fn execute(
         estimator,
         compare: settings.compare,
     };
-    let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
+    let outputs = outputs::open(
+        &settings.outputs,
+        crate::viz::paths::APP_ID,
+        &format!("odolab · {}", sim.name()),
+    )?;
     crate::outln!(
         "odolab {} — {}",
         env!("CARGO_PKG_VERSION"),

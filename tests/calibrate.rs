@@ -256,9 +256,69 @@ fn the_default_calibration_writes_its_geometry_json_and_lesson() {
         after_ccw.iter().map(|(r, _)| *r).collect::<Vec<_>>(),
         [4, 5, 6]
     );
-    // It opens on its own layout.
+    // It opens on its own layout, under an application id of its own: the viewer keeps one
+    // layout per application, so a run's (`odolab`) and the lesson's both stay.
     assert_eq!(contents.activations.len(), 1);
     assert!(contents.activations[0].make_active);
+    assert_eq!(
+        application_ids(&contents),
+        [
+            ("blueprint", "odolab-calibrate".to_owned()),
+            ("recording", "odolab-calibrate".to_owned())
+        ]
+    );
+    let run = rrd::read(&dir.path().join("run.rrd"));
+    assert_eq!(
+        application_ids(&run),
+        [
+            ("blueprint", "odolab".to_owned()),
+            ("recording", "odolab".to_owned())
+        ]
+    );
+    // No label in the zoomed "after" view (its entities: the origin and returns/after/**):
+    // after the correction both c.g. sit on the origin, and three labels would pile up there.
+    let labels = rerun::Points2D::descriptor_labels().component;
+    let labelled: Vec<String> = contents
+        .recording
+        .iter()
+        .filter(|c| c.components().iter().any(|(id, _)| *id == labels))
+        .map(|c| c.entity_path().to_string())
+        .collect();
+    assert_eq!(
+        labelled,
+        ["/calibration/returns/before/cg"],
+        "labelled entities"
+    );
+    // A replay is told what the file is.
+    let o = odolab(&["replay", rrd_path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("it is the lesson of `odolab calibrate`"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// Each store's kind and application id, sorted.
+fn application_ids(contents: &rrd::Contents) -> Vec<(&'static str, String)> {
+    use rerun::external::re_log_types::{LogMsg, StoreKind};
+    let mut ids: Vec<_> = contents
+        .messages
+        .iter()
+        .filter_map(|m| match m {
+            LogMsg::SetStoreInfo(info) => Some((
+                match info.info.store_id.kind() {
+                    StoreKind::Recording => "recording",
+                    StoreKind::Blueprint => "blueprint",
+                },
+                info.info.application_id().to_string(),
+            )),
+            _ => None,
+        })
+        .collect();
+    ids.sort();
+    ids.dedup();
+    ids
 }
 
 #[test]

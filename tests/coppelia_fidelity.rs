@@ -427,7 +427,29 @@ fn queue_window_flags_are_checked_and_explained() {
         &["run", "--sim", "coppelia", "--sim-queue-window", "x"],
         // A CoppeliaSim setting: refused with the built-in simulator.
         &["run", "--sim-queue-window", "0.001"],
+        // The window before each step odolab asks for: running freely, it asks for none.
+        &[
+            "run",
+            "--sim",
+            "coppelia",
+            "--no-stepping",
+            "--sim-queue-window",
+            "0.01",
+        ],
     ]);
+    let o = odolab(&[
+        "run",
+        "--sim",
+        "coppelia",
+        "--no-stepping",
+        "--sim-queue-window",
+        "0.01",
+    ]);
+    assert!(
+        stderr(&o).contains("with --no-stepping the simulation runs freely"),
+        "{}",
+        stderr(&o)
+    );
     // The same rule for the config file's key.
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("w.toml");

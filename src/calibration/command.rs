@@ -303,7 +303,11 @@ pub fn calibrate(args: &CalibrateArgs) -> anyhow::Result<u8> {
     // Ctrl-C ends a CoppeliaSim lap between two steps; the lap stops the simulation.
     let stop = crate::run::install_ctrl_c()?;
     let (read, source) = settings.read_geometry(stop.clone())?;
-    let outputs = outputs::open(&settings.outputs, "odolab · calibration (UMBmark)")?;
+    let outputs = outputs::open(
+        &settings.outputs,
+        crate::viz::paths::CALIBRATION_APP_ID,
+        "odolab · calibration (UMBmark)",
+    )?;
     crate::outln!(
         "odolab {} — UMBmark calibration on {source}: {} laps each of a {} m square, clockwise \
          and counter-clockwise, legs at {} rad/s, turns at {} rad/s",

@@ -81,7 +81,7 @@ pub fn layout() -> Node {
                             3,
                             xy(),
                             "Return errors ε = GT − ODO of every lap [m]: before (orange CW, \
-                             blue CCW), after (green CW, purple CCW)",
+                             blue CCW), after (green CW, purple CCW); large dots: their c.g.",
                             &[
                                 ORIGIN,
                                 "calibration/returns/before",
@@ -92,7 +92,8 @@ pub fn layout() -> Node {
                         view(
                             8,
                             xy(),
-                            "After the correction, zoomed in: what is left is noise and slip [m]",
+                            "After the correction, zoomed in: what is left is noise and slip [m] \
+                             (green CW, purple CCW, large dots their c.g., grey the ideal return)",
                             &[ORIGIN, "calibration/returns/after"],
                         ),
                     ],
@@ -144,15 +145,21 @@ pub fn log_lesson(
     c: &Calibration,
     report: &CalibrationReport,
 ) -> anyhow::Result<()> {
-    blueprint::send_layout(rec, BLUEPRINT_ID, &layout(), TIMELINE_RUN)?;
+    blueprint::send_layout(
+        rec,
+        crate::viz::paths::CALIBRATION_APP_ID,
+        BLUEPRINT_ID,
+        &layout(),
+        TIMELINE_RUN,
+    )?;
     rec.log_static(ROOT, &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
-    // The origin: where every lap should end.
+    // The origin: where every lap should end. No label: after the correction both c.g. sit on
+    // it, and the zoomed view would pile three labels on one spot; the views' titles say it.
     rec.log_static(
         ORIGIN,
         &Points2D::new([[0.0f32, 0.0]])
             .with_colors([rgb(GT)])
-            .with_radii([-6.0f32])
-            .with_labels(["start = ideal return"]),
+            .with_radii([-6.0f32]),
     )?;
     rec.log_static(REPORT, &TextDocument::from_markdown(markdown(report)))?;
     let n = c.before.cw.len();
@@ -205,15 +212,19 @@ pub fn log_lesson(
             }
         }
         // The phase's conclusion, with its last lap: the centres of gravity and E_max,syst.
+        // Labelled before the correction only, where they stand apart: after it they sit on
+        // the origin and on each other (the titles name the colours).
         let u = &phase.umbmark;
         let f = |p: [f64; 2]| [p[0] as f32, p[1] as f32];
-        rec.log(
-            format!("{RETURNS}/{name}/cg"),
-            &Points2D::new([f(u.cg_cw_m), f(u.cg_ccw_m)])
-                .with_colors([rgb(cw_colour), rgb(ccw_colour)])
-                .with_radii([-9.0f32])
-                .with_labels([format!("c.g. CW {name}"), format!("c.g. CCW {name}")]),
-        )?;
+        let cg = Points2D::new([f(u.cg_cw_m), f(u.cg_ccw_m)])
+            .with_colors([rgb(cw_colour), rgb(ccw_colour)])
+            .with_radii([-9.0f32]);
+        let cg = if after {
+            cg
+        } else {
+            cg.with_labels([format!("c.g. CW {name}"), format!("c.g. CCW {name}")])
+        };
+        rec.log(format!("{RETURNS}/{name}/cg"), &cg)?;
         rec.log(
             format!("{RETURNS}/{name}/e_max_syst"),
             &LineStrips2D::new([circle(u.e_max_syst_m)])

@@ -51,8 +51,10 @@ impl GeometryFile {
 pub enum Origin {
     /// What the simulator reports (the default).
     Simulator,
-    /// A flag or a `--config` key, named as the flag.
+    /// A flag, by its name.
     Setting(&'static str),
+    /// A key of a `--config` file (the flag's name without `--`).
+    Config { path: PathBuf, key: &'static str },
     /// A `--geometry` file.
     File(PathBuf),
 }
@@ -62,6 +64,7 @@ impl Origin {
         match self {
             Origin::Simulator => "read from the simulator".into(),
             Origin::Setting(flag) => flag.to_string(),
+            Origin::Config { path, key } => format!("{key} in --config {}", path.display()),
             Origin::File(path) => format!("--geometry {}", path.display()),
         }
     }
@@ -114,6 +117,39 @@ impl GeometryChoice {
                 .or_else(|| k_both.clone())
                 .or_else(|| k_file(|f| f.noise_k_right)),
         })
+    }
+
+    /// The values a `--config` file at `path` gave — a setting that is not among the flags
+    /// `given` on the command line — name the file as their origin, not the flag.
+    pub fn from_config_file(mut self, given: &GeometryArgs, path: &Path) -> GeometryChoice {
+        let flag_given = |flag: &str| match flag {
+            "--wheel-radius" => given.wheel_radius.is_some(),
+            "--wheel-radius-left" => given.wheel_radius_left.is_some(),
+            "--wheel-radius-right" => given.wheel_radius_right.is_some(),
+            "--half-track" => given.half_track.is_some(),
+            "--noise-k" => given.noise_k.is_some(),
+            "--noise-k-left" => given.noise_k_left.is_some(),
+            "--noise-k-right" => given.noise_k_right.is_some(),
+            _ => true,
+        };
+        for value in [
+            &mut self.wheel_radius_left,
+            &mut self.wheel_radius_right,
+            &mut self.half_track,
+            &mut self.noise_k_left,
+            &mut self.noise_k_right,
+        ] {
+            if let Some((_, origin)) = value
+                && let Origin::Setting(flag) = *origin
+                && !flag_given(flag)
+            {
+                *origin = Origin::Config {
+                    path: path.to_owned(),
+                    key: flag.trim_start_matches("--"),
+                };
+            }
+        }
+        self
     }
 
     /// The error model's constants, the defaults where nothing was chosen.

@@ -105,7 +105,12 @@ impl RunSettings {
             source: source(&args)?,
             integrator: args.integrator.unwrap_or_default(),
             input: args.input.unwrap_or_default(),
-            geometry: GeometryChoice::resolve(&args.geometry)?,
+            geometry: match &flags.config {
+                Some(path) => {
+                    GeometryChoice::resolve(&args.geometry)?.from_config_file(&flags.geometry, path)
+                }
+                None => GeometryChoice::resolve(&args.geometry)?,
+            },
             experiment: ExperimentParams {
                 rot_deg: args.rot_deg.map_or(DEFAULT_ROT_DEG, |v| v.0),
                 tx: args.tx.map_or(DEFAULT_TX, |v| v.0),
@@ -193,6 +198,16 @@ fn source(args: &RunArgs) -> anyhow::Result<Source> {
                      the one CoppeliaSim has loaded (for `odolab serve-sim`, give it there)"
                 )));
             }
+            if args.no_stepping && args.sim_queue_window.is_some() {
+                // The window is what the add-on serves before each step odolab asks for;
+                // running freely, odolab asks for none, and a window set for the run would
+                // only slow every pass of CoppeliaSim (and every other client) down.
+                return Err(bad_input(
+                    "--sim-queue-window sets the request window CoppeliaSim serves before each \
+                     step odolab asks for; with --no-stepping the simulation runs freely and \
+                     odolab asks for none: accepted: one of the two",
+                ));
+            }
             Ok(Source::Coppelia(BackendOptions {
                 url: args
                     .sim_url
@@ -235,6 +250,34 @@ mod tests {
             ..Default::default()
         };
         (f, args)
+    }
+
+    #[test]
+    fn a_geometry_value_from_the_config_file_names_the_file_not_the_flag() {
+        let (f, mut args) =
+            with_file("wheel-radius-left = 0.09\nnoise_k = 0.002\nhalf-track = 0.3\n");
+        args.geometry.half_track = Some(values::Metres(0.2));
+        let s = RunSettings::resolve(&args).unwrap();
+        let read = crate::sim::Geometry {
+            wheel_radius: 0.0975,
+            half_track: 0.1655,
+            dt: 0.05,
+        };
+        let shown = f.path().display();
+        assert_eq!(
+            s.geometry.describe(&read),
+            format!(
+                "R_l = 0.09 m (wheel-radius-left in --config {shown}), R_r = 0.0975 m (read \
+                 from the simulator), L_half = 0.2 m (--half-track)"
+            )
+        );
+        assert_eq!(
+            s.geometry.describe_noise(),
+            format!(
+                "k_l = 2e-3 m (noise-k in --config {shown}), k_r = 2e-3 m (noise-k in --config \
+                 {shown})"
+            )
+        );
     }
 
     #[test]

@@ -652,13 +652,16 @@ fn log_framing(rec: &RecordingStream, v: &ViewSpec, framing: Framing<'_>) -> any
 /// A blueprint stream for the layout's store: the same id, so what is logged into it goes into
 /// the layout a viewer already shows.
 fn layout_stream() -> anyhow::Result<(RecordingStream, rerun::sink::MemorySinkStorage)> {
-    layout_stream_of(BLUEPRINT_ID)
+    layout_stream_of(APP_ID, BLUEPRINT_ID)
 }
 
+/// A blueprint stream of application `app_id` (a layout applies to its application's
+/// recordings only).
 fn layout_stream_of(
+    app_id: &'static str,
     blueprint_id: &str,
 ) -> anyhow::Result<(RecordingStream, rerun::sink::MemorySinkStorage)> {
-    let (rec, storage) = RecordingStreamBuilder::new(APP_ID)
+    let (rec, storage) = RecordingStreamBuilder::new(app_id)
         .recording_id(blueprint_id)
         .blueprint()
         .memory()?;
@@ -721,18 +724,21 @@ pub fn messages(
             *active = TAB_NAMES.len();
         }
     }
-    layout_messages(BLUEPRINT_ID, &root, TIMELINE_SIM_TIME, framing)
+    layout_messages(APP_ID, BLUEPRINT_ID, &root, TIMELINE_SIM_TIME, framing)
 }
 
-/// Sends another layout than the four windows (`calibrate`'s lesson) into a recording stream,
-/// under its own blueprint id, with the time panel on `timeline`.
+/// Sends another layout than the four windows (`calibrate`'s lesson) into a recording stream
+/// of application `app_id` (the stream's own), under its own blueprint id, with the time panel
+/// on `timeline`.
 pub fn send_layout(
     rec: &RecordingStream,
+    app_id: &'static str,
     blueprint_id: &str,
     root: &Node,
     timeline: &str,
 ) -> anyhow::Result<()> {
-    let (msgs, activation) = layout_messages(blueprint_id, root, timeline, Framing::default())?;
+    let (msgs, activation) =
+        layout_messages(app_id, blueprint_id, root, timeline, Framing::default())?;
     rec.send_blueprint(msgs, activation);
     Ok(())
 }
@@ -740,12 +746,13 @@ pub fn send_layout(
 /// A layout with `root` (a container) as the viewport's root, as blueprint messages and the
 /// command that activates it.
 fn layout_messages(
+    app_id: &'static str,
     blueprint_id: &str,
     root: &Node,
     timeline: &str,
     framing: Framing<'_>,
 ) -> anyhow::Result<(Vec<LogMsg>, BlueprintActivationCommand)> {
-    let (rec, storage) = layout_stream_of(blueprint_id)?;
+    let (rec, storage) = layout_stream_of(app_id, blueprint_id)?;
     rec.set_time_sequence("blueprint", 0);
     log_node(&rec, root, framing)?;
     if framing.compare {

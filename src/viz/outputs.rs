@@ -6,7 +6,6 @@
 //! flush tick (smooth in the viewer), and a live viewer that stalls or goes away never touches
 //! the file.
 
-use super::paths::APP_ID;
 use crate::error::bad_input;
 use rerun::sink::LogSink;
 use rerun::{RecordingStream, RecordingStreamBuilder};
@@ -83,11 +82,17 @@ pub struct Outputs {
     pub notices: Vec<String>,
 }
 
-/// Opens every output the options ask for. `recording_name` is shown in the viewer.
-pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Outputs> {
+/// Opens every output the options ask for, for application `app_id`
+/// ([`super::paths::APP_ID`] for runs, [`super::paths::CALIBRATION_APP_ID`] for `calibrate`);
+/// `recording_name` is shown in the viewer.
+pub fn open(
+    options: &OutputOptions,
+    app_id: &'static str,
+    recording_name: &str,
+) -> anyhow::Result<Outputs> {
     let recording_id = uuid::Uuid::new_v4().to_string();
     let builder = || {
-        RecordingStreamBuilder::new(APP_ID)
+        RecordingStreamBuilder::new(app_id)
             .recording_id(recording_id.clone())
             .recording_name(recording_name)
             // A chosen recording id turns the properties (name, start time) off: keep them.

@@ -7,6 +7,10 @@ pub const TIMELINE_STEP: &str = "step";
 /// The application id: recordings and `.rbl` layouts must share it for the layout to apply.
 pub const APP_ID: &str = "odolab";
 
+/// `odolab calibrate`'s recordings have an application id of their own: the viewer keeps one
+/// layout per application, so a viewer holding a run and a calibration keeps both layouts.
+pub const CALIBRATION_APP_ID: &str = "odolab-calibrate";
+
 pub const X_ODO: &str = "plots/x/odo";
 pub const X_GT: &str = "plots/x/gt";
 pub const Y_ODO: &str = "plots/y/odo";
