@@ -64,7 +64,8 @@ pub enum Teleop {
 }
 
 impl Control {
-    fn of_key(key: u8) -> Option<Control> {
+    /// The control a key stands for (public so the docs' key tables are checked against it).
+    pub fn of_key(key: u8) -> Option<Control> {
         Some(match key {
             b' ' | b'p' => Control::TogglePause,
             b's' | b'.' => Control::Step,

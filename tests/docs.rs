@@ -993,3 +993,94 @@ fn every_chapter_is_in_the_summary_and_the_readme_is_a_front_page() {
         "README.md has {lines} lines; the front page keeps to 250 (issue 23): move the detail into the guide"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The keys
+// ---------------------------------------------------------------------------------------------
+
+/// A word the description of each control must contain, by the control's `Debug` name.
+fn key_word(control: &str) -> &'static str {
+    match control {
+        "TogglePause" => "pause",
+        "Step" => "step",
+        "Restart" => "restart",
+        "Faster" => "twice",
+        "Slower" => "half",
+        "Quit" => "quit",
+        "Help" => "keys",
+        "Experiment(RotDown)" | "Experiment(RotUp)" => "ROT_DEG",
+        "Experiment(TxDown)" | "Experiment(TxUp)" => "TX",
+        "Experiment(TyDown)" | "Experiment(TyUp)" => "TY",
+        "Experiment(Reset)" => "configured",
+        "Drive(Stop)" => "stop",
+        "Drive(HandBack)" => "back",
+        other => panic!("tests/docs.rs knows no word for the control {other}: add one"),
+    }
+}
+
+/// The rows of the first `| key | … |` table of a page: (keys as bytes, description).
+fn key_table(text: &str) -> Vec<(Vec<u8>, String)> {
+    let mut rows = Vec::new();
+    let mut inside = false;
+    for line in text.lines() {
+        if line.starts_with("| key |") {
+            inside = true;
+            continue;
+        }
+        if !inside || line.starts_with("|---") {
+            continue;
+        }
+        let Some(row) = line.strip_prefix("| ") else { break };
+        let (keys, what) = row.split_once(" | ").expect("a key table row");
+        let mut bytes: Vec<u8> = keys
+            .split('`')
+            .skip(1)
+            .step_by(2)
+            .filter(|k| k.len() == 1)
+            .map(|k| k.as_bytes()[0])
+            .collect();
+        if keys.starts_with("space") {
+            bytes.push(b' ');
+        }
+        rows.push((bytes, what.to_string()));
+    }
+    rows
+}
+
+#[test]
+fn the_key_tables_say_what_each_key_does() {
+    use odolab::controls::Control;
+    let mut problems = Vec::new();
+    for page in ["README.md", "docs/src/teacher.md"] {
+        let text = std::fs::read_to_string(root().join(page)).unwrap();
+        let rows = key_table(&text);
+        assert!(rows.len() >= 10, "{page}: no key table found");
+        let mut listed = BTreeSet::new();
+        for (keys, what) in &rows {
+            for &key in keys {
+                listed.insert(key);
+                match Control::of_key(key) {
+                    None => problems.push(format!("{page}: `{}` is no key of odolab", key as char)),
+                    Some(control) => {
+                        let word = key_word(&format!("{control:?}"));
+                        if !what.contains(word) {
+                            problems.push(format!(
+                                "{page}: `{}` is {control:?}, but its row says `{what}`",
+                                key as char
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        // The guide's table lists every key, aliases included.
+        if page.starts_with("docs/") {
+            for key in 0u8..128 {
+                if Control::of_key(key).is_some() && !listed.contains(&key) {
+                    problems.push(format!("{page}: the key `{}` is not in the table", key as char));
+                }
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
