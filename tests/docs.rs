@@ -1030,7 +1030,9 @@ fn key_table(text: &str) -> Vec<(Vec<u8>, String)> {
         if !inside || line.starts_with("|---") {
             continue;
         }
-        let Some(row) = line.strip_prefix("| ") else { break };
+        let Some(row) = line.strip_prefix("| ") else {
+            break;
+        };
         let (keys, what) = row.split_once(" | ").expect("a key table row");
         let mut bytes: Vec<u8> = keys
             .split('`')
@@ -1077,7 +1079,10 @@ fn the_key_tables_say_what_each_key_does() {
         if page.starts_with("docs/") {
             for key in 0u8..128 {
                 if Control::of_key(key).is_some() && !listed.contains(&key) {
-                    problems.push(format!("{page}: the key `{}` is not in the table", key as char));
+                    problems.push(format!(
+                        "{page}: the key `{}` is not in the table",
+                        key as char
+                    ));
                 }
             }
         }
