@@ -6,8 +6,8 @@
 
 use crate::config::SimKind;
 use crate::config::values::{
-    Checked, Finite, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout,
-    WheelSpeed, value_enum,
+    Checked, Finite, HistorySize, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab,
+    Timeout, WheelSpeed, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;
@@ -314,6 +314,16 @@ pub struct RunArgs {
         help_heading = "Rerun outputs (any combination)"
     )]
     pub grpc_port: Option<u16>,
+
+    /// History --web keeps for students who join late (or reload): e.g. 512MB, 2GB, unlimited
+    /// [default: 512MB, about 5 h of lesson]
+    #[arg(
+        long,
+        value_name = "SIZE",
+        value_parser = HistorySize::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_history: Option<HistorySize>,
 
     /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames;
     /// 6 Compare with --compare) [default: 1]

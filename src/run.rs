@@ -248,6 +248,19 @@ fn execute(
             file.path.display()
         );
     }
+    if let Some(h) = outcome.sink.inner().0.0.web_history() {
+        let steps = outcome.summary.steps.max(1) as f64;
+        crate::outln!(
+            "the web stream keeps {:.1} MB for late joiners ({:.0} B/step, {} chunks){}",
+            h.bytes as f64 / 1e6,
+            h.bytes as f64 / steps,
+            h.chunks,
+            match h.readers_dropped {
+                0 => String::new(),
+                n => format!("; {n} viewer(s) that fell behind were disconnected"),
+            }
+        );
+    }
     if let Some(fault) = outcome.fault {
         return Err(fault);
     }

@@ -136,6 +136,7 @@ fn outputs(args: &RunArgs) -> OutputOptions {
             .file_chunk_steps
             .map_or(defaults.file_chunk_steps, |n| n as usize),
         tab: args.tab.map_or(defaults.tab, |t| t.0),
+        web_history: args.web_history.map_or(defaults.web_history, |h| h.limit()),
     };
     if !outputs.has_live_sink() && outputs.save.is_none() {
         outputs.save = Some(PathBuf::from(DEFAULT_SAVE));

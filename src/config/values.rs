@@ -227,6 +227,53 @@ impl<'de> Deserialize<'de> for Tab {
     }
 }
 
+/// `--web-history`: how much of the lesson the stream keeps for late joiners, as rerun's own
+/// memory limits are written ("512MB", "2GiB", "unlimited"; "0" keeps no steps).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HistorySize(pub u64);
+
+impl HistorySize {
+    pub fn parse(s: &str) -> Result<HistorySize, String> {
+        let refuse = || {
+            format!(
+                "`{s}` is not a size; accepted: a size with its unit, e.g. 512MB, 2GB, 1.5GiB, \
+                 or unlimited"
+            )
+        };
+        if s.trim().ends_with('%') {
+            return Err(refuse());
+        }
+        rerun::MemoryLimit::parse(s.trim())
+            .map(|limit| HistorySize(limit.as_bytes()))
+            .map_err(|_| refuse())
+    }
+
+    pub fn limit(self) -> rerun::MemoryLimit {
+        if self.0 == u64::MAX {
+            rerun::MemoryLimit::UNLIMITED
+        } else {
+            rerun::MemoryLimit::from_bytes(self.0)
+        }
+    }
+}
+
+impl Serialize for HistorySize {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if self.0 == u64::MAX {
+            s.serialize_str("unlimited")
+        } else {
+            s.serialize_str(&format!("{}B", self.0))
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for HistorySize {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        HistorySize::parse(&text).map_err(de::Error::custom)
+    }
+}
+
 /// Where CoppeliaSim's ZMQ Remote API listens: `tcp://HOST:PORT`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(transparent)]

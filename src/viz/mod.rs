@@ -10,6 +10,7 @@ pub mod experiment_doc;
 pub mod frame;
 pub mod frames3d;
 pub mod labels;
+pub mod lesson_server;
 pub mod live;
 pub mod outputs;
 pub mod paths;

@@ -20,12 +20,14 @@ pub const RERUN_VERSION: &str = "0.36.3";
 /// How to get the matching viewer.
 pub const VIEWER_INSTALL: &str = "pip install rerun-sdk==0.36.3";
 
-/// Live rows are grouped into chunks this often: smooth enough to watch, few enough chunks that
-/// the web server's history (kept for late joiners) grows by ~1.5 KB per step.
-pub const LIVE_FLUSH_TICK: Duration = Duration::from_millis(500);
+/// Live rows are grouped into chunks this often: a step reaches the viewers within this (plus
+/// the network), and the viewers get a chunk per entity this often. The history kept for late
+/// joiners does not depend on it (`lesson_server` merges the chunks).
+pub const LIVE_FLUSH_TICK: Duration = Duration::from_millis(200);
 
-/// The web server keeps this much history for students who join late.
-pub const WEB_HISTORY_LIMIT_BYTES: u64 = 2 << 30;
+/// The history `--web` keeps for students who join late, by default: a three-hour lesson at the
+/// rate `bench/live-memory.sh` measures, with room to spare.
+pub const WEB_HISTORY_DEFAULT_BYTES: u64 = 512_000_000;
 
 /// Keeps the web viewer's HTTP server alive (rerun does not export its type by name).
 pub type WebServerGuard = Box<dyn std::any::Any + Send>;
@@ -45,6 +47,8 @@ pub struct OutputOptions {
     pub file_chunk_steps: usize,
     /// The tab the layout opens on (0-based), in the viewers and in the saved file.
     pub tab: usize,
+    /// How much history `--web` keeps for late joiners (`--web-history`).
+    pub web_history: rerun::MemoryLimit,
 }
 
 impl Default for OutputOptions {
@@ -60,6 +64,7 @@ impl Default for OutputOptions {
             viewer_port: 9876,
             file_chunk_steps: super::sink::FILE_CHUNK_STEPS,
             tab: 0,
+            web_history: rerun::MemoryLimit::from_bytes(WEB_HISTORY_DEFAULT_BYTES),
         }
     }
 }
@@ -79,6 +84,8 @@ pub struct Outputs {
     pub file: Option<(RecordingStream, PathBuf)>,
     /// The web viewer's HTTP server; serves while this lives.
     pub web_server: Option<WebServerGuard>,
+    /// The figures of the history `--web` keeps for late joiners.
+    pub web_history: Option<super::lesson_server::HistoryProbe>,
     /// Lines to tell the user (URLs, where the file goes).
     pub notices: Vec<String>,
 }
@@ -108,6 +115,7 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
 
     let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
     let mut web_server = None;
+    let mut web_history = None;
     if options.spawn {
         sinks.push(Box::new(spawn_viewer(options.viewer_port)?));
         notices.push(format!(
@@ -121,12 +129,14 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
     }
     if options.web {
         let (sink, server, url) = serve_web(options)?;
+        web_history = Some(sink.probe());
         sinks.push(Box::new(sink));
         web_server = Some(server);
         notices.push(format!("web viewer: open {url}"));
         // The line to put on a slide for the class (the viewer needs the whole URL: the bare
         // page opens without the stream).
         notices.push(format!("for the class: {url}   (zoom: Ctrl + / Ctrl −)"));
+        notices.push(history_notice(options.web_history));
     }
     let live = if sinks.is_empty() {
         None
@@ -146,9 +156,28 @@ pub fn open(options: &OutputOptions, recording_name: &str) -> anyhow::Result<Out
         tab: options.tab,
         file,
         web_server,
+        web_history,
         notices,
     })
 }
+
+/// What `--web` keeps for late joiners, in hours of lesson.
+fn history_notice(limit: rerun::MemoryLimit) -> String {
+    use super::lesson_server::format_bytes;
+    let bytes = limit.as_bytes();
+    if bytes == u64::MAX {
+        return "history for late joiners: unlimited (--web-history)".into();
+    }
+    let hours = bytes as f64 / LIVE_HISTORY_BYTES_PER_HOUR as f64;
+    format!(
+        "history for late joiners: {} (--web-history), about {hours:.0} h of lesson at 1x; after \
+         that they see the latest part only",
+        format_bytes(bytes)
+    )
+}
+
+/// What the history grows by per hour of a 1x lesson (20 Hz), as `bench/live-memory.sh` measured.
+pub const LIVE_HISTORY_BYTES_PER_HOUR: u64 = 100_000_000;
 
 /// Only odolab's own timelines (`sim_time`, `step`): no wall-clock log_time/log_tick columns.
 fn quiet_timelines(rec: &RecordingStream) {
@@ -238,7 +267,7 @@ fn connect_viewer(url: &str) -> anyhow::Result<rerun::sink::GrpcSink> {
 /// Serves the stream over gRPC and the bundled web viewer over HTTP; returns the URL to open.
 fn serve_web(
     options: &OutputOptions,
-) -> anyhow::Result<(rerun::grpc_server::GrpcServerSink, WebServerGuard, String)> {
+) -> anyhow::Result<(super::lesson_server::LessonServer, WebServerGuard, String)> {
     let bind = options.bind;
     // The address a browser should use: the bound one, or this host's loopback for 0.0.0.0.
     let shown: IpAddr = if bind.is_unspecified() {
@@ -254,29 +283,13 @@ fn serve_web(
         format!("http://{host}:{}", options.web_port)
     };
     let grpc_url = format!("rerun+http://{host}:{}/proxy", options.grpc_port);
-    // rerun binds the stream's port on a background thread and only logs a failure there: check
-    // it first, so a busy port is a clear error instead of a page that never gets data.
-    ensure_port_free(bind, options.grpc_port, "--grpc-port")?;
-    let sink = rerun::grpc_server::GrpcServerSink::new(
-        &bind.to_string(),
-        options.grpc_port,
-        rerun::ServerOptions {
-            // A student who joins late sees the run from its start.
-            playback_behavior: rerun::PlaybackBehavior::OldestFirst,
-            memory_limit: rerun::MemoryLimit::from_bytes(WEB_HISTORY_LIMIT_BYTES),
-            // Students' browsers load the page from http://IP:PORT: allow that origin.
-            cors_allowed_origins: vec![page_origin],
-        },
+    let sink = super::lesson_server::LessonServer::start(
+        SocketAddr::new(bind, options.grpc_port),
+        options.web_history,
+        // Students' browsers load the page from http://IP:PORT: allow that origin.
+        vec![page_origin],
     )
-    .map_err(|e| bad_input(format!("--bind {bind}: {e}")))?;
-    // The URL we print must work the moment it is printed.
-    if !listening(host, options.grpc_port, STREAM_SERVER_TIMEOUT) {
-        anyhow::bail!(
-            "the Rerun stream server did not start listening on {bind}:{} within {} s",
-            options.grpc_port,
-            STREAM_SERVER_TIMEOUT.as_secs()
-        );
-    }
+    .map_err(|e| port_error(bind, options.grpc_port, "--grpc-port", &e))?;
     ensure_port_free(bind, options.web_port, "--web-port")?;
     let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         bind_ip: bind.to_string(),
@@ -299,21 +312,26 @@ fn serve_web(
     Ok((sink, Box::new(server), url))
 }
 
-/// How long rerun's stream server may take to start listening.
-const STREAM_SERVER_TIMEOUT: Duration = Duration::from_secs(10);
-
 /// Fails with a message naming `flag` when `bind:port` cannot be bound (in use, or not an
 /// address of this machine).
 fn ensure_port_free(bind: IpAddr, port: u16, flag: &str) -> anyhow::Result<()> {
     match std::net::TcpListener::bind((bind, port)) {
         Ok(_probe) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => Err(bad_input(format!(
+        Err(e) => Err(port_error(bind, port, flag, &e)),
+    }
+}
+
+/// The error for a port that cannot be listened on.
+fn port_error(bind: IpAddr, port: u16, flag: &str, e: &std::io::Error) -> anyhow::Error {
+    if e.kind() == std::io::ErrorKind::AddrInUse {
+        bad_input(format!(
             "{flag} {port}: {bind}:{port} is already in use; choose another {flag}"
-        ))),
-        Err(e) => Err(bad_input(format!(
+        ))
+    } else {
+        bad_input(format!(
             "--bind {bind}: cannot listen on {bind}:{port} ({e}); accepted: an address of this \
              machine, e.g. 127.0.0.1 or 0.0.0.0"
-        ))),
+        ))
     }
 }
 

@@ -159,6 +159,8 @@ pub struct RerunSink {
     file: Option<FileOutput>,
     // Keeps the web viewer's HTTP server up until the sink is dropped.
     _web_server: Option<WebServerGuard>,
+    /// What `--web` keeps for late joiners.
+    web_history: Option<super::lesson_server::HistoryProbe>,
     /// What the file holds, once the sink has finished.
     saved: Option<SavedFile>,
     /// GT's label as last placed, for `--compare`'s labels to keep clear of (None until a
@@ -236,6 +238,7 @@ impl RerunSink {
             live: outputs.live,
             file,
             _web_server: outputs.web_server,
+            web_history: outputs.web_history,
             saved: None,
             gt_label: None,
         })
@@ -287,6 +290,11 @@ impl RerunSink {
     /// GT's label as this sink places it, step by step (for `--compare`'s view).
     pub fn gt_label(&mut self) -> super::compare::SharedGtLabel {
         self.gt_label.get_or_insert_with(Default::default).clone()
+    }
+
+    /// What `--web`'s history for late joiners holds now (None without `--web`).
+    pub fn web_history(&self) -> Option<super::lesson_server::HistoryStats> {
+        self.web_history.as_ref().map(|p| p.stats())
     }
 
     /// What the file holds, once the sink has finished (None without a file, or before).

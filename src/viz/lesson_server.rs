@@ -1,0 +1,699 @@
+//! The class's live stream: a gRPC(-web) server that speaks rerun's message-proxy protocol (what
+//! the bundled web viewer, `rerun URL` and `rerun URL --save` read), in place of rerun's own
+//! server, for what issue 22 measured:
+//!
+//! - **History for late joiners.** rerun's server keeps every message as the SDK batched it: one
+//!   chunk per entity per flush tick, each carrying its own Arrow schema (~1 KB), which at a live
+//!   tick is most of the bytes. Here the live chunks are merged, entity by entity, into one chunk
+//!   each once they are [`COMPACT_AFTER`] old (as a file is written): the same rows, a fraction
+//!   of the bytes, and a few hundred chunks instead of a hundred thousand for a late joiner's
+//!   viewer to ingest. The history is bounded by `--web-history`; once the oldest steps are
+//!   dropped the teacher is told, once.
+//! - **A reader that stalls.** rerun's server makes every reader (and every new joiner) wait once
+//!   one reader is 1024 messages behind. Here each reader has a queue of its own; a reader that
+//!   falls [`READER_QUEUE`] messages behind is disconnected (a reload gets the lesson back from its
+//!   start) and nobody else notices.
+//! - **It only sends.** Nobody who reaches the port can write into the lesson.
+
+use re_protos::log_msg::v1alpha1::LogMsg as LogMsgProto;
+use re_protos::sdk_comms::v1alpha1::message_proxy_service_server::{
+    MessageProxyService, MessageProxyServiceServer,
+};
+use re_protos::sdk_comms::v1alpha1::{
+    ReadMessagesRequest, ReadMessagesResponse, ReadTablesRequest, ReadTablesResponse,
+    WriteMessagesRequest, WriteMessagesResponse, WriteTableRequest, WriteTableResponse,
+};
+use rerun::SizeBytes as _;
+use rerun::external::re_grpc_server;
+use rerun::external::re_log_encoding::ToTransport as _;
+use rerun::external::re_log_encoding::rrd::Compression;
+use rerun::external::re_log_types::{LogMsg, StoreId, StoreKind};
+use rerun::log::Chunk;
+use rerun::sink::{LogSink, SinkFlushError};
+use rerun::{EntityPath, MemoryLimit};
+use std::collections::VecDeque;
+use std::net::SocketAddr;
+use std::pin::Pin;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+use tokio_stream::StreamExt as _;
+
+/// Live chunks are merged into the history's big chunks once the oldest is this old: long enough
+/// that a merged chunk holds a few hundred rows per entity, short enough that the small chunks
+/// waiting to be merged stay a few hundred KB.
+pub const COMPACT_AFTER: Duration = Duration::from_secs(20);
+
+/// Messages a reader may be behind before it is disconnected: at ~100 live chunks per second
+/// about three minutes of lesson, so a late joiner on a slow machine has that long to ingest the
+/// history before it must keep up.
+pub const READER_QUEUE: usize = 20_000;
+
+/// How long the server goes on sending what readers have queued after the run let it go.
+const GOODBYE_GRACE: Duration = Duration::from_secs(5);
+
+/// rerun's own server pings idle connections this often and drops those that do not answer
+/// (a student's laptop that went to sleep).
+const KEEPALIVE_INTERVAL: Duration = Duration::from_secs(10);
+const KEEPALIVE_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// What the history holds and who is listening; shared by the sink (the run's side) and the
+/// server (the readers' side).
+struct State {
+    /// Store infos, blueprints and their activation: never dropped, sent first.
+    persistent: Vec<LogMsgProto>,
+    /// Static data (styling, arena, text): kept, sent next.
+    statics: Vec<LogMsgProto>,
+    /// Merged temporal chunks, oldest first, with their sizes.
+    merged: VecDeque<(LogMsgProto, u64)>,
+    /// Live temporal chunks since the last merge, as sent and decoded.
+    recent: Vec<Recent>,
+    /// Bytes of `merged` and `recent`.
+    temporal_bytes: u64,
+    statics_bytes: u64,
+    limit: MemoryLimit,
+    /// Whether the teacher was told that history is being dropped.
+    told_dropping: bool,
+    readers: Vec<tokio::sync::mpsc::Sender<LogMsgProto>>,
+    /// Messages a reader may be behind ([`READER_QUEUE`]).
+    queue: usize,
+    stats: HistoryStats,
+}
+
+struct Recent {
+    store: StoreId,
+    chunk: Chunk,
+    proto: LogMsgProto,
+    bytes: u64,
+    at: Instant,
+}
+
+/// What the history costs, for benchmarks and the end-of-run line.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HistoryStats {
+    /// Bytes the history holds now (everything a late joiner is sent).
+    pub bytes: u64,
+    /// Temporal chunks held now.
+    pub chunks: u64,
+    /// Live messages sent to readers so far.
+    pub sent: u64,
+    /// Readers disconnected for falling too far behind.
+    pub readers_dropped: u64,
+    /// Temporal bytes dropped for the limit.
+    pub bytes_dropped: u64,
+}
+
+impl State {
+    fn new(limit: MemoryLimit, queue: usize) -> Self {
+        Self {
+            persistent: Vec::new(),
+            statics: Vec::new(),
+            merged: VecDeque::new(),
+            recent: Vec::new(),
+            temporal_bytes: 0,
+            statics_bytes: 0,
+            limit,
+            told_dropping: false,
+            readers: Vec::new(),
+            queue,
+            stats: HistoryStats::default(),
+        }
+    }
+
+    /// Keeps `msg` (sent at `now`) for late joiners and hands it to every reader.
+    fn add(&mut self, msg: LogMsg, now: Instant) -> Result<(), String> {
+        let proto: LogMsgProto = msg
+            .to_transport(Compression::LZ4)
+            .map_err(|e| e.to_string())?
+            .into();
+        self.broadcast(&proto);
+        let proto = right_sized(proto);
+        let bytes = proto.total_size_bytes();
+        match msg {
+            LogMsg::ArrowMsg(store, arrow) if store.kind() == StoreKind::Recording => {
+                let chunk = Chunk::from_arrow_msg(&arrow).map_err(|e| e.to_string())?;
+                if chunk.is_static() {
+                    self.statics_bytes += bytes;
+                    self.statics.push(proto);
+                } else {
+                    self.temporal_bytes += bytes;
+                    self.recent.push(Recent {
+                        store,
+                        chunk,
+                        proto,
+                        bytes,
+                        at: now,
+                    });
+                }
+            }
+            // Store infos, blueprint chunks, activation commands.
+            _ => self.persistent.push(proto),
+        }
+        if self
+            .recent
+            .first()
+            .is_some_and(|r| now.duration_since(r.at) >= COMPACT_AFTER)
+        {
+            self.merge_recent()?;
+        }
+        self.keep_within_limit();
+        Ok(())
+    }
+
+    fn broadcast(&mut self, proto: &LogMsgProto) {
+        let before = self.readers.len();
+        let mut stalled = 0;
+        self.readers
+            .retain(|reader| match reader.try_send(proto.clone()) {
+                Ok(()) => true,
+                Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
+                    stalled += 1;
+                    false
+                }
+                Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => false,
+            });
+        self.stats.sent += before as u64;
+        if stalled > 0 {
+            self.stats.readers_dropped += stalled;
+            crate::terminal::say(&format!(
+                "odolab: {stalled} viewer(s) fell {} messages behind the lesson and were \
+                 disconnected (the others did not wait); reloading the page brings the lesson \
+                 back from its start",
+                self.queue
+            ));
+        }
+    }
+
+    /// Merges the recent live chunks into one chunk per entity (in the order the entities
+    /// first appeared), as a file is written.
+    fn merge_recent(&mut self) -> Result<(), String> {
+        let recent = std::mem::take(&mut self.recent);
+        let mut groups: Vec<(StoreId, EntityPath, Vec<Chunk>)> = Vec::new();
+        for r in recent {
+            self.temporal_bytes -= r.bytes;
+            let entity = r.chunk.entity_path().clone();
+            match groups
+                .iter_mut()
+                .find(|(store, path, _)| *store == r.store && *path == entity)
+            {
+                Some((_, _, chunks)) => chunks.push(r.chunk),
+                None => groups.push((r.store, entity, vec![r.chunk])),
+            }
+        }
+        for (store, _, chunks) in groups {
+            for chunk in concatenate(chunks) {
+                let arrow = chunk.to_arrow_msg().map_err(|e| e.to_string())?;
+                let proto: LogMsgProto = LogMsg::ArrowMsg(store.clone(), arrow)
+                    .to_transport(Compression::LZ4)
+                    .map_err(|e| e.to_string())?
+                    .into();
+                let proto = right_sized(proto);
+                let bytes = proto.total_size_bytes();
+                self.temporal_bytes += bytes;
+                self.merged.push_back((proto, bytes));
+            }
+        }
+        Ok(())
+    }
+
+    /// Drops the oldest merged steps while the history is over its limit (the teacher is told
+    /// the first time: students who join from then on miss the lesson's start).
+    fn keep_within_limit(&mut self) {
+        let limit = self.limit.as_bytes();
+        while self.statics_bytes + self.temporal_bytes > limit {
+            let bytes = match self.merged.pop_front() {
+                Some((_, bytes)) => bytes,
+                // A limit smaller than the chunks waiting to be merged: those go too.
+                None if !self.recent.is_empty() => self.recent.remove(0).bytes,
+                None => break,
+            };
+            self.temporal_bytes -= bytes;
+            self.stats.bytes_dropped += bytes;
+            if !self.told_dropping {
+                self.told_dropping = true;
+                crate::terminal::say(&format!(
+                    "odolab: the lesson's history reached --web-history {}: students who join \
+                     from now on see the lesson from some minutes ago, not from its start (a \
+                     larger --web-history keeps more)",
+                    format_bytes(limit)
+                ));
+            }
+        }
+    }
+
+    /// Everything a new reader is sent first, and its queue for what follows.
+    fn join(&mut self) -> (Vec<LogMsgProto>, tokio::sync::mpsc::Receiver<LogMsgProto>) {
+        let history = self
+            .persistent
+            .iter()
+            .chain(&self.statics)
+            .chain(self.merged.iter().map(|(m, _)| m))
+            .chain(self.recent.iter().map(|r| &r.proto))
+            .cloned()
+            .collect();
+        let (tx, rx) = tokio::sync::mpsc::channel(self.queue);
+        self.readers.push(tx);
+        (history, rx)
+    }
+
+    fn stats(&self) -> HistoryStats {
+        HistoryStats {
+            bytes: self.statics_bytes
+                + self.temporal_bytes
+                + self
+                    .persistent
+                    .iter()
+                    .map(|m| m.total_size_bytes())
+                    .sum::<u64>(),
+            chunks: (self.merged.len() + self.recent.len()) as u64,
+            ..self.stats
+        }
+    }
+}
+
+/// The message with its payload in a buffer of its own size. rerun's LZ4 step returns the
+/// compressed bytes in a buffer as large as the uncompressed chunk (`lz4_flex::block::compress`
+/// allocates the worst case and truncates), so a kept message would hold several times the
+/// memory it counts; this is where most of rerun's own server's memory goes.
+fn right_sized(mut proto: LogMsgProto) -> LogMsgProto {
+    use re_protos::log_msg::v1alpha1::log_msg::Msg;
+    if let Some(Msg::ArrowMsg(arrow)) = &mut proto.msg {
+        arrow.payload = bytes::Bytes::copy_from_slice(&arrow.payload);
+    }
+    proto
+}
+
+/// Chunks of one entity, merged where rerun can (same timelines and datatypes), in order:
+/// neighbours pairwise, round after round, so each row is copied about log2(n) times rather
+/// than n/2.
+fn concatenate(chunks: Vec<Chunk>) -> Vec<Chunk> {
+    let mut level = chunks;
+    loop {
+        let before = level.len();
+        let mut next = Vec::with_capacity(before / 2 + 1);
+        let mut pairs = level.into_iter();
+        while let Some(a) = pairs.next() {
+            match pairs.next() {
+                Some(b) => match a
+                    .concatenable(&b)
+                    .then(|| Chunk::concat_and_sort(&a, &b).ok())
+                    .flatten()
+                {
+                    Some(merged) => next.push(merged),
+                    None => next.extend([a, b]),
+                },
+                None => next.push(a),
+            }
+        }
+        if next.len() <= 1 || next.len() == before {
+            return next;
+        }
+        level = next;
+    }
+}
+
+/// "512 MB" / "1.5 GB".
+pub fn format_bytes(bytes: u64) -> String {
+    if bytes == u64::MAX {
+        "unlimited".into()
+    } else if bytes >= 1_000_000_000 {
+        format!("{:.1} GB", bytes as f64 / 1e9)
+    } else {
+        format!("{:.0} MB", bytes as f64 / 1e6)
+    }
+}
+
+type Shared = Arc<Mutex<State>>;
+
+fn lock(shared: &Shared) -> MutexGuard<'_, State> {
+    // A panic while holding the lock leaves the history as it was: keep serving it.
+    shared.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The sink the live recording stream writes into; serves the class while it lives.
+pub struct LessonServer {
+    shared: Shared,
+    /// To the thread that encodes, keeps and hands out what the run logs: rerun's batcher
+    /// thread, which calls `send`, must never wait for that (the run would slow down).
+    work: Option<crossbeam_channel::Sender<Work>>,
+    worker: Option<std::thread::JoinHandle<()>>,
+    stop: tokio::sync::watch::Sender<bool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+enum Work {
+    Message(LogMsg, Instant),
+    /// Answered once everything sent before it is in the history and the readers' queues.
+    Flush(crossbeam_channel::Sender<()>),
+}
+
+/// A handle on the history's figures that outlives the sink's move into the recording stream.
+#[derive(Clone)]
+pub struct HistoryProbe(Shared);
+
+impl HistoryProbe {
+    pub fn stats(&self) -> HistoryStats {
+        lock(&self.0).stats()
+    }
+}
+
+impl LessonServer {
+    /// Listens on `addr` (bound now: a busy port is an error here, not a page without data);
+    /// `origins`: the web pages allowed to read the stream besides rerun's defaults (CORS).
+    pub fn start(
+        addr: SocketAddr,
+        limit: MemoryLimit,
+        origins: Vec<String>,
+    ) -> std::io::Result<Self> {
+        let listener = std::net::TcpListener::bind(addr)?;
+        listener.set_nonblocking(true)?;
+        let shared: Shared = Arc::new(Mutex::new(State::new(limit, READER_QUEUE)));
+        let (stop, stopped) = tokio::sync::watch::channel(false);
+        let service = Service(shared.clone());
+        let thread = std::thread::Builder::new()
+            .name("odolab_lesson_server".into())
+            .spawn(move || serve(listener, service, origins, stopped))?;
+        let (work, todo) = crossbeam_channel::unbounded();
+        let state = shared.clone();
+        let worker = std::thread::Builder::new()
+            .name("odolab_lesson_history".into())
+            .spawn(move || {
+                for item in todo {
+                    match item {
+                        Work::Message(msg, at) => {
+                            if let Err(e) = lock(&state).add(msg, at) {
+                                crate::terminal::say(&format!(
+                                    "odolab: a message could not be prepared for the live \
+                                     viewers: {e}"
+                                ));
+                            }
+                        }
+                        Work::Flush(done) => {
+                            let _ = done.send(());
+                        }
+                    }
+                }
+            })?;
+        Ok(Self {
+            shared,
+            work: Some(work),
+            worker: Some(worker),
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    pub fn probe(&self) -> HistoryProbe {
+        HistoryProbe(self.shared.clone())
+    }
+}
+
+/// Runs the gRPC server until told to stop, then lets readers drain their queues for a while.
+fn serve(
+    listener: std::net::TcpListener,
+    service: Service,
+    origins: Vec<String>,
+    stopped: tokio::sync::watch::Receiver<bool>,
+) {
+    let runtime = match tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            crate::terminal::say(&format!("odolab: the lesson stream cannot start: {e}"));
+            return;
+        }
+    };
+    runtime.block_on(async move {
+        let listener = match tokio::net::TcpListener::from_std(listener) {
+            Ok(l) => l,
+            Err(e) => {
+                crate::terminal::say(&format!("odolab: the lesson stream cannot listen: {e}"));
+                return;
+            }
+        };
+        let incoming =
+            tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
+        let wait_stop = |mut rx: tokio::sync::watch::Receiver<bool>| async move {
+            let _ = rx.wait_for(|stop| *stop).await;
+        };
+        let server = tonic::transport::Server::builder()
+            // grpc-web (the browsers) comes over HTTP/1.1.
+            .accept_http1(true)
+            .http2_keepalive_interval(Some(KEEPALIVE_INTERVAL))
+            .http2_keepalive_timeout(Some(KEEPALIVE_TIMEOUT))
+            .layer(re_grpc_server::cors_layer(&origins))
+            .layer(tonic_web::GrpcWebLayer::new())
+            .add_service(
+                MessageProxyServiceServer::new(service)
+                    .max_encoding_message_size(re_grpc_server::MAX_ENCODING_MESSAGE_SIZE)
+                    .max_decoding_message_size(re_grpc_server::MAX_DECODING_MESSAGE_SIZE),
+            )
+            .serve_with_incoming_shutdown(incoming, wait_stop(stopped.clone()));
+        let server = tokio::spawn(server);
+        wait_stop(stopped).await;
+        // Served to the end, or readers still busy after the grace: stop anyway.
+        if let Ok(Ok(Err(e))) = tokio::time::timeout(GOODBYE_GRACE, server).await {
+            crate::terminal::say(&format!("odolab: the lesson stream stopped: {e}"));
+        }
+    });
+}
+
+impl LogSink for LessonServer {
+    fn send(&self, msg: LogMsg) {
+        if let Some(work) = &self.work {
+            let _ = work.send(Work::Message(msg, Instant::now()));
+        }
+    }
+
+    /// Waits until everything sent so far is in the history and the readers' queues.
+    fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
+        let (done, flushed) = crossbeam_channel::bounded(1);
+        let Some(work) = &self.work else {
+            return Ok(());
+        };
+        work.send(Work::Flush(done))
+            .map_err(|_| SinkFlushError::failed("the lesson stream's worker stopped"))?;
+        match flushed.recv_timeout(timeout) {
+            Ok(()) => Ok(()),
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => Err(SinkFlushError::Timeout),
+            Err(_) => Err(SinkFlushError::failed("the lesson stream's worker stopped")),
+        }
+    }
+}
+
+impl Drop for LessonServer {
+    fn drop(&mut self) {
+        // Everything sent is handed out first.
+        drop(self.work.take());
+        if let Some(worker) = self.worker.take() {
+            let _ = worker.join();
+        }
+        // Readers get what is queued for them, then their stream ends (a `--save` reader closes
+        // its file); the server waits for that at most GOODBYE_GRACE.
+        lock(&self.shared).readers.clear();
+        let _ = self.stop.send(true);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+#[derive(Clone)]
+struct Service(Shared);
+
+type Stream<T> = Pin<Box<dyn tokio_stream::Stream<Item = Result<T, tonic::Status>> + Send>>;
+
+fn read_only() -> tonic::Status {
+    tonic::Status::permission_denied("this is odolab's lesson stream: it can be read, not written")
+}
+
+#[tonic::async_trait]
+impl MessageProxyService for Service {
+    async fn write_messages(
+        &self,
+        _: tonic::Request<tonic::Streaming<WriteMessagesRequest>>,
+    ) -> Result<tonic::Response<WriteMessagesResponse>, tonic::Status> {
+        Err(read_only())
+    }
+
+    type ReadMessagesStream = Stream<ReadMessagesResponse>;
+
+    async fn read_messages(
+        &self,
+        _: tonic::Request<ReadMessagesRequest>,
+    ) -> Result<tonic::Response<Self::ReadMessagesStream>, tonic::Status> {
+        let (history, queue) = lock(&self.0).join();
+        let response = |m| Ok(ReadMessagesResponse { log_msg: Some(m) });
+        let stream = tokio_stream::iter(history)
+            .chain(tokio_stream::wrappers::ReceiverStream::new(queue))
+            .map(response);
+        Ok(tonic::Response::new(Box::pin(stream)))
+    }
+
+    async fn write_table(
+        &self,
+        _: tonic::Request<WriteTableRequest>,
+    ) -> Result<tonic::Response<WriteTableResponse>, tonic::Status> {
+        Err(read_only())
+    }
+
+    type ReadTablesStream = Stream<ReadTablesResponse>;
+
+    /// The lesson has no tables: the stream ends at once.
+    async fn read_tables(
+        &self,
+        _: tonic::Request<ReadTablesRequest>,
+    ) -> Result<tonic::Response<Self::ReadTablesStream>, tonic::Status> {
+        Ok(tonic::Response::new(Box::pin(tokio_stream::empty())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rerun::external::re_log_types::{SetStoreInfo, StoreInfo, StoreSource};
+    use rerun::log::RowId;
+    use rerun::{Scalars, TimePoint, Timeline};
+
+    fn store() -> StoreId {
+        StoreId::random(StoreKind::Recording, "odolab-test")
+    }
+
+    /// One live chunk of `entity` with the rows of `steps`, as the batcher sends one.
+    fn rows(store: &StoreId, entity: &str, steps: std::ops::Range<i64>) -> (LogMsg, Vec<RowId>) {
+        let mut builder = Chunk::builder(entity);
+        let mut ids = Vec::new();
+        for k in steps {
+            let id = RowId::new();
+            ids.push(id);
+            let when = TimePoint::from([(Timeline::new_sequence("step"), k)]);
+            builder = builder.with_archetype(id, when, &Scalars::single(k as f64 * 0.5));
+        }
+        let chunk = builder.build().unwrap();
+        (
+            LogMsg::ArrowMsg(store.clone(), chunk.to_arrow_msg().unwrap()),
+            ids,
+        )
+    }
+
+    fn store_info(store: &StoreId) -> LogMsg {
+        LogMsg::SetStoreInfo(SetStoreInfo {
+            row_id: *RowId::new(),
+            info: StoreInfo::new(store.clone(), StoreSource::Unknown),
+        })
+    }
+
+    /// (entity, step, value, row id) of every temporal row in `msgs`, and how many chunks.
+    fn decode(msgs: &[LogMsgProto]) -> (Vec<(String, RowId)>, usize) {
+        use rerun::external::re_log_encoding::ToApplication as _;
+        let mut app_ids = rerun::external::re_log_encoding::CachingApplicationIdInjector::default();
+        let mut out = Vec::new();
+        let mut chunks = 0;
+        for m in msgs {
+            if let LogMsg::ArrowMsg(_, arrow) = m.to_application((&mut app_ids, None)).unwrap() {
+                let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+                if !chunk.is_static() {
+                    chunks += 1;
+                    out.extend(
+                        chunk
+                            .row_ids()
+                            .map(|id| (chunk.entity_path().to_string(), id)),
+                    );
+                }
+            }
+        }
+        out.sort_by_key(|(_, id)| *id);
+        (out, chunks)
+    }
+
+    #[test]
+    fn late_joiners_get_every_row_once_in_a_few_merged_chunks_of_far_fewer_bytes() {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        state.add(store_info(&store), t0).unwrap();
+        let mut sent = Vec::new();
+        let mut small_bytes = 0;
+        // 200 ticks of 4 rows for two entities, one tick every 100 ms (20 s of lesson).
+        for tick in 0..200 {
+            for entity in ["plots/a", "world/b"] {
+                let (msg, ids) = rows(&store, entity, tick * 4..tick * 4 + 4);
+                let proto: LogMsgProto = msg.to_transport(Compression::LZ4).unwrap().into();
+                small_bytes += proto.total_size_bytes();
+                sent.extend(ids.into_iter().map(|id| (format!("/{entity}"), id)));
+                state
+                    .add(msg, t0 + Duration::from_millis(100 * tick as u64))
+                    .unwrap();
+            }
+        }
+        // The first tick is 19.9 s old: not merged yet; one tick later it is.
+        assert_eq!(state.merged.len(), 0);
+        let (msg, ids) = rows(&store, "plots/a", 800..804);
+        sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
+        state.add(msg, t0 + COMPACT_AFTER).unwrap();
+        assert_eq!(state.merged.len(), 2, "one chunk per entity");
+        assert!(state.recent.is_empty());
+        let (history, _queue) = state.join();
+        sent.sort_by_key(|(_, id)| *id);
+        let (got, chunks) = decode(&history);
+        assert_eq!(got, sent, "every row, once, on its own entity");
+        assert_eq!(chunks, 2);
+        let merged_bytes: u64 = state.merged.iter().map(|(_, b)| b).sum();
+        assert!(
+            merged_bytes * 5 < small_bytes,
+            "merged {merged_bytes} B against {small_bytes} B as sent"
+        );
+        assert_eq!(state.stats().chunks, 2);
+    }
+
+    #[test]
+    fn a_reader_that_stops_reading_is_let_go_and_the_others_get_everything() {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 50);
+        let store = store();
+        let now = Instant::now();
+        let (_history, mut reading) = state.join();
+        let (_history, stalled) = state.join();
+        let mut received = 0;
+        for k in 0..200 {
+            state.add(rows(&store, "plots/a", k..k + 1).0, now).unwrap();
+            while reading.try_recv().is_ok() {
+                received += 1;
+            }
+        }
+        assert_eq!(received, 200, "the reader that reads gets every message");
+        assert_eq!(state.readers.len(), 1, "the stalled reader was let go");
+        assert_eq!(state.stats.readers_dropped, 1);
+        // What it had queued is still its to read; then its stream ends.
+        let mut stalled = stalled;
+        let mut queued = 0;
+        while stalled.try_recv().is_ok() {
+            queued += 1;
+        }
+        assert_eq!(queued, 50);
+        assert!(matches!(
+            stalled.try_recv(),
+            Err(tokio::sync::mpsc::error::TryRecvError::Disconnected)
+        ));
+    }
+
+    #[test]
+    fn over_its_limit_the_history_drops_the_oldest_steps_and_keeps_store_info_and_statics() {
+        let mut state = State::new(MemoryLimit::from_bytes(20_000), 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        state.add(store_info(&store), t0).unwrap();
+        for k in 0..2000 {
+            let at = t0 + Duration::from_millis(50 * k as u64);
+            state.add(rows(&store, "plots/a", k..k + 1).0, at).unwrap();
+        }
+        assert!(state.told_dropping);
+        assert!(state.stats().bytes_dropped > 0);
+        assert!(state.statics_bytes + state.temporal_bytes <= 20_000);
+        let (history, _) = state.join();
+        let (got, _) = decode(&history);
+        assert!(!got.is_empty() && got.len() < 2000);
+        // The newest rows are kept, the oldest went.
+        assert_eq!(state.persistent.len(), 1, "the store info stays");
+    }
+}
