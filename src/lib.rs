@@ -6,6 +6,7 @@
 //! [`estimator`] turns each into a [`estimator::StepRecord`], and [`pipeline`] feeds the sinks.
 
 pub mod calibration;
+pub mod check;
 pub mod cli;
 pub mod compare;
 pub mod config;
@@ -23,7 +24,9 @@ pub mod recording;
 pub mod replay;
 pub mod report;
 pub mod run;
+pub mod serve_sim;
 pub mod sim;
+pub mod source;
 pub mod steering;
 pub mod terminal;
 pub mod umbmark;

@@ -3,6 +3,7 @@
 //! - [`codec`]: CBOR requests and replies, shared by both sides.
 //! - [`client`]: REQ sockets with timeouts, wait/repeat handling, pipelined reads.
 //! - [`api`]: typed `sim.*` calls for the experiment, and a generic call.
+//! - [`plausible`]: what odolab believes of the numbers a step brings (speeds, angles, poses).
 //! - [`backend`]: [`backend::CoppeliaSim`], the [`crate::sim::Simulator`] behind
 //!   `odolab run --sim coppelia`.
 //! - [`server`]: the twin behind `odolab serve-sim`: the built-in simulator answering the same
@@ -12,7 +13,9 @@ pub mod api;
 pub mod backend;
 pub mod client;
 pub mod codec;
+pub mod plausible;
 pub mod server;
+pub mod sim_names;
 
 /// CoppeliaSim's constants (`simConst.h`) that the experiment and the twin use.
 pub mod consts {
@@ -30,6 +33,8 @@ pub mod consts {
     pub const HANDLE_ALL: i64 = -2;
     pub const HANDLE_SELF: i64 = -4;
     pub const HANDLE_PARENT: i64 = -11;
+    pub const HANDLE_SCENE: i64 = -12;
+    pub const HANDLE_APP: i64 = -13;
 
     pub const JOINTFLOATPARAM_VELOCITY: i64 = 2012;
 
@@ -39,6 +44,7 @@ pub mod consts {
     pub const VERBOSITY_ERRORS: i64 = 200;
     pub const VERBOSITY_WARNINGS: i64 = 300;
     pub const VERBOSITY_SCRIPTINFOS: i64 = 450;
+    pub const VERBOSITY_INFOS: i64 = 500;
 
     /// Every constant above under its `sim.` name, for `zmqRemoteApi.info`.
     pub const ALL: &[(&str, i64)] = &[
@@ -70,6 +76,8 @@ pub mod consts {
         ("handle_all", HANDLE_ALL),
         ("handle_self", HANDLE_SELF),
         ("handle_parent", HANDLE_PARENT),
+        ("handle_scene", HANDLE_SCENE),
+        ("handle_app", HANDLE_APP),
         ("jointfloatparam_velocity", JOINTFLOATPARAM_VELOCITY),
         ("primitiveshape_none", PRIMITIVESHAPE_NONE),
         ("primitiveshape_cylinder", PRIMITIVESHAPE_CYLINDER),
@@ -79,6 +87,20 @@ pub mod consts {
         ("verbosity_warnings", VERBOSITY_WARNINGS),
         ("verbosity_scriptinfos", VERBOSITY_SCRIPTINFOS),
     ];
+}
+
+/// Runs a ZeroMQ call again while a signal interrupts it. libzmq's send, receive and connect
+/// first look at the socket's command mailbox with a `poll` that a signal handler's return
+/// interrupts (EINTR, whatever SA_RESTART says), and then did nothing: no message sent or
+/// taken. A Ctrl-C landing in that instant used to be a transport error — the call "failed for
+/// want of an answer" — and the run's end then left CoppeliaSim running (issue 19).
+pub fn retry_interrupted<T>(mut call: impl FnMut() -> zmq::Result<T>) -> zmq::Result<T> {
+    loop {
+        match call() {
+            Err(zmq::Error::EINTR) => continue,
+            other => return other,
+        }
+    }
 }
 
 /// The endpoint CoppeliaSim's ZMQ remote API server listens on by default.

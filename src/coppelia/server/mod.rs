@@ -7,13 +7,20 @@
 //! requests in windows of `msgQueueTimeout_running` × clients (see `state.rs`) and steps when no
 //! stepping client holds the step any more.
 
+pub mod args;
 pub mod clients;
-pub mod command;
 pub mod functions;
 pub mod model;
+pub mod objects;
+pub mod observe;
+pub mod params;
+pub mod properties;
+pub mod sensors;
+pub mod signals;
 pub mod simulation;
 pub mod state;
 
+use crate::coppelia::retry_interrupted;
 use crate::sim::builtin::scene::Scene;
 use anyhow::Context;
 use state::TwinState;
@@ -51,6 +58,8 @@ pub struct TwinOptions {
     /// Serve requests for the add-on's window (2 ms × clients) before each step, as CoppeliaSim
     /// does; false (`--no-queue-window`) steps at once on the acknowledgement.
     pub queue_window: bool,
+    /// Receives one [`observe::Observation`] per simulation step (see [`observe`]).
+    pub observer: Option<observe::Observer>,
 }
 
 impl TwinOptions {
@@ -65,6 +74,7 @@ impl TwinOptions {
             robot_alias: DEFAULT_ROBOT_ALIAS.to_owned(),
             log: false,
             queue_window: true,
+            observer: None,
         }
     }
 }
@@ -215,16 +225,17 @@ impl Twin {
         if let Some(hold) = response.hold {
             std::thread::sleep(hold);
         }
-        self.socket.send(response.bytes, 0)?;
+        // A signal (Ctrl-C, or one meant for another thread) must not lose the reply.
+        retry_interrupted(|| self.socket.send(&response.bytes, 0))?;
         Ok(response.client)
     }
 
     /// One request; extra frames of a multipart message are read and make it malformed.
     fn receive(&self) -> anyhow::Result<Vec<u8>> {
-        let first = self.socket.recv_bytes(0)?;
+        let first = retry_interrupted(|| self.socket.recv_bytes(0))?;
         let mut extra = false;
         while self.socket.get_rcvmore()? {
-            self.socket.recv_bytes(0)?;
+            retry_interrupted(|| self.socket.recv_bytes(0))?;
             extra = true;
         }
         // Not CBOR (0xff is a lone "break"): the handler answers it with an error.

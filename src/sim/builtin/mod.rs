@@ -11,8 +11,9 @@ pub mod sonar;
 pub mod world;
 
 use crate::frames::{Pose2, to_initial_frame, wrap_pi};
+use crate::odometry::WheelGeometry;
 use crate::sim::arena::Arena;
-use crate::sim::drive::Program;
+use crate::sim::drive::{Drive, Program};
 use crate::sim::{Geometry, Sample, SimEvent, Simulator};
 use glam::DVec2;
 use physics::{Physics, RobotState};
@@ -40,6 +41,8 @@ pub struct BuiltinSim {
     last: Sample,
     /// The robot's pose in the world at the start: the origin of the initial frame.
     start: Pose2,
+    /// The base's world-frame velocity over the last step: (vx, vy) m/s and yaw rate rad/s.
+    velocity: (DVec2, f64),
 }
 
 impl BuiltinSim {
@@ -78,6 +81,7 @@ impl BuiltinSim {
             target_override: [None, None],
             last,
             start,
+            velocity: (DVec2::ZERO, 0.0),
         }
     }
 
@@ -116,6 +120,19 @@ impl BuiltinSim {
         self.step
     }
 
+    /// Moves the robot to `pose` (world frame) at once, as a teleport: the wheels keep turning
+    /// as they did, and what the simulator reports as ground truth is the new pose from now on.
+    pub fn teleport(&mut self, pose: Pose2) {
+        let pose = Pose2::new(pose.x, pose.y, wrap_pi(pose.yaw));
+        self.state.pose = pose;
+        self.last.gt_world = pose;
+    }
+
+    /// The base's world-frame velocity over the last step: ((vx, vy) m/s, yaw rate rad/s).
+    pub fn base_velocity(&self) -> (DVec2, f64) {
+        self.velocity
+    }
+
     /// Takes wheel `side` (0 left, 1 right) away from the drive program and holds it at
     /// `target` rad/s.
     pub fn set_wheel_target(&mut self, side: usize, target: f64) {
@@ -140,10 +157,16 @@ impl BuiltinSim {
         let t0 = self.step as f64 * dt;
         let (target_l, target_r) = self.targets(t0);
         let (start_l, start_r) = (self.state.angle_l, self.state.angle_r);
+        let from = self.state.pose;
         for _ in 0..self.substeps {
             self.physics.substep(&mut self.state, target_l, target_r);
         }
         self.step += 1;
+        let to = self.state.pose;
+        self.velocity = (
+            DVec2::new(to.x - from.x, to.y - from.y) / dt,
+            wrap_pi(to.yaw - from.yaw) / dt,
+        );
         // Like CoppeliaSim: the joint velocity is the angle change over the step / Δt, and the
         // measurement carries a little noise.
         let sigma = self.scene.truth.velocity_noise;
@@ -183,7 +206,22 @@ impl Simulator for BuiltinSim {
                 .iter()
                 .map(|shape| shape.outline().into_iter().map(to_initial).collect())
                 .collect(),
+            robot_radius: self.scene.truth.collision_radius,
         })
+    }
+
+    /// The scene's `[truth]`: the wheels and track the physics drives with.
+    fn true_wheels(&self) -> Option<WheelGeometry> {
+        let t = &self.scene.truth;
+        Some(WheelGeometry {
+            wheel_radius_left: t.wheel_radius_left,
+            wheel_radius_right: t.wheel_radius_right,
+            half_track: t.half_track,
+        })
+    }
+
+    fn drive(&self) -> Option<Drive> {
+        Some(self.scene.drive)
     }
 
     fn provenance(&self) -> crate::sim::SourceProvenance {
