@@ -27,6 +27,9 @@ fi
 # PROFILE=dev measures the dev build (what `cargo run` builds) instead of --release.
 profile=${PROFILE:-release}
 cargo build --profile "$profile" --quiet
+# The viewer binary itself (the venv's `rerun` is a Python wrapper: a signal to it would not
+# stall or end the reader).
+rerun_bin=$("$venv/bin/python" -c 'import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), "rerun"))')
 bin="${CARGO_TARGET_DIR:-target}/$([ "$profile" = dev ] && echo debug || echo "$profile")/odolab"
 work=$(mktemp -d)
 pids=()
@@ -45,7 +48,7 @@ echo "lesson: $minutes min at 1x, $n readers, $browsers browsers; load $(cut -d'
 
 reader() { # index, join delay (s)
     sleep "$2"
-    exec "$venv/bin/rerun" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/r$1.rrd" > "$work/r$1.log" 2>&1
+    exec "$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/r$1.rrd" > "$work/r$1.log" 2>&1
 }
 for i in $(seq 1 "$n"); do
     delay=$(( 5 + RANDOM % (seconds - 60) ))
@@ -54,12 +57,12 @@ for i in $(seq 1 "$n"); do
 done
 # The stalled one joins at once and is stopped a minute in; the one that disconnects leaves
 # halfway; the one that reloads leaves a third in and joins again.
-"$venv/bin/rerun" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/stalled.rrd" > /dev/null 2>&1 & stalled=$!; pids+=("$stalled")
+"$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/stalled.rrd" > /dev/null 2>&1 & stalled=$!; pids+=("$stalled")
 ( sleep 60; kill -STOP "$stalled"; sleep "$stall"; kill -CONT "$stalled" ) & pids+=("$!")
-"$venv/bin/rerun" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/gone.rrd" > /dev/null 2>&1 & gone=$!; pids+=("$gone")
+"$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/gone.rrd" > /dev/null 2>&1 & gone=$!; pids+=("$gone")
 ( sleep $(( seconds / 2 )); kill "$gone" ) & pids+=("$!")
-"$venv/bin/rerun" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/first-visit.rrd" > /dev/null 2>&1 & visit=$!; pids+=("$visit")
-( sleep $(( seconds / 3 )); kill "$visit"; exec "$venv/bin/rerun" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/reloaded.rrd" > /dev/null 2>&1 ) & pids+=("$!")
+"$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/first-visit.rrd" > /dev/null 2>&1 & visit=$!; pids+=("$visit")
+( sleep $(( seconds / 3 )); kill "$visit"; exec "$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/reloaded.rrd" > /dev/null 2>&1 ) & pids+=("$!")
 if [ "$browsers" -gt 0 ]; then
     "$venv/bin/python" - "$page" "$browsers" "$seconds" > "$work/browsers.log" 2>&1 <<'PY' &
 import sys, time

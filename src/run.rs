@@ -253,7 +253,7 @@ fn execute(
             file.path.display()
         );
     }
-    if let Some(h) = outcome.sink.inner().0.0.web_history() {
+    if let Some(h) = outcome.sink.inner().recording.web_history() {
         let steps = outcome.summary.steps.max(1) as f64;
         crate::outln!(
             "the web stream keeps {:.1} MB for late joiners ({:.0} B/step, {} chunks){}",

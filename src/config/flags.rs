@@ -5,8 +5,8 @@
 
 use super::SimKind;
 use super::values::{
-    Checked, Finite, HistorySize, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab, Timeout,
-    value_enum,
+    Checked, Finite, HistorySize, Metres, NoiseK, QueueWindow, Seconds, Seed, SimUrl, Speed, Tab,
+    Timeout, value_enum,
 };
 use crate::odometry::{InputMode, Integrator};
 use crate::sim::drive::DriveProgram;

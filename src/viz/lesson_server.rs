@@ -48,8 +48,10 @@ pub const COMPACT_AFTER: Duration = Duration::from_secs(20);
 /// history before it must keep up.
 pub const READER_QUEUE: usize = 20_000;
 
-/// How long the server goes on sending what readers have queued after the run let it go.
-const GOODBYE_GRACE: Duration = Duration::from_secs(5);
+/// How long the server goes on sending what readers have queued after the run let it go (it
+/// stops sooner once every reader has its queue: their streams end and they hang up). 40
+/// readers on a loaded 2-core machine were still ~100 s of lesson behind at the end.
+const GOODBYE_GRACE: Duration = Duration::from_secs(60);
 
 /// rerun's own server pings idle connections this often and drops those that do not answer
 /// (a student's laptop that went to sleep).
