@@ -2,5 +2,9 @@
 //! step, diagnosed and judged.
 
 pub mod diagnosis;
+pub mod each;
+pub mod grade;
+pub mod reports;
+pub mod rubric;
 pub mod trace;
 pub mod verdict;
