@@ -135,7 +135,11 @@ fn execute(
         compare: settings.compare,
         check: false,
     };
-    let outputs = outputs::open(&settings.outputs, &format!("odolab · {}", sim.name()))?;
+    let outputs = outputs::open(
+        &settings.outputs,
+        crate::viz::paths::APP_ID,
+        &format!("odolab · {}", sim.name()),
+    )?;
     crate::outln!(
         "odolab {} — {}",
         env!("CARGO_PKG_VERSION"),
@@ -252,6 +256,19 @@ fn execute(
             file.bytes as f64 / 1024.0,
             file.bytes as f64 / file.records.max(1) as f64,
             file.path.display()
+        );
+    }
+    if let Some(h) = outcome.sink.inner().recording.web_history() {
+        let steps = outcome.summary.steps.max(1) as f64;
+        crate::outln!(
+            "the web stream keeps {:.1} MB for late joiners ({:.0} B/step, {} chunks){}",
+            h.bytes as f64 / 1e6,
+            h.bytes as f64 / steps,
+            h.chunks,
+            match h.readers_dropped {
+                0 => String::new(),
+                n => format!("; {n} viewer(s) that fell behind were disconnected"),
+            }
         );
     }
     if let Some(fault) = outcome.fault {

@@ -97,6 +97,7 @@ pub fn output_options(args: &ViewerArgs, default_save: &str) -> OutputOptions {
         grpc_port: args.grpc_port.unwrap_or(defaults.grpc_port),
         viewer_port: defaults.viewer_port,
         file_chunk_steps: defaults.file_chunk_steps,
+        web_history: defaults.web_history,
         tab: args
             .tab
             .map_or(crate::viz::blueprint::TAB_NAMES.len(), |t| t.0),
@@ -184,7 +185,11 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         compare: false,
         check: true,
     };
-    let outputs = outputs::open(&outputs_options, "odolab · check")?;
+    let outputs = outputs::open(
+        &outputs_options,
+        crate::viz::paths::APP_ID,
+        "odolab · check",
+    )?;
     // The first line is for scripts: where the twin serves.
     crate::outln!("odolab check: the twin serves on {endpoint}");
     crate::outln!("odolab {} check — {source}", env!("CARGO_PKG_VERSION"));

@@ -438,6 +438,7 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
     };
     let outputs = crate::viz::outputs::open(
         &super::output_options(&args.viewer, DEFAULT_WATCH_SAVE),
+        crate::viz::paths::APP_ID,
         "odolab · watch",
     )?;
     crate::outln!(
