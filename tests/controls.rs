@@ -4,91 +4,11 @@
 mod common;
 
 use common::rrd;
+use common::terminal::Terminal;
 use odolab::viz::paths;
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
-use std::time::{Duration, Instant};
-
-/// `odolab run ARGS --save RRD` in a pseudo-terminal, followed by `stty -a` in the same one.
-struct Terminal {
-    child: Child,
-    keys: ChildStdin,
-    typescript: PathBuf,
-    _dir: tempfile::TempDir,
-    rrd: PathBuf,
-}
-
-impl Terminal {
-    fn run(args: &str) -> Terminal {
-        let dir = tempfile::tempdir().unwrap();
-        let typescript = dir.path().join("typescript");
-        let rrd = dir.path().join("steered.rrd");
-        let command = format!(
-            "stty cols 200; '{}' run {args} --save '{}'; echo EXIT=$?; stty -a",
-            env!("CARGO_BIN_EXE_odolab"),
-            rrd.display()
-        );
-        let mut child = Command::new("script")
-            .args(["-qfec", &command])
-            .arg(&typescript)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("util-linux `script` makes the pseudo-terminal");
-        let keys = child.stdin.take().unwrap();
-        Terminal {
-            child,
-            keys,
-            typescript,
-            _dir: dir,
-            rrd,
-        }
-    }
-
-    fn screen(&self) -> String {
-        String::from_utf8_lossy(&std::fs::read(&self.typescript).unwrap_or_default()).into_owned()
-    }
-
-    /// Waits (generously: the machine may be busy) until the screen shows `needle`; returns the
-    /// rest of the screen after it.
-    fn wait_for(&self, needle: &str) -> String {
-        let deadline = Instant::now() + Duration::from_secs(120);
-        loop {
-            let screen = self.screen();
-            if let Some(i) = screen.find(needle) {
-                return screen[i + needle.len()..].to_owned();
-            }
-            assert!(Instant::now() < deadline, "no {needle:?} in:\n{screen}");
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-
-    /// Like [`Terminal::wait_for`], for `needle` printed after `anchor`.
-    fn wait_for_after(&self, anchor: &str, needle: &str) -> String {
-        let deadline = Instant::now() + Duration::from_secs(120);
-        loop {
-            let after = self.wait_for(anchor);
-            if let Some(i) = after.find(needle) {
-                return after[i + needle.len()..].to_owned();
-            }
-            assert!(Instant::now() < deadline, "no {needle:?} after {anchor:?}");
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-
-    fn press(&mut self, key: &str) {
-        self.keys.write_all(key.as_bytes()).unwrap();
-        self.keys.flush().unwrap();
-    }
-
-    fn finish(mut self) -> (String, PathBuf, tempfile::TempDir) {
-        self.wait_for("EXIT=");
-        let _ = self.child.wait();
-        (self.screen(), self.rrd, self._dir)
-    }
-}
+use std::path::Path;
+use std::process::{Command, Stdio};
 
 /// The number before the first non-digit.
 fn leading_number(s: &str) -> u64 {
@@ -107,7 +27,7 @@ fn records(rrd_path: &Path) -> usize {
 
 #[test]
 fn pause_holds_a_single_step_advances_one_and_quit_keeps_everything() {
-    let mut term = Terminal::run("--duration 600 --speed 1");
+    let mut term = Terminal::run(200, "--duration 600 --speed 1");
     term.wait_for("keys: space pause");
     term.wait_for(" s · step ");
     term.press(" ");
@@ -137,7 +57,7 @@ fn pause_holds_a_single_step_advances_one_and_quit_keeps_everything() {
 
 #[test]
 fn restart_starts_a_new_segment_from_the_origin() {
-    let mut term = Terminal::run("--duration 600 --speed 4");
+    let mut term = Terminal::run(200, "--duration 600 --speed 4");
     term.wait_for(" s · step ");
     term.press("r");
     let from = leading_number(&term.wait_for("a new segment from step "));
@@ -184,7 +104,7 @@ fn without_a_terminal_keys_are_not_read() {
 
 #[test]
 fn the_arrow_keys_drive_the_built_in_robot() {
-    let mut term = Terminal::run("--duration 600 --speed 4");
+    let mut term = Terminal::run(200, "--duration 600 --speed 4");
     term.wait_for(" s · step ");
     // Stop, then four presses forward and two to the left: 2 ± 0.5 rad/s.
     term.press("x\x1b[A\x1b[A\x1b[A\x1b[A\x1b[D\x1b[D");
@@ -219,7 +139,7 @@ fn the_arrow_keys_drive_the_built_in_robot() {
 
 #[test]
 fn a_replay_of_a_steered_run_reproduces_its_restart_and_parameter_change() {
-    let mut term = Terminal::run("--duration 600 --speed 4");
+    let mut term = Terminal::run(200, "--duration 600 --speed 4");
     term.wait_for(" · step 2");
     term.press("]");
     let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));
@@ -257,10 +177,10 @@ fn a_replay_of_a_steered_run_reproduces_its_restart_and_parameter_change() {
 fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("summary.json");
-    let mut term = Terminal::run(&format!(
-        "--duration 600 --speed 4 --summary '{}'",
-        json.display()
-    ));
+    let mut term = Terminal::run(
+        200,
+        &format!("--duration 600 --speed 4 --summary '{}'", json.display()),
+    );
     term.wait_for(" · step 2");
     term.press("]");
     let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));

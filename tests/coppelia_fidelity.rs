@@ -11,9 +11,8 @@ use common::{
 use odolab::coppelia::api::SimApi;
 use odolab::coppelia::codec::{self, Reply, Value, int, text};
 use odolab::coppelia::consts;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::process::Child;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const UUID: &str = "5a0c1d5e-8b7f-4a39-9c2e-0d4f6b1a2c3e";
@@ -189,57 +188,17 @@ fn versioned_modules_and_unknown_names_are_answered_as_the_addon_does() {
     );
 }
 
-/// `odolab serve-sim` with its event lines (stderr) collected; killed when dropped.
-struct LoggedServeSim {
-    child: Child,
-    endpoint: String,
-    lines: Arc<Mutex<Vec<String>>>,
-}
-
-impl LoggedServeSim {
-    fn start(args: &[&str]) -> LoggedServeSim {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
-            .args(["serve-sim", "--bind", "tcp://127.0.0.1:*"])
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let endpoint = common::serving_endpoint(&mut child);
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let sink = lines.clone();
-        let err = BufReader::new(child.stderr.take().unwrap());
-        std::thread::spawn(move || {
-            for line in err.lines().map_while(Result::ok) {
-                sink.lock().unwrap().push(line);
-            }
-        });
-        LoggedServeSim {
-            child,
-            endpoint,
-            lines,
-        }
-    }
-
-    /// The windows set with sim.setThreadSwitchTiming so far, in order.
-    fn windows_set(&self) -> Vec<String> {
-        self.lines
-            .lock()
-            .unwrap()
-            .iter()
-            .filter_map(|l| {
-                l.split_once("sim.setThreadSwitchTiming(")
-                    .map(|(_, r)| r.to_owned())
-            })
-            .collect()
-    }
-}
-
-impl Drop for LoggedServeSim {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
+/// The windows set with sim.setThreadSwitchTiming so far, in order, as a logged `serve-sim`
+/// printed them.
+fn windows_set(server: &ServeSim) -> Vec<String> {
+    server
+        .events()
+        .iter()
+        .filter_map(|l| {
+            l.split_once("sim.setThreadSwitchTiming(")
+                .map(|(_, r)| r.to_owned())
+        })
+        .collect()
 }
 
 /// Ctrl-C to `run`: it must exit 130 and leave CoppeliaSim stopped (asked through `control`),
@@ -326,7 +285,7 @@ fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
 
 #[test]
 fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
-    let server = LoggedServeSim::start(&["--scene", "circle"]);
+    let server = ServeSim::start_logged(&["--scene", "circle"]);
     let mut control = SimApi::new(client(&server.endpoint));
     let dir = tempfile::tempdir().unwrap();
     let restored = "0.002): request window 0.002 s while running";
@@ -346,10 +305,10 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     assert!(err.contains("global"), "the user is warned: {err}");
     assert!(took >= Duration::from_millis(19 * 20), "{took:?}");
     wait_for("the restore", Duration::from_secs(5), || {
-        server.windows_set().len() >= 2
+        windows_set(&server).len() >= 2
     });
     assert_eq!(
-        server.windows_set(),
+        windows_set(&server),
         vec![
             "0.02): request window 0.02 s while running".to_owned(),
             restored.to_owned()
@@ -370,9 +329,9 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     wait_for("the restore", Duration::from_secs(5), || {
-        server.windows_set().len() >= 4
+        windows_set(&server).len() >= 4
     });
-    assert_eq!(server.windows_set()[3], restored);
+    assert_eq!(windows_set(&server)[3], restored);
     assert_eq!(control.get_simulation_state().unwrap(), 0);
     // Ctrl-C while another client holds the step: restored from a fresh client.
     let run = spawn_coppelia(
@@ -390,15 +349,15 @@ fn the_queue_window_is_set_for_the_run_and_restored_on_every_end() {
     let o = run.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     wait_for("the restore", Duration::from_secs(5), || {
-        server.windows_set().len() >= 6
+        windows_set(&server).len() >= 6
     });
-    assert_eq!(server.windows_set()[5], restored);
+    assert_eq!(windows_set(&server)[5], restored);
     assert_eq!(control.get_simulation_state().unwrap(), 0);
 }
 
 #[test]
 fn a_stop_pressed_in_coppeliasim_leaves_the_window_unrestorable_and_says_so() {
-    let server = LoggedServeSim::start(&["--scene", "circle", "--stop-after", "1"]);
+    let server = ServeSim::start_logged(&["--scene", "circle", "--stop-after", "1"]);
     let dir = tempfile::tempdir().unwrap();
     let o = spawn_coppelia(
         &server.endpoint,
@@ -414,7 +373,7 @@ fn a_stop_pressed_in_coppeliasim_leaves_the_window_unrestorable_and_says_so() {
         err.contains("could not stop the simulator cleanly") && err.contains("stays at 0.001 s"),
         "{err}"
     );
-    assert_eq!(server.windows_set().len(), 1, "{:?}", server.windows_set());
+    assert_eq!(windows_set(&server).len(), 1, "{:?}", windows_set(&server));
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Proxy, Scripted, client, ret1, twin};
+use common::{Proxy, Scripted, client, ret1, twin, twin_rewriting};
 use odolab::coppelia::backend::{BackendOptions, CoppeliaSim};
 use odolab::coppelia::client::CallError;
 use odolab::coppelia::codec::{self, Floats, Value, int, text};
@@ -34,21 +34,13 @@ fn twin_with_times(
     scene: &str,
     mut time: impl FnMut(usize, f64) -> Value + Send + 'static,
 ) -> (odolab::coppelia::server::TwinHandle, Proxy) {
-    let twin = twin(scene);
-    let mut n = 0;
-    let proxy = Proxy::start(twin.endpoint(), move |func, reply| {
-        if func != "sim.getSimulationTime" {
-            return reply;
-        }
+    twin_rewriting(scene, "sim.getSimulationTime", move |n, reply| {
         let real = match codec::decode_reply(&reply) {
             Ok(codec::Reply::Ret(v)) => v.first().and_then(codec::as_f64).unwrap(),
             other => panic!("{other:?}"),
         };
-        let value = time(n, real);
-        n += 1;
-        ret1(value)
-    });
-    (twin, proxy)
+        ret1(time(n, real))
+    })
 }
 
 /// Each of these times, as the first or as a later reply, ends the run with a one-line
@@ -587,16 +579,13 @@ fn twin_answering(
     from: usize,
     value: Value,
 ) -> (odolab::coppelia::server::TwinHandle, Proxy) {
-    let twin = twin("circle");
-    let mut n = 0;
-    let proxy = Proxy::start(twin.endpoint(), move |f, reply| {
-        if f != func {
-            return reply;
+    twin_rewriting("circle", func, move |n, reply| {
+        if n >= from {
+            ret1(value.clone())
+        } else {
+            reply
         }
-        n += 1;
-        if n > from { ret1(value.clone()) } else { reply }
-    });
-    (twin, proxy)
+    })
 }
 
 fn pose7(p: [f64; 7]) -> Value {

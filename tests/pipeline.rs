@@ -1,35 +1,18 @@
 //! The stepping loop's two threads: a slow sink slows the simulation down (backpressure) but
 //! never loses a step, and every run ends with the sink flushed.
 
-use odolab::estimator::{EstimatorConfig, StepRecord};
+mod common;
+
+use common::RecordingSink;
+use odolab::estimator::EstimatorConfig;
 use odolab::frames::Experiments;
-use odolab::metrics::RunSummary;
 use odolab::odometry::{InputMode, Integrator, WheelGeometry};
-use odolab::pipeline::{self, Ending, LoopOptions, Pacing, Sink};
+use odolab::pipeline::{self, Ending, LoopOptions, Pacing};
 use odolab::sim::Simulator;
 use odolab::source::{self, Source};
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
-
-/// Records what it is given, slowly.
-struct SlowSink {
-    delay: Duration,
-    steps: Arc<Mutex<Vec<u64>>>,
-    finished: Arc<Mutex<Option<u64>>>,
-}
-
-impl Sink for SlowSink {
-    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
-        std::thread::sleep(self.delay);
-        self.steps.lock().unwrap().push(rec.step);
-        Ok(())
-    }
-    fn finish(&mut self, summary: &RunSummary) -> anyhow::Result<()> {
-        *self.finished.lock().unwrap() = Some(summary.steps);
-        Ok(())
-    }
-}
 
 /// The built-in simulator on `scene`, opened as `odolab run` opens it.
 fn builtin(scene: &str) -> Box<dyn Simulator> {
@@ -55,13 +38,11 @@ fn config() -> EstimatorConfig {
 #[test]
 fn a_slow_sink_applies_backpressure_and_loses_nothing() {
     let mut sim = builtin("circle");
-    let steps = Arc::new(Mutex::new(Vec::new()));
-    let finished = Arc::new(Mutex::new(None));
-    let sink = SlowSink {
+    let sink = RecordingSink {
         delay: Duration::from_micros(500),
-        steps: steps.clone(),
-        finished: finished.clone(),
+        ..RecordingSink::default()
     };
+    let (steps, finished) = (sink.steps.clone(), sink.finished.clone());
     // 60 s at 10 000x real time wants 1201 steps in 6 ms; the sink needs 0.6 s for them, and
     // the channel holds 512: acquisition must wait for it.
     let options = LoopOptions {
@@ -85,14 +66,9 @@ fn a_slow_sink_applies_backpressure_and_loses_nothing() {
 #[test]
 fn a_stop_request_ends_the_run_and_still_flushes() {
     let mut sim = builtin("arena");
-    let steps = Arc::new(Mutex::new(Vec::new()));
-    let finished = Arc::new(Mutex::new(None));
     let stop = Arc::new(AtomicBool::new(false));
-    let sink = SlowSink {
-        delay: Duration::ZERO,
-        steps: steps.clone(),
-        finished: finished.clone(),
-    };
+    let sink = RecordingSink::default();
+    let (steps, finished) = (sink.steps.clone(), sink.finished.clone());
     let options = LoopOptions {
         duration: None,
         pacing: Pacing::RealTime { speed: 100.0 },
@@ -120,33 +96,14 @@ fn a_stop_request_ends_the_run_and_still_flushes() {
     assert_eq!(outcome.summary.steps, n - 1);
 }
 
-/// Fails at one step, like a recording whose disk filled up.
-struct FailingSink {
-    fail_at: u64,
-    seen: Arc<Mutex<u64>>,
-}
-
-impl Sink for FailingSink {
-    fn record(&mut self, rec: &StepRecord) -> anyhow::Result<()> {
-        *self.seen.lock().unwrap() = rec.step;
-        if rec.step == self.fail_at {
-            anyhow::bail!("the disk is full");
-        }
-        Ok(())
-    }
-    fn finish(&mut self, _: &RunSummary) -> anyhow::Result<()> {
-        Ok(())
-    }
-}
-
 #[test]
 fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
     let mut sim = builtin("arena");
-    let seen = Arc::new(Mutex::new(0));
-    let sink = FailingSink {
-        fail_at: 100,
-        seen: seen.clone(),
+    let sink = RecordingSink {
+        fail_at: Some(100),
+        ..RecordingSink::default()
     };
+    let steps = sink.steps.clone();
     let options = LoopOptions {
         duration: Some(3600.0), // 72 000 steps if nothing stopped it
         pacing: Pacing::Fast,
@@ -160,8 +117,8 @@ fn a_failing_sink_stops_the_acquisition_and_is_the_fault() {
         "the disk is full"
     );
     assert_eq!(
-        *seen.lock().unwrap(),
-        100,
+        steps.lock().unwrap().last(),
+        Some(&100),
         "nothing is recorded after the failure"
     );
     // Acquisition stops within what the channel holds, not at the end of the hour.

@@ -3,26 +3,12 @@
 
 mod common;
 
-use std::process::{Command, Stdio};
+use common::terminal::Terminal;
 
 #[test]
 fn a_terminal_shows_the_status_line_while_the_run_goes() {
-    let dir = tempfile::tempdir().unwrap();
-    let typescript = dir.path().join("typescript");
-    let rrd = dir.path().join("run.rrd");
-    let command = format!(
-        "stty cols 80; '{}' run --duration 4 --speed 4 --save '{}'",
-        env!("CARGO_BIN_EXE_odolab"),
-        rrd.display()
-    );
-    let status = Command::new("script")
-        .args(["-qec", &command])
-        .arg(&typescript)
-        .stdout(Stdio::null())
-        .status()
-        .expect("util-linux `script` makes the pseudo-terminal");
-    assert!(status.success());
-    let screen = String::from_utf8_lossy(&std::fs::read(&typescript).unwrap()).into_owned();
+    let (screen, _rrd, _dir) = Terminal::run(80, "--duration 4 --speed 4").finish();
+    assert!(screen.contains("EXIT=0"), "{screen}");
     // Redrawn as the run goes: several different sim times, each with the step and the error.
     let mut times: Vec<&str> = screen
         .match_indices("/4.0 s · step ")

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod rrd;
+pub mod terminal;
 
 use odolab::coppelia::client::{Client, ClientOptions};
 use odolab::coppelia::codec::{self, Value};
@@ -136,20 +137,59 @@ pub fn serving_endpoint(serve_sim: &mut Child) -> String {
 pub struct ServeSim {
     pub child: Child,
     pub endpoint: String,
+    /// Its event lines (stderr) so far, when started with [`ServeSim::start_logged`].
+    events: Option<std::sync::Arc<std::sync::Mutex<Vec<String>>>>,
 }
 
 impl ServeSim {
+    /// Quiet (`--quiet`, stderr not read).
     pub fn start(args: &[&str]) -> ServeSim {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_odolab"))
+        Self::spawn(args, false)
+    }
+
+    /// With its event lines (clients, start, stop, addLog: stderr) collected, see
+    /// [`ServeSim::events`].
+    pub fn start_logged(args: &[&str]) -> ServeSim {
+        Self::spawn(args, true)
+    }
+
+    fn spawn(args: &[&str], logged: bool) -> ServeSim {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_odolab"));
+        command
             .arg("serve-sim")
-            .args(["--bind", "tcp://127.0.0.1:*", "--quiet"])
+            .args(["--bind", "tcp://127.0.0.1:*"])
+            .args(if logged { &[][..] } else { &["--quiet"][..] })
             .args(args)
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("spawn odolab serve-sim");
+            .stderr(if logged {
+                Stdio::piped()
+            } else {
+                Stdio::null()
+            });
+        let mut child = command.spawn().expect("spawn odolab serve-sim");
         let endpoint = serving_endpoint(&mut child);
-        ServeSim { child, endpoint }
+        let events = child.stderr.take().map(|err| {
+            let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            let sink = lines.clone();
+            std::thread::spawn(move || {
+                for line in BufReader::new(err).lines().map_while(Result::ok) {
+                    sink.lock().unwrap().push(line);
+                }
+            });
+            lines
+        });
+        ServeSim {
+            child,
+            endpoint,
+            events,
+        }
+    }
+
+    /// The event lines printed so far (none unless started with [`ServeSim::start_logged`]).
+    pub fn events(&self) -> Vec<String> {
+        self.events
+            .as_ref()
+            .map_or_else(Vec::new, |lines| lines.lock().unwrap().clone())
     }
 
     pub fn kill(&mut self) {
@@ -318,6 +358,25 @@ impl Drop for Proxy {
     }
 }
 
+/// A twin serving `scene` behind a [`Proxy`] that rewrites the replies to `func`:
+/// `answer(n, reply)` is sent instead of the twin's `reply` to its n-th call (0 = the first).
+pub fn twin_rewriting(
+    scene: &str,
+    func: &'static str,
+    mut answer: impl FnMut(usize, Vec<u8>) -> Vec<u8> + Send + 'static,
+) -> (TwinHandle, Proxy) {
+    let twin = twin(scene);
+    let mut n = 0;
+    let proxy = Proxy::start(twin.endpoint(), move |f, reply| {
+        if f != func {
+            return reply;
+        }
+        n += 1;
+        answer(n - 1, reply)
+    });
+    (twin, proxy)
+}
+
 /// A scripted CoppeliaSim: `answer(func, request)` gives the reply bytes, or `None` to never
 /// answer (the server hangs from then on). Every function name received is sent on the
 /// returned channel as it arrives. Stops when dropped.
@@ -461,4 +520,31 @@ pub fn spawn_coppelia(
         .stderr(Stdio::piped())
         .spawn()
         .unwrap()
+}
+
+/// A sink for the stepping loop's tests: it keeps every step number it is given (each after
+/// `delay`: a slow sink), fails at step `fail_at` (like a recording whose disk filled up), and
+/// keeps the step count `finish` was told.
+#[derive(Default)]
+pub struct RecordingSink {
+    pub delay: Duration,
+    pub fail_at: Option<u64>,
+    pub steps: std::sync::Arc<std::sync::Mutex<Vec<u64>>>,
+    pub finished: std::sync::Arc<std::sync::Mutex<Option<u64>>>,
+}
+
+impl odolab::pipeline::Sink for RecordingSink {
+    fn record(&mut self, rec: &odolab::estimator::StepRecord) -> anyhow::Result<()> {
+        std::thread::sleep(self.delay);
+        self.steps.lock().unwrap().push(rec.step);
+        if Some(rec.step) == self.fail_at {
+            anyhow::bail!("the disk is full");
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &odolab::metrics::RunSummary) -> anyhow::Result<()> {
+        *self.finished.lock().unwrap() = Some(summary.steps);
+        Ok(())
+    }
 }
