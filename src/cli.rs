@@ -402,6 +402,9 @@ pub struct CheckArgs {
     #[command(flatten)]
     pub viewer: ViewerArgs,
 
+    #[command(flatten)]
+    pub grading: GradingArgs,
+
     /// Your program and its arguments, after `--` (e.g. `-- python my_odometry.py`)
     #[arg(last = true, value_name = "COMMAND")]
     pub command: Vec<String>,

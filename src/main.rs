@@ -27,7 +27,25 @@ fn main() -> ExitCode {
         Command::Export(args) => odolab::export::command(&args),
         Command::Calibrate(args) => odolab::calibration::command::calibrate(&args),
         Command::ServeSim(args) => odolab::serve_sim::serve_sim(&args),
-        Command::Check(args) => odolab::check::check(&args),
+        Command::Check(args) => odolab::check::grade::check_command(
+            &args.grading,
+            odolab::check::grade::CheckInputs {
+                command: &args.command,
+                summary: args.summary.as_deref(),
+                save: args.viewer.save.as_deref(),
+                timeout: args
+                    .timeout
+                    .map(|t| std::time::Duration::from_secs_f64(t.0)),
+                bind: args.bind.as_deref(),
+            },
+            |summary| {
+                let mut a = (*args).clone();
+                if summary.is_some() {
+                    a.summary = summary;
+                }
+                odolab::check::check(&a)
+            },
+        ),
         Command::Watch(args) => odolab::check::watch::watch(&args),
     };
     match result {
