@@ -133,6 +133,7 @@ fn execute(
         odometry_geometry: settings.geometry.describe(&geometry),
         estimator,
         compare: settings.compare,
+        check: false,
     };
     let outputs = outputs::open(
         &settings.outputs,

@@ -2,6 +2,7 @@
 //! each step to live viewers and `.rrd` files.
 
 pub mod blueprint;
+pub mod check;
 pub mod columns;
 pub mod compare;
 pub mod diagnostics;
