@@ -43,8 +43,9 @@ pub struct EachOptions {
 
 /// The `check` flags `--each` handles itself (and the ones that take a value): everything else
 /// on the command line is passed on to each submission's check.
-const OWN_FLAGS: [&str; 7] = [
+const OWN_FLAGS: [&str; 8] = [
     "--each",
+    "--timeout",
     "--summary",
     "--save",
     "--junit",
@@ -566,6 +567,8 @@ mod tests {
             "r.toml",
             "--stop-after",
             "20",
+            "--timeout",
+            "30",
             "--",
             "python",
             "{}",
