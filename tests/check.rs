@@ -7,7 +7,8 @@ mod common;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// The example student program cargo builds next to the tests.
 fn student() -> PathBuf {
@@ -50,22 +51,63 @@ impl Checked {
 
 /// `odolab check --bind tcp://127.0.0.1:* [flags] -- student_odometry [program flags]`.
 fn check(flags: &[&str], program: &[&str]) -> Checked {
+    let (dir, summary, rrd) = outputs();
+    let out = check_command(flags, program, &summary, &rrd)
+        .output()
+        .expect("run odolab check");
+    checked(out, dir, summary, rrd)
+}
+
+/// Like [`check`], but a check that has not ended `deadline` after it started is killed and
+/// the test fails (a check that never ends must fail the test, not hang the suite).
+fn check_within(flags: &[&str], program: &[&str], deadline: Duration) -> Checked {
+    let (dir, summary, rrd) = outputs();
+    let mut child = check_command(flags, program, &summary, &rrd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start odolab check");
+    let started = Instant::now();
+    while child.try_wait().expect("wait for odolab check").is_none() {
+        if started.elapsed() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().expect("collect odolab check");
+            panic!(
+                "odolab check had not ended {} s after it started\n{}\n{}",
+                deadline.as_secs(),
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().expect("collect odolab check");
+    checked(out, dir, summary, rrd)
+}
+
+fn outputs() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let summary = dir.path().join("summary.json");
     let rrd = dir.path().join("check.rrd");
-    let out = Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .arg("check")
+    (dir, summary, rrd)
+}
+
+fn check_command(flags: &[&str], program: &[&str], summary: &Path, rrd: &Path) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_odolab"));
+    cmd.arg("check")
         .args(["--bind", "tcp://127.0.0.1:*", "--scene", "circle"])
         .arg("--summary")
-        .arg(&summary)
+        .arg(summary)
         .arg("--save")
-        .arg(&rrd)
+        .arg(rrd)
         .args(flags)
         .arg("--")
         .arg(student())
-        .args(program)
-        .output()
-        .expect("run odolab check");
+        .args(program);
+    cmd
+}
+
+fn checked(out: Output, dir: tempfile::TempDir, summary: PathBuf, rrd: PathBuf) -> Checked {
     let json = std::fs::read_to_string(&summary)
         .ok()
         .map(|s| serde_json::from_str(&s).expect("the summary is JSON"));
@@ -194,6 +236,19 @@ fn a_program_that_never_ends_is_stopped_after_the_timeout() {
     let j = c.json();
     assert_eq!(j["program"]["timed_out"], true, "{j:#}");
     assert_eq!(j["steps"], 10);
+}
+
+/// A program that steps as fast as it can and never stops: the twin always has a step to
+/// report, and `--timeout` must still end it (it once was only looked at when the twin had
+/// been quiet for 50 ms, so such a program ran on forever).
+#[test]
+fn a_program_stepping_without_end_is_stopped_after_the_timeout() {
+    let c = check_within(&["--timeout", "3"], &[], Duration::from_secs(120));
+    assert_eq!(c.code(), Some(1), "{}\n{}", c.stdout(), c.stderr());
+    let j = c.json();
+    assert_eq!(j["program"]["timed_out"], true, "{j:#}");
+    assert!(f(j, "steps") >= 1.0, "{j:#}");
+    assert!(f(j, "student_poses") >= 1.0, "{j:#}");
 }
 
 #[test]

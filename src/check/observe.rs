@@ -279,17 +279,14 @@ impl Observed {
 
     /// The next window of the observed run; or the program's end (once the twin has nothing
     /// more to tell), or Ctrl-C.
+    ///
+    /// The program (its exit, `--timeout`) is looked at before every wait, not only when the
+    /// twin has been quiet: a program that steps as fast as it can always has a window waiting,
+    /// and would otherwise run past its timeout for ever.
     fn next(&mut self) -> anyhow::Result<Next> {
         loop {
             if self.stop.load(Ordering::SeqCst) {
                 return Ok(Next::Interrupted);
-            }
-            match self.events.recv_timeout(SLICE) {
-                Ok(obs) => return Ok(Next::Window(Box::new(obs))),
-                Err(RecvTimeoutError::Disconnected) => {
-                    anyhow::bail!("the twin stopped reporting its steps (its thread ended)")
-                }
-                Err(RecvTimeoutError::Timeout) => {}
             }
             if let Some(exit) = self.poll_program()? {
                 // What the twin saw before the exit still counts.
@@ -301,6 +298,13 @@ impl Observed {
                     _ => EndCause::ProgramExited(exit),
                 };
                 return Ok(Next::Ended(cause));
+            }
+            match self.events.recv_timeout(SLICE) {
+                Ok(obs) => return Ok(Next::Window(Box::new(obs))),
+                Err(RecvTimeoutError::Disconnected) => {
+                    anyhow::bail!("the twin stopped reporting its steps (its thread ended)")
+                }
+                Err(RecvTimeoutError::Timeout) => {}
             }
         }
     }
