@@ -4,8 +4,8 @@
 use odolab::estimator::{Estimator, EstimatorConfig};
 use odolab::frames::Experiments;
 use odolab::odometry::{InputMode, Integrator, WheelGeometry};
-use odolab::sim::builtin::BuiltinSim;
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::BuiltinSim;
+use odolab::sim::Scene;
 use odolab::sim::{Sample, Simulator};
 use std::hint::black_box;
 use std::time::Instant;

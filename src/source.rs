@@ -8,10 +8,8 @@ use crate::coppelia::backend::{BackendOptions, CoppeliaSim};
 use crate::error::bad_input;
 use crate::recording::RawRun;
 use crate::replay::Replay;
-use crate::sim::Simulator;
-use crate::sim::builtin::BuiltinSim;
-use crate::sim::builtin::scene::Scene;
 use crate::sim::drive::Drive;
+use crate::sim::{BuiltinSim, Scene, Simulator};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 

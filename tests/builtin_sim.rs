@@ -3,8 +3,8 @@
 use odolab::estimator::{Estimator, EstimatorConfig, StepRecord};
 use odolab::frames::Experiments;
 use odolab::odometry::{InputMode, Integrator};
-use odolab::sim::builtin::BuiltinSim;
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::BuiltinSim;
+use odolab::sim::Scene;
 use odolab::sim::{Sample, Simulator};
 
 fn samples(scene: &Scene, seed: Option<u64>, steps: usize) -> Vec<Sample> {

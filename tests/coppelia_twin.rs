@@ -11,7 +11,7 @@ use odolab::coppelia::codec::{self, Floats, Reply, Value, int, text};
 use odolab::coppelia::consts;
 use odolab::coppelia::server::TwinOptions;
 use odolab::coppelia::server::state::TwinState;
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::Scene;
 use proptest::prelude::*;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};

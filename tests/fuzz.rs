@@ -19,7 +19,7 @@ use odolab::coppelia::codec::{self, Floats, Reply, Value, int, text};
 use odolab::coppelia::server::TwinOptions;
 use odolab::coppelia::server::functions::served;
 use odolab::coppelia::server::state::TwinState;
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::Scene;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::panic::{AssertUnwindSafe, catch_unwind};

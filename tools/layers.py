@@ -9,6 +9,11 @@ path that leaves its part, or `odolab::…` path in the binary (src/main.rs). Co
 literals are ignored; imports inside `#[cfg(test)]` items count too (tests live in the layers
 as well) and are marked [test].
 
+A folder's door to a nested part — `pub use builtin::BuiltinSim;` in src/sim/mod.rs — is not an
+arrow of the folder's own (its code does not use the item, it only hands it on): an import of
+the re-exported name (`crate::sim::BuiltinSim`) is drawn as an arrow straight to the nested part
+that defines it, so the graph shows who really depends on the built-in simulator.
+
 A *circle* is a strongly connected component of the part graph with more than one part (each
 mutual pair inside it is named). An *upward import* is an arrow from a part to a part in a
 higher layer than its own (LAYERS below, top first). Circles inside one part are not counted.
@@ -197,8 +202,31 @@ def inline_mod_depth(code, pos):
     return depth
 
 
-def imports_of(src, rel):
+# `pub use` declarations (possibly `pub(crate) use`), the only ones that can be a door.
+PUB_USE = r"\bpub(?:\s*\([^)]*\))?\s+use\s+([^;]+);"
+
+
+def doors(src):
+    """{(outer, name): nested part} for every name a folder's mod.rs re-exports from a nested
+    part of its own (`pub use builtin::BuiltinSim;` in sim/mod.rs → ("sim", "BuiltinSim"))"""
+    out = {}
+    for outer, inner in NESTED_PARTS:
+        path = os.path.join(src, outer, "mod.rs")
+        if not os.path.exists(path):
+            continue
+        with open(path, encoding="utf-8") as f:
+            code = strip_comments_and_strings(f.read())
+        for m in re.finditer(PUB_USE, code):
+            for item in expand_use_tree(re.sub(r"\s+as\s+", "@as@", m.group(1))):
+                segs = [x for x in item.split("::") if x]
+                if len(segs) >= 2 and segs[0] == inner and segs[-1] not in ("*", "self"):
+                    out[(outer, segs[-1].split("@as@")[-1])] = f"{outer}/{inner}"
+    return out
+
+
+def imports_of(src, rel, door_names=None):
     """Yield (target module path list, line number, text, is_test) for every crate path."""
+    door_names = door_names or {}
     with open(os.path.join(src, rel), encoding="utf-8") as f:
         raw = f.read()
     code = strip_comments_and_strings(raw)
@@ -206,8 +234,16 @@ def imports_of(src, rel):
     root = "odolab" if rel == "main.rs" else "crate"
     mod = module_path(rel)
     found = []
+    # A folder's own doors to its nested part are not arrows of the folder (see doors()).
+    door_spans = []
+    if any(mod == [o] for o, _ in NESTED_PARTS):
+        door_spans = [(m.start(), m.end()) for m in re.finditer(PUB_USE, code)
+                      if all(p.split("::")[0] in [i for o, i in NESTED_PARTS if mod == [o]]
+                             for p in expand_use_tree(m.group(1)))]
     # use declarations (possibly grouped over several lines)
     for m in re.finditer(r"\buse\s+([^;]+);", code):
+        if any(a <= m.start() < b for a, b in door_spans):
+            continue
         for path in expand_use_tree(m.group(1)):
             found.append((m.start(), path))
     # paths written in code (not in use declarations)
@@ -247,6 +283,8 @@ def imports_of(src, rel):
         found_part = part_of_path(target)
         if found_part is None:
             continue
+        if len(target) >= 2 and (target[0], target[1]) in door_names:
+            found_part = door_names[(target[0], target[1])]
         yield target, found_part, line, text, is_test
 
 
@@ -298,11 +336,12 @@ def main():
             continue
         rooms.add(part_of_path(module_path(rel)))
     arrows = defaultdict(list)  # (from, to) -> [(file, line, text, is_test)]
+    door_names = doors(src)
     for rel in files:
         if rel == "lib.rs":
             continue
         here = part_of_path(module_path(rel))
-        for _target, there, line, text, is_test in imports_of(src, rel):
+        for _target, there, line, text, is_test in imports_of(src, rel, door_names):
             if there != here and there in rooms:
                 arrows[(here, there)].append((rel, line, text, is_test))
     edges = defaultdict(set)
@@ -351,8 +390,8 @@ def main():
     # Item 3 of issue 19: who names the built-in simulator outside sim/ and the twin.
     allowed = ("sim/", "coppelia/server/")
     builtin_names = []
-    tests = os.path.join(src, "..", "tests")
-    for base, label in ((src, "src"), (tests, "tests")):
+    outside = [(os.path.join(src, "..", d), d) for d in ("tests", "benches", "examples")]
+    for base, label in [(src, "src")] + outside:
         for d, _, names in os.walk(base):
             for name in sorted(names):
                 if not name.endswith(".rs"):
@@ -363,9 +402,10 @@ def main():
                 with open(os.path.join(d, name), encoding="utf-8") as f:
                     code = strip_comments_and_strings(f.read()).splitlines()
                 for n, text in enumerate(code, 1):
-                    if re.search(r"\bsim::builtin\b", text):
+                    if re.search(r"\bsim::(\{[^}]*)?\bbuiltin\b", text):
                         builtin_names.append(f"  {label}/{rel}:{n}: {text.strip()}")
-    print(f"names of sim::builtin outside src/sim/ and src/coppelia/server/: "
+    print(f"names of sim::builtin outside src/sim/ and src/coppelia/server/ (tests, benches "
+          f"and examples included): "
           f"{len(builtin_names)} lines")
     if not quiet:
         for line in builtin_names:

@@ -1,15 +1,21 @@
 //! What a simulator gives odolab: the geometry read once, then one [`Sample`] per step — and the
 //! vocabulary the rest of the program speaks about simulators: [`drive`] programs and the
 //! [`arena`]. It knows no wire and no screen: the sources implement [`Simulator`] (the embedded
-//! P3DX simulator [`builtin`], the CoppeliaSim backend `crate::coppelia`, a recording replayed
+//! P3DX simulator [`BuiltinSim`], the CoppeliaSim backend `crate::coppelia`, a recording replayed
 //! `crate::replay`), and `crate::source` — above them all — builds the one a command reads.
 //!
-//! Outside `sim/`, only `crate::source` (which opens it) and the twin server
-//! (`coppelia::server`, built on the built-in simulator by design) reach into [`builtin`].
+//! The built-in simulator is reached through this module's door: [`BuiltinSim`] and its
+//! [`Scene`] are re-exported here, and the module itself is private to the crate, so tests,
+//! benches and examples can name only `sim::…`. Inside the crate, only `crate::source` (which
+//! opens it, through the same door) and the twin server (`coppelia::server`, built on the
+//! built-in simulator by design) use it.
 
 pub mod arena;
-pub mod builtin;
+pub(crate) mod builtin;
 pub mod drive;
+
+pub use builtin::BuiltinSim;
+pub use builtin::scene::Scene;
 
 use crate::frames::Pose2;
 use crate::odometry::{WheelGeometry, WheelReading};

@@ -8,7 +8,7 @@ pub mod terminal;
 use odolab::coppelia::client::{Client, ClientOptions};
 use odolab::coppelia::codec::{self, Value};
 use odolab::coppelia::server::{self, TwinHandle, TwinOptions};
-use odolab::sim::builtin::scene::Scene;
+use odolab::sim::Scene;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::mpsc;

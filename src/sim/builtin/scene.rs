@@ -19,8 +19,6 @@ pub const EMBEDDED: &[(&str, &str)] = &[
     ("figure8", include_str!("../../../scenes/figure8.toml")),
 ];
 
-pub use crate::sim::DEFAULT_SCENE;
-
 /// The most physics sub-steps a simulation step may take (1000: 50 µs at the stock 50 ms).
 pub const MAX_SUBSTEPS: u32 = 1000;
 
