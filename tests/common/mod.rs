@@ -496,8 +496,13 @@ pub fn summary_steps(stdout: &str) -> Option<u64> {
 
 /// Sends SIGINT (what Ctrl-C sends) to a child.
 pub fn interrupt(child: &Child) {
+    interrupt_pid(child.id());
+}
+
+/// Sends SIGINT (what Ctrl-C sends) to the process `pid`.
+pub fn interrupt_pid(pid: u32) {
     let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args(["-INT", &pid.to_string()])
         .status()
         .unwrap();
     assert!(status.success());

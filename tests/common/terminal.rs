@@ -1,9 +1,27 @@
 //! A run in a real pseudo-terminal (util-linux `script`): what it drew, and keys typed into it.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::time::{Duration, Instant};
+
+/// `sh -c COMMAND` in a pseudo-terminal of its own, everything it draws copied to `typescript`
+/// as it goes; keys written to the child's stdin are typed into it.
+fn in_pseudo_terminal(command: &str, typescript: &Path) -> Child {
+    Command::new("script")
+        .args(["-qfec", command])
+        .arg(typescript)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("util-linux `script` makes the pseudo-terminal")
+}
+
+/// What has been drawn in the pseudo-terminal so far.
+fn screen(typescript: &Path) -> String {
+    String::from_utf8_lossy(&std::fs::read(typescript).unwrap_or_default()).into_owned()
+}
 
 /// `odolab run ARGS --save RRD` in a pseudo-terminal COLS wide, then `EXIT=<its exit code>` and
 /// `stty -a` in the same one (what the terminal mode was left as).
@@ -25,14 +43,7 @@ impl Terminal {
             env!("CARGO_BIN_EXE_odolab"),
             rrd.display()
         );
-        let mut child = Command::new("script")
-            .args(["-qfec", &command])
-            .arg(&typescript)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("util-linux `script` makes the pseudo-terminal");
+        let mut child = in_pseudo_terminal(&command, &typescript);
         let keys = child.stdin.take().unwrap();
         Terminal {
             child,
@@ -44,7 +55,7 @@ impl Terminal {
     }
 
     pub fn screen(&self) -> String {
-        String::from_utf8_lossy(&std::fs::read(&self.typescript).unwrap_or_default()).into_owned()
+        screen(&self.typescript)
     }
 
     /// Waits (generously: the machine may be busy) until the screen shows `needle`; returns the
@@ -83,5 +94,101 @@ impl Terminal {
         self.wait_for("EXIT=");
         let _ = self.child.wait();
         (self.screen(), self.rrd, self._dir)
+    }
+}
+
+/// `odolab run ARGS --save RRD` with only its stderr in a pseudo-terminal (util-linux `script`),
+/// so the status line ("… · step N · …") is drawn there as the run goes, while stdin is
+/// /dev/null (no keys: a plain run, not a steered one) and stdout goes to a file. A test can
+/// wait until the run has acquired N steps — a condition, not a guess at the machine's speed —
+/// and then signal odolab itself (its pid is known: the shell `exec`s it).
+pub struct StatusLine {
+    child: Child,
+    typescript: PathBuf,
+    stdout: PathBuf,
+    pid: PathBuf,
+    _dir: tempfile::TempDir,
+    pub rrd: PathBuf,
+}
+
+impl StatusLine {
+    pub fn run(args: &str) -> StatusLine {
+        let dir = tempfile::tempdir().unwrap();
+        let typescript = dir.path().join("typescript");
+        let stdout = dir.path().join("stdout");
+        let pid = dir.path().join("pid");
+        let rrd = dir.path().join("run.rrd");
+        let command = format!(
+            "stty cols 200; echo $$ > '{}'; exec '{}' run {args} --save '{}' > '{}' < /dev/null",
+            pid.display(),
+            env!("CARGO_BIN_EXE_odolab"),
+            rrd.display(),
+            stdout.display()
+        );
+        let child = in_pseudo_terminal(&command, &typescript);
+        StatusLine {
+            child,
+            typescript,
+            stdout,
+            pid,
+            _dir: dir,
+            rrd,
+        }
+    }
+
+    /// What odolab wrote to stderr so far (status lines included).
+    pub fn screen(&self) -> String {
+        screen(&self.typescript)
+    }
+
+    /// The highest step number the status line has shown so far.
+    pub fn steps_shown(&self) -> Option<u64> {
+        let screen = self.screen();
+        screen
+            .split(" · step ")
+            .skip(1)
+            .filter_map(|rest| {
+                let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+                digits.parse().ok()
+            })
+            .max()
+    }
+
+    /// Waits (generously: the machine may be busy) until the status line shows step `n` or
+    /// later; returns the step shown.
+    pub fn wait_for_step(&self, n: u64) -> u64 {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            if let Some(step) = self.steps_shown().filter(|&s| s >= n) {
+                return step;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the status line never showed step {n}:\n{}",
+                self.screen()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Sends SIGINT (what Ctrl-C sends) to odolab itself.
+    pub fn interrupt(&self) {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let pid = loop {
+            let text = std::fs::read_to_string(&self.pid).unwrap_or_default();
+            if let Ok(pid) = text.trim().parse::<u32>() {
+                break pid;
+            }
+            assert!(Instant::now() < deadline, "the shell never wrote its pid");
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        super::interrupt_pid(pid);
+    }
+
+    /// Waits for odolab to exit: its exit code (`script -e` passes it on), stdout and stderr.
+    pub fn finish(mut self) -> (Option<i32>, String, String, PathBuf, tempfile::TempDir) {
+        let status = self.child.wait().unwrap();
+        let stdout = std::fs::read_to_string(&self.stdout).unwrap_or_default();
+        (status.code(), stdout, self.screen(), self.rrd, self._dir)
     }
 }
