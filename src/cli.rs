@@ -244,6 +244,12 @@ pub struct ServeSimArgs {
     /// Print no event lines (clients, start, stop, addLog) on stderr
     #[arg(long)]
     pub quiet: bool,
+
+    /// For tests, hidden: hold back the first wait reply of a step another stepping client
+    /// holds by SECONDS, once (an event line says when it begins), so a Ctrl-C lands while
+    /// odolab waits for a held step every time — NOT how CoppeliaSim behaves
+    #[arg(long, value_name = "SECONDS", value_parser = Timeout::parse, hide = true)]
+    pub delay_held_step_reply: Option<Timeout>,
 }
 
 /// Rerun outputs of `check` and `watch`: as `run`'s, with the web viewer's address under

@@ -47,6 +47,9 @@ pub fn serve_sim(args: &ServeSimArgs) -> anyhow::Result<u8> {
              endpoint with --bind"
         ))
     })?;
+    if let Some(delay) = args.delay_held_step_reply {
+        twin.delay_held_step_reply(std::time::Duration::from_secs_f64(delay.0));
+    }
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;

@@ -420,3 +420,59 @@ fn ctrl_c_during_a_coppeliasim_lap_stops_the_simulation_and_exits_130() {
         odolab::coppelia::consts::SIMULATION_STOPPED
     );
 }
+
+#[test]
+fn ctrl_c_while_a_held_lap_steps_reply_is_held_back_stops_the_simulation_and_exits_130() {
+    // As above, deterministically: a second stepping client holds the lap's next step, the twin
+    // holds back that step's first wait reply for 2.5 s (`--delay-held-step-reply`, announced
+    // on its event log), and the Ctrl-C comes during the hold.
+    let twin = ServeSim::start_logged(&[
+        "--scene",
+        "square-cw",
+        "--realtime",
+        "--delay-held-step-reply",
+        "2.5",
+    ]);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g.toml");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args([
+            "calibrate",
+            "--sim",
+            "coppelia",
+            "--sim-url",
+            &twin.endpoint,
+        ])
+        .args(["--runs", "1", "--out"])
+        .arg(&out)
+        .args(["--save"])
+        .arg(dir.path().join("c.rrd"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    common::wait_for_sim_time(&twin.endpoint, 1.0);
+    let mut other = odolab::coppelia::api::SimApi::new(common::client(&twin.endpoint));
+    other.set_stepping(true).unwrap();
+    common::wait_until("the held step's reply to be held back", || {
+        twin.events()
+            .iter()
+            .any(|l| l.contains("holding back the reply to the held sim.step of "))
+    });
+    common::interrupt(&run);
+    let o = run.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(!err.contains("could not stop"), "{err}");
+    assert!(
+        !out.exists(),
+        "nothing is written for an unfinished calibration"
+    );
+    assert_eq!(
+        other.get_simulation_state().unwrap(),
+        odolab::coppelia::consts::SIMULATION_STOPPED
+    );
+    // The stop was a client's: it reset the other client's stepping too.
+    assert_eq!(other.set_stepping(false).unwrap(), 0);
+}

@@ -258,6 +258,43 @@ fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_st
     common::rrd::assert_every_step_kept(&rrd, steps);
 }
 
+/// The event line `serve-sim --delay-held-step-reply` prints when its hold begins.
+const HOLDING_BACK: &str = "holding back the reply to the held sim.step of ";
+
+#[test]
+fn ctrl_c_while_the_held_steps_reply_is_held_back_stops_the_simulation_every_time() {
+    // The test above made deterministic: its Ctrl-C lands anywhere in the held step's rapid
+    // wait rounds. Here the twin holds back the held step's first wait reply for 2.5 s
+    // (announced on its event log before the hold), and the Ctrl-C comes during that hold:
+    // odolab is interrupted while it waits for a held step — every time — and the twin
+    // answers only afterwards, so odolab's stop has to wait for it too.
+    let server = ServeSim::start_logged(&["--scene", "circle", "--delay-held-step-reply", "2.5"]);
+    let mut other = SimApi::new(client(&server.endpoint));
+    let dir = tempfile::tempdir().unwrap();
+    let (rrd, json) = (dir.path().join("held.rrd"), dir.path().join("held.json"));
+    let run = spawn_coppelia(
+        &server.endpoint,
+        "600",
+        &rrd,
+        &["--summary", json.to_str().unwrap()],
+    );
+    wait_for("odolab to step", common::PATIENCE, || {
+        time_of(&mut other) > 0.5
+    });
+    other.set_stepping(true).unwrap();
+    wait_for(
+        "the held step's reply to be held back",
+        common::PATIENCE,
+        || server.events().iter().any(|l| l.contains(HOLDING_BACK)),
+    );
+    interrupt_expecting_stopped(run, &mut other, "");
+    // The stop was a client's: it reset the other client's stepping too.
+    assert_eq!(other.set_stepping(false).unwrap(), 0);
+    let steps = summary_steps(&json);
+    assert!(steps >= 10, "{steps}");
+    common::rrd::assert_every_step_kept(&rrd, steps);
+}
+
 #[test]
 fn ctrl_c_at_any_moment_of_a_stepped_run_leaves_the_simulation_stopped() {
     // Most of a stepped run is spent in a step's wait rounds (the add-on's window): Ctrl-C

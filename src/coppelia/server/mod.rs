@@ -114,6 +114,11 @@ impl Twin {
         &self.endpoint
     }
 
+    /// See [`TwinState::delay_held_step_reply`] (`serve-sim --delay-held-step-reply`).
+    pub fn delay_held_step_reply(&mut self, delay: std::time::Duration) {
+        self.state.delay_held_step_reply(delay);
+    }
+
     /// Serves until `shutdown` is set (checked at least every 100 ms).
     pub fn serve(&mut self, shutdown: &AtomicBool) -> anyhow::Result<()> {
         while !shutdown.load(Ordering::SeqCst) {

@@ -112,6 +112,10 @@ pub struct TwinState {
     /// The add-on's `msgQueueTimeout_running` / `_idle`, seconds (`sim.setThreadSwitchTiming`).
     queue_timeout_running: f64,
     queue_timeout_idle: f64,
+    /// `serve-sim --delay-held-step-reply` (for tests): the first wait reply of a step another
+    /// stepping client holds is held back this long, once — so a test's Ctrl-C lands, every
+    /// time, while odolab waits for a held step.
+    held_step_reply_delay: Option<Duration>,
 }
 
 impl TwinState {
@@ -136,7 +140,29 @@ impl TwinState {
             instant: !options.queue_window,
             queue_timeout_running: QUEUE_TIMEOUT_RUNNING_S,
             queue_timeout_idle: QUEUE_TIMEOUT_IDLE_S,
+            held_step_reply_delay: None,
         }
+    }
+
+    /// Holds back the first wait reply of a step another stepping client holds by `delay`,
+    /// once (`serve-sim --delay-held-step-reply`, for tests: not how CoppeliaSim behaves).
+    pub fn delay_held_step_reply(&mut self, delay: Duration) {
+        self.held_step_reply_delay = Some(delay);
+    }
+
+    /// The hold of a wait reply to `uuid`'s step: the armed delay if another stepping client
+    /// holds the step (announced on the event log first, so a test knows it has begun).
+    fn held_step_hold(&mut self, uuid: &str) -> Option<Duration> {
+        if !self.step_held() {
+            return None;
+        }
+        let delay = self.held_step_reply_delay.take()?;
+        self.note(&format!(
+            "holding back the reply to the held sim.step of {uuid} for {} s \
+             (--delay-held-step-reply)",
+            delay.as_secs_f64()
+        ));
+        Some(delay)
     }
 
     /// Whether steps happen at once on the acknowledgement (`--no-queue-window`).
@@ -550,7 +576,8 @@ impl TwinState {
         if !moved_on && sim.is_running() && self.clients.any_stepping() && !self.instant {
             // The add-on answers at once, as often as the client acknowledges, until the pass
             // ends: many wait rounds per step.
-            return Outcome::Wait { hold: None };
+            let hold = self.held_step_hold(uuid);
+            return Outcome::Wait { hold };
         }
         if !moved_on && sim.is_running() && self.clients.any_stepping() {
             let ready = self.clients.steppers_ready(sim.steps());
@@ -565,7 +592,8 @@ impl TwinState {
                 };
             }
             // Another stepping client has not asked yet: CoppeliaSim keeps waiting too.
-            return Outcome::Wait { hold: None };
+            let hold = self.held_step_hold(uuid);
+            return Outcome::Wait { hold };
         }
         if moved_on {
             return self.finish_step(uuid);
