@@ -64,7 +64,10 @@ pub fn echo(world: &World, pose: Pose2, index: usize) -> Option<Echo> {
         .filter_map(|i| {
             let frac = i as f64 / (RAYS_PER_SENSOR - 1) as f64 * 2.0 - 1.0;
             let off_axis = (frac * CONE_HALF_ANGLE_DEG).to_radians();
-            let a = pose.yaw + heading_deg.to_radians() + off_axis;
+            // Summed in degrees first, as the readings always were: adding the two angles in
+            // radians rounds differently, and one reading a bit off flips an avoiding drive's
+            // turn some steps later (the arena run's path changed from step 185 on).
+            let a = pose.yaw + (heading_deg + frac * CONE_HALF_ANGLE_DEG).to_radians();
             world
                 .raycast_hit(origin, DVec2::from_angle(a), RANGE)
                 .map(|hit| Echo {
