@@ -1,5 +1,10 @@
 //! `cargo bench --bench estimator`: simulated steps per second for the estimator alone and for
-//! the built-in simulator + estimator (default arena scene), each integrator.
+//! the built-in simulator + estimator (default arena scene), each integrator. What it measures
+//! is the build it was built in, and its first line says which: `cargo bench` builds the bench
+//! profile (release's optimisations, every dependency too); `cargo bench --profile dev` reuses
+//! the dev build (odolab at opt-level 1 with debug assertions), slower but without a release
+//! build of every dependency. The load average is printed too: on a shared machine it moves the
+//! figures.
 
 use odolab::estimator::{Estimator, EstimatorConfig};
 use odolab::frames::Experiments;
@@ -40,7 +45,11 @@ fn main() {
     let samples: Vec<Sample> = (0..N).map(|_| sim.advance()).collect();
     let geometry = sim.geometry();
 
-    println!("odolab benchmark (release build, one core), {N} steps of the `arena` scene");
+    println!(
+        "odolab benchmark ({}, one core, load average {}), {N} steps of the `arena` scene",
+        build(),
+        load_average()
+    );
     for integrator in [Integrator::Euler, Integrator::Rk2, Integrator::Exact] {
         let est_only = best_of_three(N, || {
             let (mut est, _) = Estimator::start(config(integrator, geometry.wheels()), &first);
@@ -64,4 +73,23 @@ fn main() {
             sim_and_est / 20.0
         );
     }
+}
+
+/// How this benchmark was built, as far as the code can tell: `cargo bench` builds the bench
+/// profile (release's optimisations, no debug assertions); `--profile dev` keeps odolab's debug
+/// assertions at opt-level 1 (Cargo.toml), which is slower.
+fn build() -> &'static str {
+    if cfg!(debug_assertions) {
+        "dev build: debug assertions on, not release"
+    } else {
+        "optimised build: no debug assertions (bench/release profile)"
+    }
+}
+
+/// The 1, 5 and 15-minute load averages (/proc/loadavg): a shared machine's figures vary with it.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "unknown".to_owned())
 }
