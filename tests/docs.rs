@@ -465,11 +465,67 @@ fn a_shell_block_that_is_not_run_here_names_what_runs_it() {
                     "{}: `{script}`, named as what runs this block, does not exist",
                     at(&doc, block.line)
                 )),
-                Some(_) => {}
+                Some(script) => {
+                    let text = std::fs::read_to_string(root().join(&script)).unwrap();
+                    for (line, argv) in commands_of(&block) {
+                        for word in what_the_script_must_run(&argv) {
+                            if !script_runs(&text, &word) {
+                                problems.push(format!(
+                                    "{}: `{script}`, named as what runs `odolab {}`, never \
+                                     uses `{word}`: run the line there, or name the script that \
+                                     does",
+                                    at(&doc, line),
+                                    argv.join(" ")
+                                ));
+                            }
+                        }
+                    }
+                }
             }
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// The odolab command lines of a block (`\` continuations joined), with their line numbers.
+fn commands_of(block: &Block) -> Vec<(usize, Vec<String>)> {
+    let mut found = Vec::new();
+    let mut k = 0;
+    while k < block.lines.len() {
+        let first = k;
+        let mut line = block.lines[k].clone();
+        while line.trim_end().ends_with('\\') && k + 1 < block.lines.len() {
+            line = line.trim_end().trim_end_matches('\\').to_string();
+            k += 1;
+            line.push(' ');
+            line.push_str(block.lines[k].trim());
+        }
+        if let Some(argv) = odolab_command(&line) {
+            found.push((block.line + 1 + first, argv));
+        }
+        k += 1;
+    }
+    found
+}
+
+/// What a script must use to run a documented command: its subcommand and each of its flags.
+fn what_the_script_must_run(argv: &[String]) -> Vec<String> {
+    let sub = argv.iter().find(|w| !w.starts_with('-')).cloned();
+    let flags = argv
+        .iter()
+        .filter(|w| w.starts_with("--") && w.len() > 2)
+        .map(|w| w.split('=').next().unwrap_or(w).to_string());
+    sub.into_iter().chain(flags).collect()
+}
+
+/// Whether a script's text uses `word` as a word of a command (not inside a longer one).
+fn script_runs(text: &str, word: &str) -> bool {
+    text.match_indices(word).any(|(at, _)| {
+        let before = text[..at].chars().next_back();
+        let after = text[at + word.len()..].chars().next();
+        let bounded = |c: Option<char>| c.is_none_or(|c| !(c.is_alphanumeric() || c == '-'));
+        bounded(before) && bounded(after)
+    })
 }
 
 // ---------------------------------------------------------------------------------------------

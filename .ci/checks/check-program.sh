@@ -71,7 +71,7 @@ echo "pass: its own checks passed; the check says nothing was published"
 
 echo "--- 3. odolab watch while the guide's program steps serve-sim"
 start_serve_sim "$odolab" "$work/serve-sim.log" --scene circle --stop-after 20
-"$odolab" watch --sim-url "$serve_sim_endpoint" --summary "$work/watch.json" \
+"$odolab" watch --sim coppelia --sim-url "$serve_sim_endpoint" --summary "$work/watch.json" \
     --save "$work/watch.rrd" > "$work/watch.log" 2>&1 &
 watch_pid=$!
 for _ in $(seq 600); do

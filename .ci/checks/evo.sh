@@ -68,7 +68,10 @@ for scene in figure8 arena; do
     dir="$work/coppelia-$scene"
     mkdir -p "$dir"
     start_serve_sim "$bin" "$dir/serve-sim.log" --scene "$scene" --seed 7 --no-queue-window
-    "$bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration 60 \
+    # On the arena odolab drives (the README's `--drive square`); on figure8 the scene's script.
+    drive=()
+    [ "$scene" = arena ] && drive=(--drive square)
+    "$bin" run --sim coppelia --sim-url "$serve_sim_endpoint" --duration 60 "${drive[@]}" \
         --save "$dir/run.rrd" --summary "$dir/summary.json" --export "$dir/export" >"$dir.log"
     kill "$serve_sim_pid"
     wait "$serve_sim_pid" 2>/dev/null || true
