@@ -61,7 +61,7 @@ fn restart_starts_a_new_segment_from_the_origin() {
     term.wait_for(" s · step ");
     term.press("r");
     let from = leading_number(&term.wait_for("a new segment from step "));
-    term.wait_for(&format!(" · step {}", from + 40));
+    term.wait_for_step_after("a new segment from step ", from + 40);
     term.press("q");
     let (screen, rrd_path, _dir) = term.finish();
     assert!(screen.contains("EXIT=130"), "{screen}");
@@ -111,7 +111,7 @@ fn the_arrow_keys_drive_the_built_in_robot() {
     let driving = "left +1.50 rad/s, right +2.50 rad/s";
     let now = leading_number(&term.wait_for_after(driving, " · step "));
     // Long enough for the motors (time constant well under a second) to settle.
-    term.wait_for_after(driving, &format!(" · step {}", now + 60));
+    term.wait_for_step_after(driving, now + 60);
     term.press("q");
     let (screen, rrd_path, _dir) = term.finish();
     assert!(screen.contains("EXIT=130"), "{screen}");
@@ -143,10 +143,10 @@ fn a_replay_of_a_steered_run_reproduces_its_restart_and_parameter_change() {
     term.wait_for(" · step 2");
     term.press("]");
     let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));
-    term.wait_for_after("ROT_DEG 105", &format!(" · step {}", changed_at + 10));
+    term.wait_for_step_after("ROT_DEG 105", changed_at + 10);
     term.press("r");
     let from = leading_number(&term.wait_for("a new segment from step "));
-    term.wait_for(&format!(" · step {}", from + 10));
+    term.wait_for_step_after("a new segment from step ", from + 10);
     term.press("q");
     let (screen, rrd_path, dir) = term.finish();
     assert!(screen.contains("EXIT=130"), "{screen}");
@@ -184,7 +184,7 @@ fn a_live_rot_deg_change_redraws_e1_e2_e3_from_then_on_and_is_reported() {
     term.wait_for(" · step 2");
     term.press("]");
     let changed_at = leading_number(&term.wait_for("ROT_DEG 105, TX 2, TY 3 from step "));
-    term.wait_for_after("ROT_DEG 105", &format!(" · step {}", changed_at + 20));
+    term.wait_for_step_after("ROT_DEG 105", changed_at + 20);
     term.press("q");
     let (screen, rrd_path, _keep) = term.finish();
     assert!(screen.contains("EXIT=130"), "{screen}");

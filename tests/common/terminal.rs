@@ -23,6 +23,19 @@ fn screen(typescript: &Path) -> String {
     String::from_utf8_lossy(&std::fs::read(typescript).unwrap_or_default()).into_owned()
 }
 
+/// The highest step number a status line ("… · step N · …") shows in `text`. The line is
+/// redrawn every 100 ms, not every step, so a given step number may never be drawn: wait for a
+/// step *or later*, never for one exact number.
+fn highest_step(text: &str) -> Option<u64> {
+    text.split(" · step ")
+        .skip(1)
+        .filter_map(|rest| {
+            let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+            digits.parse().ok()
+        })
+        .max()
+}
+
 /// `odolab run ARGS --save RRD` in a pseudo-terminal COLS wide, then `EXIT=<its exit code>` and
 /// `stty -a` in the same one (what the terminal mode was left as).
 pub struct Terminal {
@@ -85,6 +98,23 @@ impl Terminal {
         }
     }
 
+    /// Waits (generously) until the status line, drawn after `anchor`, has shown step `n` or
+    /// later.
+    pub fn wait_for_step_after(&self, anchor: &str, n: u64) {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let after = self.wait_for(anchor);
+            if highest_step(&after).is_some_and(|s| s >= n) {
+                return;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the status line never showed step {n} or later after {anchor:?}"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     pub fn press(&mut self, key: &str) {
         self.keys.write_all(key.as_bytes()).unwrap();
         self.keys.flush().unwrap();
@@ -143,15 +173,7 @@ impl StatusLine {
 
     /// The highest step number the status line has shown so far.
     pub fn steps_shown(&self) -> Option<u64> {
-        let screen = self.screen();
-        screen
-            .split(" · step ")
-            .skip(1)
-            .filter_map(|rest| {
-                let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
-                digits.parse().ok()
-            })
-            .max()
+        highest_step(&self.screen())
     }
 
     /// Waits (generously: the machine may be busy) until the status line shows step `n` or
