@@ -179,3 +179,26 @@ fn driving_into_a_wall_never_passes_through_it() {
         "{last:?}"
     );
 }
+
+#[test]
+fn the_arena_run_ends_where_it_always_has_bit_for_bit() {
+    // The default run's ground truth after its 1200 steps (60 s), as b187ea1's `odolab run`
+    // recorded it (raw/sample at step 1200). The arena's Braitenberg drive steers by its sonar,
+    // so readings rounded differently move the path: 3af4ee7's sonar refactor did, from step
+    // 185 on, by 1e-13 m at the end (found by tools/proof-recordings.sh).
+    let mut sim = BuiltinSim::new(Scene::load("arena").unwrap(), None);
+    sim.initial().unwrap();
+    let last = (0..1200).map(|_| sim.advance()).last().unwrap();
+    assert_eq!(last.t, 60.0);
+    let gt = last.gt_world;
+    assert_eq!(
+        [gt.x, gt.y, gt.yaw].map(f64::to_bits),
+        [
+            -0.6634366591318156f64,
+            1.9781524160346522,
+            1.9725245133191254
+        ]
+        .map(f64::to_bits),
+        "{gt:?}"
+    );
+}

@@ -65,8 +65,9 @@ pub fn echo(world: &World, pose: Pose2, index: usize) -> Option<Echo> {
             let frac = i as f64 / (RAYS_PER_SENSOR - 1) as f64 * 2.0 - 1.0;
             let off_axis = (frac * CONE_HALF_ANGLE_DEG).to_radians();
             // Summed in degrees first, as the readings always were: adding the two angles in
-            // radians rounds differently, and one reading a bit off flips an avoiding drive's
-            // turn some steps later (the arena run's path changed from step 185 on).
+            // radians rounds differently, and the arena's Braitenberg drive steers by the
+            // readings, so its path was no longer the same value for value from step 185 on
+            // (by 1e-13 m after 60 s; tests/builtin_sim.rs pins the end of that run).
             let a = pose.yaw + (heading_deg + frac * CONE_HALF_ANGLE_DEG).to_radians();
             world
                 .raycast_hit(origin, DVec2::from_angle(a), RANGE)
