@@ -140,8 +140,9 @@ fn errors_are_worded_like_coppeliasim_and_name_the_call() {
     // An unknown path: CoppeliaSim's words, on two lines (sent with _=NL=_, restored here).
     let (_, m) = remote(sim.call("sim.getObject", vec![text("/Nope")]));
     assert!(
-        m.starts_with("in sim.getObject: object does not exist, or alias/path is ill formatted")
-            && m.contains('\n')
+        m.starts_with(
+            "in sim.getObject: object does not exist, or alias/path ('/Nope') is ill formatted."
+        ) && m.contains('\n')
             && !m.contains("_=NL=_"),
         "{m}"
     );
@@ -492,7 +493,13 @@ fn paths_resolve_stock_aliases_and_old_names() {
     let twin = twin_with("arena", |o| o.robot_alias = "Pioneer_p3dx".into());
     let mut sim = SimApi::new(client(twin.endpoint()));
     let base = sim.get_object("/Pioneer_p3dx").unwrap();
+    // An old name: sim.getObjectHandle finds it (odolab's get_object sends names there), while
+    // sim.getObject, as CoppeliaSim's, takes paths only.
     assert_eq!(sim.get_object("Pioneer_p3dx").unwrap(), base);
+    assert!(
+        sim.call("sim.getObject", vec![text("Pioneer_p3dx")])
+            .is_err()
+    );
     assert_eq!(
         sim.get_object("Pioneer_p3dx_rightWheel").unwrap(),
         sim.get_object("/rightMotor/rightWheel").unwrap()

@@ -68,9 +68,18 @@ impl SimApi {
             .map(drop)
     }
 
+    /// An object's handle by path (`/PioneerP3DX/leftMotor`), or by a deprecated object name
+    /// (`Pioneer_p3dx_leftMotor`, V-REP scenes): CoppeliaSim's `sim.getObject` takes paths only
+    /// (one starting with `/`, `.` or `:`), so a name goes to `sim.getObjectHandle`, which
+    /// still finds names.
     pub fn get_object(&mut self, path: &str) -> Result<i64, CallError> {
-        let ret = self.call("sim.getObject", vec![text(path)])?;
-        integer("sim.getObject", &ret, self.client.endpoint())
+        let func = if path.starts_with(['/', '.', ':']) {
+            "sim.getObject"
+        } else {
+            "sim.getObjectHandle"
+        };
+        let ret = self.call(func, vec![text(path)])?;
+        integer(func, &ret, self.client.endpoint())
     }
 
     pub fn get_object_position(

@@ -11,6 +11,7 @@ Exits non-zero, saying which check failed, if any does.
 import argparse
 import math
 import sys
+import threading
 import time
 
 from coppeliasim_zmqremoteapi_client import RemoteAPIClient
@@ -126,9 +127,96 @@ def sonars(sim):
     check(sim.checkProximitySensor(sensors[3], wall)[0] == 1 and
           sim.checkProximitySensor(sensors[3], sim.getObject("/Floor"))[0] == 0,
           "checkProximitySensor detects the wall, not the floor")
-    check(sim.handleProximitySensor(sensors[3])[1] == dist, "handleProximitySensor reads the same")
+    # A reading is the last step's sensing: after a teleport it changes at the next step;
+    # checkProximitySensor computes now.
+    sim.setObjectPosition(base, [2.3, 0.0, R], sim.handle_world)
+    check(sim.readProximitySensor(sensors[3])[1] == dist, "right after a teleport: the last step's reading")
+    now = sim.checkProximitySensor(sensors[3], sim.handle_all)
+    check(now[0] == 1 and close(now[1], 0.534, 1e-6), f"checkProximitySensor computes now ({now[1]})")
+    sim.step()
+    check(close(sim.readProximitySensor(sensors[3])[1], 0.534, 1e-6), "after the next step: the new reading")
+    sim.setObjectPosition(base, [2.0, 0.0, R], sim.handle_world)
+    closest = sim.handleProximitySensor(sim.handle_all)
+    check(closest[0] == 1 and closest[1] <= dist + 1e-9, "handleProximitySensor(handle_all): the closest of all, now")
+    check(close(sim.readProximitySensor(sensors[3])[1], dist, 1e-6), "... and every sensor reads anew")
+    check(raises(lambda: sim.handleProximitySensor(sensors[3]), "not tagged for explicit handling"),
+          "one sensor alone is not handled explicitly (the stock sensors are not tagged for it)")
+    check(raises(lambda: sim.resetProximitySensor(sensors[3]), "not tagged for explicit handling"),
+          "nor reset alone")
+    sim.resetProximitySensor(sim.handle_all)
+    check(sim.readProximitySensor(sensors[3])[0] == 0, "resetProximitySensor(handle_all): nothing detected")
     check(raises(lambda: sim.readProximitySensor(base), "readProximitySensor"),
           "the base is not a proximity sensor")
+
+
+def caster(sim):
+    wheel = sim.getObject("/PioneerP3DX/caster_freeJoint1/caster_link/caster_freeJoint2/caster_wheel")
+    check(sim.getObject("/PioneerP3DX/caster_wheel") == wheel,
+          "a path segment is found anywhere below the previous one")
+    chain, h = [], wheel
+    while h != -1:
+        chain.append(sim.getObjectAlias(h))
+        h = sim.getObjectParent(h)
+    check(chain == ["caster_wheel", "caster_freeJoint2", "caster_link", "caster_freeJoint1", "PioneerP3DX"],
+          f"the caster's chain below the base ({chain})")
+    p = sim.objfloatparam_objbbox_min_x
+    width = sim.getObjectFloatParam(wheel, p + 3) - sim.getObjectFloatParam(wheel, p)
+    check(close(width, 0.075, 1e-12), f"the caster wheel is 75 mm across ({width})")
+    check(close(sim.getObjectPosition(wheel, sim.handle_world)[2], 0.0375, 1e-12),
+          "the caster wheel touches the floor")
+    swivel = sim.getObject("/PioneerP3DX/caster_freeJoint1")
+    check(sim.getJointType(swivel) == sim.joint_revolute, "the swivel is a revolute joint")
+    check(raises(lambda: sim.getJointPosition(swivel), "caster"),
+          "the caster's free joints are not simulated: an error, not an angle")
+
+
+def paths(sim):
+    base = sim.getObject("/PioneerP3DX")
+    left = sim.getObject("/PioneerP3DX/leftMotor")
+    check(sim.getObject("./leftMotor", {"proxy": base}) == left, "a relative path from a proxy object")
+    check(sim.getObject("/PioneerP3DX/left*") == left, "a wildcard")
+    by_index = [sim.getObject("/PioneerP3DX/ultrasonic*", {"index": i}) for i in range(16)]
+    check(by_index == [sim.getObject(f"/PioneerP3DX/ultrasonicSensor[{i}]") for i in range(16)],
+          "the index option over a wildcard counts the 16 sensors in order")
+    check(sim.getObject("/PioneerP3DX/ultrasonic*", {"index": 16, "noError": True}) == -1,
+          "past the last match: -1 with noError")
+    check(raises(lambda: sim.getObject("PioneerP3DX_leftMotor"),
+                 "alias/path ('PioneerP3DX_leftMotor') is ill formatted"),
+          "sim.getObject takes paths only, as CoppeliaSim's")
+    check(sim.getObjectHandle("PioneerP3DX_leftMotor") == left, "sim.getObjectHandle still finds old names")
+    check(raises(lambda: sim.getObject("./leftMotor", {"proxy": 4242}), "proxy object does not exist"),
+          "an unknown proxy")
+
+
+def joints(sim):
+    left = sim.getObject("/PioneerP3DX/leftMotor")
+    sim.setJointTargetPosition(left, 0.7)
+    check(sim.getJointTargetPosition(left) == 0.7,
+          "setJointTargetPosition is stored (and ignored in velocity control)")
+    sim.setJointPosition(left, 1.25)
+    check(sim.getJointPosition(left) == 1.25, "setJointPosition shows until the next step")
+    check(raises(lambda: sim.getJointForce(left), "no dynamics engine"),
+          "getJointForce: the twin has no torques to give")
+
+
+def wait_for_signal(sim, host, port):
+    def setter():
+        other = RemoteAPIClient(host, port).require("sim")
+        t0 = other.getSimulationTime()
+        deadline = time.time() + 60
+        while other.getSimulationTime() < t0 + 0.2 and time.time() < deadline:
+            time.sleep(0.005)
+        other.setInt32Signal("odolab.go", 9)
+    t0 = sim.getSimulationTime()
+    thread = threading.Thread(target=setter)
+    thread.start()
+    got = sim.waitForSignal("odolab.go")
+    thread.join()
+    check(got == 9 and sim.getSimulationTime() >= t0 + 0.2,
+          f"sim.waitForSignal steps until another client sets the signal ({got})")
+    sim.setFloatProperty(sim.handle_scene, "signal.odolab.ready", 1.5)
+    check(sim.waitForSignal(sim.handle_scene, "odolab.ready") == 1.5,
+          "sim.waitForSignal(target, name) on a signal property")
 
 
 def velocity(sim):
@@ -159,6 +247,16 @@ def teleport(sim):
                       [0.5, 0.5, R, math.cos(0.25), 0, 0, math.sin(0.25)], sim.handle_world)
     check(close(sim.getObjectOrientation(base, sim.handle_world)[2], 0.5, 1e-12),
           "setObjectPose with a w-first quaternion turns the base by 0.5 rad")
+    sim.setObjectQuaternion(base | sim.handleflag_wxyzquat, [math.cos(0.4), 0, 0, math.sin(0.4)],
+                            sim.handle_world)
+    check(close(sim.getObjectOrientation(base, sim.handle_world)[2], 0.8, 1e-12) and
+          close(sim.getObjectPosition(base, sim.handle_world)[:2], [0.5, 0.5]),
+          "setObjectQuaternion with a w-first quaternion turns the base in place by 0.8 rad")
+    c, s = math.cos(-1.0), math.sin(-1.0)
+    sim.setObjectMatrix(base, [c, -s, 0, 0.2, s, c, 0, -0.3, 0, 0, 1, R], sim.handle_world)
+    check(close(sim.getObjectPosition(base, sim.handle_world), [0.2, -0.3, R]) and
+          close(sim.getObjectOrientation(base, sim.handle_world)[2], -1.0, 1e-12),
+          "setObjectMatrix places and turns the base")
     wheel = sim.getObject("/PioneerP3DX/leftMotor/leftWheel")
     check(raises(lambda: sim.setObjectPosition(wheel, [0, 0, 0], sim.handle_world), "only the robot base"),
           "only the base can be placed")
@@ -224,13 +322,17 @@ def main():
 
     names(sim)
     geometry(sim)
+    caster(sim)
+    paths(sim)
     handles_with_flags(sim)
     sim.setStepping(True)
     sim.startSimulation()
     sonars(sim)
     velocity(sim)
     teleport(sim)
+    joints(sim)
     signals(sim, other)
+    wait_for_signal(sim, a.host, a.port)
     params(sim)
     sim.stopSimulation()
     check(other.getFloatSignal("odolab.x") == 0.25, "signals outlive the simulation run")

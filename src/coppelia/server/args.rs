@@ -100,6 +100,23 @@ impl Args<'_> {
         }
     }
 
+    /// One of the two motors (0 left, 1 right). The caster's free joints are joints too, but
+    /// passive ones the twin does not simulate: a joint function on them is an error naming
+    /// why, never a made-up value.
+    pub fn motor(&self, i: usize, state: &TwinState) -> Result<usize, String> {
+        let part = self.joint(i, state)?;
+        part.side().ok_or_else(|| {
+            self.error(format!(
+                "the odolab twin does not simulate the caster's free joints ({} is passive; the \
+                 built-in simulator has no caster, so the twin holds it trailing straight \
+                 behind the base, both joints at 0); it simulates the motors, {} and {}.",
+                state.model.full_path(part),
+                state.model.full_path(Part::LeftMotor),
+                state.model.full_path(Part::RightMotor)
+            ))
+        })
+    }
+
     /// A `relativeTo` handle: the world (-1, the default), the parent (-11) or an object.
     pub fn frame(&self, i: usize, of: Part, state: &TwinState) -> Result<Option<Part>, String> {
         match self.int_or(i, consts::HANDLE_WORLD)? {

@@ -2,6 +2,7 @@
 //! keeps them: a stepping level, the step it wants next, and an idle timeout after which it is
 //! forgotten (a client that vanished without `_*end*_` must not block stepping forever).
 
+use super::signals::Target;
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
 
@@ -17,13 +18,18 @@ pub struct StepWait {
 
 /// A `sim.wait(dt, simulationTime)` in progress: `sim-1.lua`'s loop `while
 /// sim.getSimulationTime() - st < dt do sim.step() end`, one step (with its wait rounds) after
-/// another until the time has passed.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// another until the time has passed — or a `sim.waitForSignal`, stepping until the signal
+/// exists.
+#[derive(Debug, Clone, PartialEq)]
 pub enum WaitUntil {
     /// Simulation time: started at `start`, lasts `dt`.
     SimTime { start: f64, dt: f64 },
     /// System time.
     SystemTime { start: Instant, dt: f64 },
+    /// A signal property (full name, `signal.x`) of a target.
+    Signal(Target, String),
+    /// A legacy signal: the Int32, else the float, else the string signal of that name.
+    LegacySignal(String),
 }
 
 #[derive(Debug, Clone)]

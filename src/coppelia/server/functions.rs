@@ -4,12 +4,13 @@
 //! `No such function: …`); a function that is not listed here does not exist for the twin.
 
 use super::args::Args;
-use super::model::PathError;
+use super::clients::WaitUntil;
 use super::objects;
 use super::observe::Quantity;
 use super::params;
 use super::properties;
 use super::sensors;
+use super::signals::SIGNAL_PREFIX;
 use super::state::{Outcome, TwinState};
 use crate::coppelia::codec::{Value, as_i64, get, int, text};
 use crate::coppelia::{consts, sim_names};
@@ -32,6 +33,10 @@ pub const SIM_FUNCTIONS: &[&str] = &[
     "setStepping",
     "step",
     "wait",
+    "waitForSignal",
+    "setJointTargetPosition",
+    "getJointTargetPosition",
+    "setJointPosition",
     "startSimulation",
     "pauseSimulation",
     "stopSimulation",
@@ -185,6 +190,25 @@ pub fn call(
                 Err(e) => Outcome::Err(e),
             };
         }
+        "sim.waitForSignal" => {
+            // sim-1: `waitForSignal(target, sigName)` loops `sim.getProperty(target, 'signal.'
+            // .. sigName, {noError = true})` and `sim.step()` until the signal exists, then
+            // returns its value; a first argument that is not a number is the name of a legacy
+            // signal (`getInt32Signal(name) or getFloatSignal(name) or getStringSignal(name)`,
+            // a second argument then unused).
+            let checked = args.count(1, 2).and_then(|()| match args.present(0) {
+                Some(Value::Text(_)) => Ok(WaitUntil::LegacySignal(args.string(0)?)),
+                _ => {
+                    let target = properties::target_at(&args, 0, state)?;
+                    let name = args.string(1)?;
+                    Ok(WaitUntil::Signal(target, format!("{SIGNAL_PREFIX}{name}")))
+                }
+            });
+            return match checked {
+                Ok(until) => state.begin_signal_wait(uuid, until),
+                Err(e) => Outcome::Err(e),
+            };
+        }
         "sim.step" => {
             // `client.step(wait)` of older clients sends the wait flag.
             return match args.count(0, 1) {
@@ -208,6 +232,12 @@ pub fn call(
                 params::call(state, &args, name, now)
                     .unwrap_or_else(|| Err(format!("No such function: {func}")))
             }
+            Some("getJointForce") => Err(args.error(
+                "the odolab twin does not simulate sim.getJointForce: it has no dynamics engine \
+                 (its wheels follow their target speed with a first-order lag, without masses, \
+                 inertia or friction), so there is no motor torque to report; CoppeliaSim's is \
+                 the torque its dynamics engine applies to hold the target velocity.",
+            )),
             // CoppeliaSim has it; the twin does not simulate it: a failing call, as the add-on
             // reports one, never a made-up value.
             Some(name) if sim_names::FUNCTIONS.contains(&name) => Err(args.error(format!(
@@ -231,40 +261,69 @@ fn sim_function(
     now: Instant,
 ) -> Result<Vec<Value>, String> {
     match name {
-        // sim-1 keeps the older name: `int handle = sim.getObjectHandle(string path, map
-        // options={})`.
+        // `int handle = sim.getObject(string path, map options={})`; sim-1 keeps the older
+        // `sim.getObjectHandle`, which also finds deprecated object names (no leading `/`,
+        // `.` or `:`). sim-1's Lua turns the options {index, proxy, noError} into
+        // `sim._getObject(path, index = -1, proxy = -1, noError and 1 or 0)`.
         "getObject" | "getObjectHandle" => {
-            // An optional options map {index, proxy, noError}; a proxy (a script's relative
-            // paths) means nothing to unassociated code.
             args.count(1, 2)?;
             let path = args.string(0)?;
-            let (no_error, index) =
-                match args.present(1) {
-                    Some(Value::Map(m)) => (
-                        matches!(get(m, "noError"), Some(Value::Bool(true))),
-                        match get(m, "index") {
-                            None => 0,
-                            Some(v) => as_i64(v).and_then(|i| usize::try_from(i).ok()).ok_or_else(
-                                || args.error("option `index` is not an index (0, 1, 2, …)."),
-                            )?,
-                        },
-                    ),
-                    Some(_) => return Err(args.wrong_type(1, "a map of options")),
-                    None => (false, 0),
-                };
-            match state.model.find(&path, index) {
-                Ok(o) => Ok(vec![int(o.handle)]),
-                Err(_) if no_error => Ok(vec![int(-1)]),
-                Err(PathError::NotFound) => Err(args.error(format!(
-                    "object does not exist, or alias/path is ill formatted: '{path}'.\n\
-                     objects in this scene: {}",
-                    state.model.paths().join(", ")
-                ))),
-                Err(PathError::Unsupported) => Err(args.error(format!(
-                    "object does not exist, or alias/path is ill formatted: '{path}' (the odolab \
-                     twin resolves absolute paths, aliases and [n]/{{n}} indices; no relative \
-                     paths or wildcards)."
-                ))),
+            let (no_error, index, proxy) = match args.present(1) {
+                Some(Value::Map(m)) => {
+                    let int_option = |key: &str| -> Result<i64, String> {
+                        match get(m, key) {
+                            None | Some(Value::Null) | Some(Value::Bool(false)) => Ok(-1),
+                            Some(v) => as_i64(v).ok_or_else(|| {
+                                args.error(format!(
+                                    "one of the function's argument type is not correct \
+                                     (option `{key}`: an integer expected)."
+                                ))
+                            }),
+                        }
+                    };
+                    (
+                        !matches!(
+                            get(m, "noError"),
+                            None | Some(Value::Null) | Some(Value::Bool(false))
+                        ),
+                        int_option("index")?,
+                        int_option("proxy")?,
+                    )
+                }
+                Some(_) => return Err(args.wrong_type(1, "a map of options")),
+                None => (false, -1, -1),
+            };
+            let from = if proxy == -1 {
+                // A remote client is unassociated code: no object of its own.
+                None
+            } else {
+                match state.model.by_handle(proxy) {
+                    Some(o) => Some(o.part),
+                    None => return Err(args.error("proxy object does not exist.")),
+                }
+            };
+            let is_path = path.starts_with(['/', '.', ':']);
+            let found = if is_path {
+                state.model.find(&path, index, from)
+            } else if name == "getObjectHandle" {
+                state.model.find_name(&path, index)
+            } else {
+                None
+            };
+            match found {
+                Some(o) => Ok(vec![int(o.handle)]),
+                None if no_error => Ok(vec![int(-1)]),
+                None => {
+                    let what = if name == "getObjectHandle" && !is_path {
+                        "object does not exist, or alias/path is ill formatted.".to_owned()
+                    } else {
+                        format!("object does not exist, or alias/path ('{path}') is ill formatted.")
+                    };
+                    Err(args.error(format!(
+                        "{what}\nobjects in this scene: {}",
+                        state.model.paths().join(", ")
+                    )))
+                }
             }
         }
         "getObjectAlias" => {
@@ -281,10 +340,12 @@ fn sim_function(
         "getJointPosition" | "getJointVelocity" => {
             args.count(1, 1)?;
             let s = state.simulation.current();
-            let side = args.joint(0, state)?.side().expect("a joint has a side");
+            let side = args.motor(0, state)?;
             let (quantity, value) = match (name, side) {
-                ("getJointPosition", 0) => (Quantity::Position, s.angle_l),
-                ("getJointPosition", _) => (Quantity::Position, s.angle_r),
+                ("getJointPosition", _) => (
+                    Quantity::Position,
+                    state.model.joint_position(side, state.simulation.sim()),
+                ),
                 (_, 0) => (Quantity::Velocity, s.omega_l),
                 _ => (Quantity::Velocity, s.omega_r),
             };
@@ -294,7 +355,7 @@ fn sim_function(
         "setJointTargetVelocity" => {
             // A third argument (motion parameters) is accepted and ignored.
             args.count(2, 3)?;
-            let joint = args.joint(0, state)?;
+            let side = args.motor(0, state)?;
             let v = args.number(1)?;
             if v.abs() > MAX_TARGET_VELOCITY {
                 return Err(args.error(format!(
@@ -302,8 +363,34 @@ fn sim_function(
                      {MAX_TARGET_VELOCITY} rad/s)."
                 )));
             }
-            let side = joint.side().expect("a joint has a side");
             state.set_wheel_target(side, v);
+            Ok(vec![])
+        }
+        "setJointTargetPosition" => {
+            // coppeliaSimLib's simSetJointTargetPosition: a joint in dynamic mode stores the
+            // target; only its position controller would use it, and the P3DX's motors run in
+            // velocity control, so the wheels go on as before. (A third argument, motion
+            // parameters, only concerns kinematic joints.)
+            args.count(2, 3)?;
+            let side = args.motor(0, state)?;
+            let p = args.number(1)?;
+            state.set_target_position(side, p);
+            Ok(vec![])
+        }
+        "getJointTargetPosition" => {
+            args.count(1, 1)?;
+            let side = args.motor(0, state)?;
+            Ok(vec![Value::Float(state.target_positions()[side])])
+        }
+        "setJointPosition" => {
+            // coppeliaSimLib's simSetJointPosition sets the joint's position (the motors are
+            // not in a kinematic motion). During a run the dynamics engine owns a dynamic
+            // joint: at the next step it reports its own angle again, so the value shows until
+            // then; set while stopped it is the scene's, and every run starts from it.
+            args.count(2, 2)?;
+            let side = args.motor(0, state)?;
+            let p = args.number(1)?;
+            state.set_joint_position(side, p);
             Ok(vec![])
         }
         "getShapeGeomInfo" => {

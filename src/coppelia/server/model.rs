@@ -1,6 +1,7 @@
-//! The scene objects the twin serves — the P3DX base, its motor joints and wheel shapes, its 16
-//! ultrasonic sensors, the floor, the walls and the obstacles — found by CoppeliaSim-style
-//! paths, with poses, sizes and velocities computed from the built-in simulator's state.
+//! The scene objects the twin serves — the P3DX base, its motor joints and wheel shapes, its
+//! caster, its 16 ultrasonic sensors, the floor, the walls and the obstacles — found by object
+//! paths resolved as CoppeliaSim resolves them, with poses, sizes and velocities computed from
+//! the built-in simulator's state.
 //!
 //! Frames as in the stock model: the base frame sits on the wheel axle (x forward, y left, z up),
 //! the motor joints at y = ±L_half with their rotation axis (joint z) along the base's +y, so a
@@ -9,6 +10,12 @@
 //! detects along its own +z: each ultrasonic sensor's z points along its heading in the sonar
 //! ring, its y up. The floor's frame is its top surface's centre; a wall's or an obstacle's its
 //! centre.
+//!
+//! The caster, as in the stock model (`caster_freeJoint1` → `caster_link` → `caster_freeJoint2`
+//! → `caster_wheel`, below the base): a swivel joint with a vertical axis behind the axle, a
+//! fork, an axle joint along the base's y and a 75 mm wheel touching the floor. The built-in
+//! simulator has no caster (its robot is a kinematic differential drive), so both free joints
+//! are held at 0: the caster trails straight behind and moves rigidly with the base.
 
 use crate::coppelia::consts::{PRIMITIVESHAPE_CYLINDER, PRIMITIVESHAPE_NONE};
 use crate::sim::builtin::BuiltinSim;
@@ -29,6 +36,14 @@ pub enum Part {
     RightMotor,
     LeftWheel,
     RightWheel,
+    /// `caster_freeJoint1`: the caster's swivel (a free joint, vertical axis).
+    CasterSwivel,
+    /// `caster_link`: the caster's fork.
+    CasterLink,
+    /// `caster_freeJoint2`: the caster wheel's axle (a free joint).
+    CasterAxle,
+    /// `caster_wheel`.
+    CasterWheel,
     /// `ultrasonicSensor[i]`, i in 0..16.
     Sonar(usize),
     Floor,
@@ -47,7 +62,9 @@ pub enum Kind {
 impl Part {
     pub fn kind(self) -> Kind {
         match self {
-            Part::LeftMotor | Part::RightMotor => Kind::Joint,
+            Part::LeftMotor | Part::RightMotor | Part::CasterSwivel | Part::CasterAxle => {
+                Kind::Joint
+            }
             Part::Sonar(_) => Kind::ProximitySensor,
             _ => Kind::Shape,
         }
@@ -61,7 +78,12 @@ impl Part {
         self.kind() == Kind::Shape
     }
 
-    /// 0 left, 1 right (the built-in simulator's wheel index), for joints.
+    /// One of the caster's free joints (passive; not simulated).
+    pub fn is_caster_joint(self) -> bool {
+        matches!(self, Part::CasterSwivel | Part::CasterAxle)
+    }
+
+    /// 0 left, 1 right (the built-in simulator's wheel index), for the motors.
     pub fn side(self) -> Option<usize> {
         match self {
             Part::LeftMotor => Some(0),
@@ -81,7 +103,17 @@ impl Part {
             Part::LeftMotor | Part::RightMotor | Part::Sonar(_) => Some(Part::Base),
             Part::LeftWheel => Some(Part::LeftMotor),
             Part::RightWheel => Some(Part::RightMotor),
+            Part::CasterSwivel => Some(Part::Base),
+            Part::CasterLink => Some(Part::CasterSwivel),
+            Part::CasterAxle => Some(Part::CasterLink),
+            Part::CasterWheel => Some(Part::CasterAxle),
         }
+    }
+
+    /// Whether it is a model base (what `:` in a path climbs to): the robot, and the floor
+    /// (CoppeliaSim's default floor is a model).
+    fn is_model_base(self) -> bool {
+        matches!(self, Part::Base | Part::Floor)
     }
 }
 
@@ -97,14 +129,9 @@ pub struct Object {
     pub name: String,
 }
 
-/// How a path failed to resolve.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PathError {
-    /// Well formed, but no object has it.
-    NotFound,
-    /// Relative paths (`./`, `:`) need a script object; wildcards are not emulated.
-    Unsupported,
-}
+/// The longest object path the twin resolves (longer ones are not found). CoppeliaSim has no
+/// limit; a bound keeps a hostile path with thousands of wildcards from costing seconds.
+pub const MAX_PATH_BYTES: usize = 1024;
 
 /// Height of the walls and obstacles (the built-in world is flat; CoppeliaSim's are solids).
 pub const SOLID_HEIGHT: f64 = 0.4;
@@ -119,6 +146,33 @@ pub const SONAR_HEIGHT: f64 = 0.09;
 /// The P3DX body's bounding box in the base frame, metres: 455 × 381 × 237 mm, the axle 0.19 m
 /// behind its front and the floor R below.
 const BASE_BBOX: ([f64; 3], [f64; 3]) = ([-0.265, -0.19, -0.0975], [0.19, 0.19, 0.14]);
+/// The caster's swivel axis in the base frame: behind the axle, under the body.
+pub const CASTER_SWIVEL: [f64; 3] = [-0.2, 0.0, -0.02];
+/// The caster wheel's axle in the fork's (= the swivel's) frame: trailing 25 mm behind the
+/// swivel, low enough for the wheel to touch the floor.
+pub const CASTER_AXLE: [f64; 3] = [-0.025, 0.0, -0.04];
+/// The caster wheel's radius (the P3DX's 75 mm caster) and width.
+pub const CASTER_RADIUS: f64 = 0.0375;
+pub const CASTER_WIDTH: f64 = 0.025;
+/// The fork's bounding box in its own frame (from the swivel down to the axle and around it).
+const CASTER_LINK_BBOX: ([f64; 3], [f64; 3]) = ([-0.04, -0.02, -0.05], [0.01, 0.02, 0.0]);
+
+/// What clients changed in the scene beyond the built-in simulator's state: a base pose with a
+/// height or a tilt (shown until the next step, when the robot is back on the floor), motor
+/// positions set by `sim.setJointPosition`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// The base's world pose as a client set it, when off the floor or tilted.
+    pub base: Option<DAffine3>,
+    /// The same, set while the simulation was stopped: the scene's, restored by a stop.
+    pub scene_base: Option<DAffine3>,
+    /// A motor's position set during a run: shown until the next step (the dynamics engine
+    /// owns a dynamic joint's position and reports its own at every step).
+    pub joint: [Option<f64>; 2],
+    /// Added to each motor's angle: positions set while the simulation is stopped change the
+    /// scene itself, so every later run starts from them.
+    pub joint_offset: [f64; 2],
+}
 
 /// The scene's objects and dimensions.
 #[derive(Debug, Clone)]
@@ -128,6 +182,8 @@ pub struct Model {
     half_track: f64,
     solids: Vec<Shape>,
     floor: (glam::DVec2, glam::DVec2),
+    /// See [`Overrides`].
+    pub overrides: Overrides,
 }
 
 impl Model {
@@ -162,6 +218,20 @@ impl Model {
             robot(52, Part::LeftWheel, "leftWheel", "leftWheel"),
             robot(51, Part::RightMotor, "rightMotor", "rightMotor"),
             robot(53, Part::RightWheel, "rightWheel", "rightWheel"),
+            robot(
+                54,
+                Part::CasterSwivel,
+                "caster_freeJoint1",
+                "caster_freeJoint1",
+            ),
+            robot(55, Part::CasterLink, "caster_link", "caster_link"),
+            robot(
+                56,
+                Part::CasterAxle,
+                "caster_freeJoint2",
+                "caster_freeJoint2",
+            ),
+            robot(57, Part::CasterWheel, "caster_wheel", "caster_wheel"),
         ];
         for i in 0..16 {
             objects.push(robot(
@@ -206,6 +276,7 @@ impl Model {
             floor: world
                 .floor
                 .unwrap_or((glam::DVec2::new(-half, -half), glam::DVec2::new(half, half))),
+            overrides: Overrides::default(),
         }
     }
 
@@ -257,61 +328,178 @@ impl Model {
         }
     }
 
-    /// Resolves an object path the way `sim.getObject` does for unassociated code: `/a/b/c`
-    /// where `a` is any object with that alias (the first in the hierarchy if several) and
-    /// each further segment a child of the previous; `alias[n]` is the n-th such object at
-    /// that level, `alias{n}` the n-th in the (sub)tree; or an old object name without a slash.
-    /// `index` (the options' `index`) picks the n-th match of the whole path.
-    pub fn find(&self, path: &str, index: usize) -> Result<&Object, PathError> {
-        if path.starts_with('.') || path.starts_with(':') || path.contains('*') {
-            return Err(PathError::Unsupported);
-        }
-        let Some(rest) = path.strip_prefix('/') else {
-            return self
-                .objects
-                .iter()
-                .filter(|o| o.name == path)
-                .nth(index)
-                .ok_or(PathError::NotFound);
-        };
-        let mut current: Option<&Object> = None;
-        let segments: Vec<&str> = rest.split('/').collect();
-        for (k, segment) in segments.iter().enumerate() {
-            let (alias, pick) = parse_segment(segment).ok_or(PathError::NotFound)?;
-            let candidates = self.objects.iter().filter(|o| {
-                o.alias == alias
-                    && match (current, pick) {
-                        // The first segment: anywhere in the scene.
-                        (None, _) => true,
-                        (Some(c), Pick::Tree(_)) => self.descends_from(o.part, c.part),
-                        (Some(c), _) => o.part.parent() == Some(c.part),
-                    }
-            });
-            let last = k + 1 == segments.len();
-            let n = match pick {
-                Pick::First => {
-                    if last {
-                        index
-                    } else {
-                        0
-                    }
-                }
-                Pick::Level(n) | Pick::Tree(n) => n,
-            };
-            current = Some(candidates.into_iter().nth(n).ok_or(PathError::NotFound)?);
-        }
-        current.ok_or(PathError::NotFound)
+    /// An object by its deprecated name (`PioneerP3DX_leftMotor`), as `sim.getObjectHandle`
+    /// still finds them; `index` picks the n-th of several.
+    pub fn find_name(&self, name: &str, index: i64) -> Option<&Object> {
+        self.objects
+            .iter()
+            .filter(|o| o.name == name)
+            .nth(usize::try_from(index.max(0)).ok()?)
     }
 
-    fn descends_from(&self, part: Part, ancestor: Part) -> bool {
-        let mut p = part.parent();
-        while let Some(q) = p {
-            if q == ancestor {
-                return true;
-            }
-            p = q.parent();
+    /// Resolves an object path as `sim.getObject` does (coppeliaSimLib's
+    /// `CSceneObjectContainer::getObjectFromPath`, c7b6447, followed line by line): `from` is
+    /// the object relative paths start at (the `proxy` option; a remote client is unassociated
+    /// code, so without a proxy `./` and `:/` start at the scene's root), `index` the options'
+    /// `index` (-1: none). A segment matches an object with that alias (`*` and `?` wildcards)
+    /// anywhere below the previous one, that level first; `alias[n]` is the n-th match among
+    /// siblings, `alias{n}` the n-th match in the (sub)tree, `index` the n-th match of the last
+    /// segment; `.`, `..`, `:` and `::` climb to the object, its parent, its model and the
+    /// parent model. Anything else (an old name without a leading `/`, `.` or `:`) is no path.
+    pub fn find(&self, path: &str, index: i64, from: Option<Part>) -> Option<&Object> {
+        if path.len() > MAX_PATH_BYTES {
+            return None;
         }
-        false
+        let mut path = path.to_owned();
+        let mut emitting = from;
+        while !path.is_empty() {
+            let it = self.complex_path(emitting, &mut path, index)?;
+            if path.is_empty() {
+                return Some(self.object(it));
+            }
+            emitting = Some(it);
+        }
+        None
+    }
+
+    /// `_getObjectFromComplexPath`: for `/a{i}/b/c`, returns `a{i}` and leaves `./b/c` in `path`.
+    fn complex_path(&self, emitting: Option<Part>, path: &mut String, index: i64) -> Option<Part> {
+        if let (Some(p1), Some(p2)) = (path.find('{'), path.find('}'))
+            && p2 > p1 + 1
+            && (p2 != path.len() - 1 || index == -1)
+            && let Ok(n) = path[p1 + 1..p2].parse::<i32>()
+        {
+            let head = path[..p1].to_owned();
+            let rest = &path[p2 + 1..];
+            *path = if rest.is_empty() {
+                String::new()
+            } else {
+                format!(".{rest}")
+            };
+            return self.simple_path(emitting, &head, i64::from(n));
+        }
+        let whole = std::mem::take(path);
+        self.simple_path(emitting, &whole, index)
+    }
+
+    /// The model `part` is in (itself if it is one), climbing from `part`.
+    fn model_of(&self, mut part: Option<Part>) -> Option<Part> {
+        while let Some(p) = part {
+            if p.is_model_base() {
+                return Some(p);
+            }
+            part = p.parent();
+        }
+        None
+    }
+
+    /// `_getObjectFromSimplePath`.
+    fn simple_path(&self, emitting: Option<Part>, path: &str, mut index: i64) -> Option<Part> {
+        let mut nm = path;
+        let first = nm.chars().next()?;
+        let mut em: Option<Part> = None;
+        match first {
+            '/' => {
+                nm = &nm[1..];
+                if nm.starts_with(['.', ':', '/']) {
+                    return None;
+                }
+            }
+            '.' | ':' => {
+                em = emitting;
+                if nm == ":" {
+                    return self.model_of(em);
+                }
+                if nm == "." {
+                    return em;
+                }
+                if let Some(rest) = nm.strip_prefix("./") {
+                    nm = rest;
+                }
+                if let Some(rest) = nm.strip_prefix(":/") {
+                    nm = rest;
+                    em = self.model_of(em);
+                }
+                while nm.starts_with("::") || nm.starts_with("..") {
+                    let here = em?;
+                    let model = nm.starts_with("::");
+                    nm = &nm[2..];
+                    let mut up = if model {
+                        self.model_of(Some(here))?.parent()
+                    } else {
+                        here.parent()
+                    };
+                    if model {
+                        up = self.model_of(up);
+                    }
+                    em = up;
+                    if nm.is_empty() {
+                        return em;
+                    }
+                    nm = nm.strip_prefix('/')?;
+                }
+            }
+            _ => return None,
+        }
+        self.in_tree(em, nm, &mut index)
+    }
+
+    /// The children of `parent` (the scene's root objects for None), in hierarchy order.
+    fn children(&self, parent: Option<Part>) -> impl Iterator<Item = &Object> {
+        self.objects
+            .iter()
+            .filter(move |o| o.part.parent() == parent)
+    }
+
+    /// `_getObjectInTree`: the first segment of `path` among `base`'s children, then further
+    /// down; each match's subtree is searched for the rest of the path.
+    fn in_tree(&self, base: Option<Part>, path: &str, index: &mut i64) -> Option<Part> {
+        let (segment, rest) = match path.split_once('/') {
+            Some((a, b)) => (a, b),
+            None => (path, ""),
+        };
+        let mut alias = segment;
+        let mut name_index: i64 = 0;
+        let mut using_name_index = false;
+        if let Some(ob) = segment.find('[') {
+            using_name_index = true;
+            if let Some(inner) = segment.strip_suffix(']') {
+                // An invalid number leaves `alias[x` as the alias: it matches nothing.
+                if let Ok(n) = inner[ob + 1..].parse::<i32>() {
+                    name_index = i64::from(n);
+                    alias = &segment[..ob];
+                } else {
+                    alias = inner;
+                }
+            }
+        }
+        let mut next_level = Vec::new();
+        for it in self.children(base) {
+            let mut explore = true;
+            if wildcard_match(alias, &it.alias) {
+                explore = !using_name_index;
+                if name_index == 0 {
+                    if rest.is_empty() {
+                        if *index > 0 {
+                            *index -= 1;
+                        } else {
+                            return Some(it.part);
+                        }
+                    } else if let Some(r) = self.in_tree(Some(it.part), rest, index) {
+                        return Some(r);
+                    }
+                }
+                if using_name_index {
+                    name_index -= 1;
+                }
+            }
+            if explore {
+                next_level.push(it.part);
+            }
+        }
+        next_level
+            .into_iter()
+            .find_map(|p| self.in_tree(Some(p), path, index))
     }
 
     /// Parent handle, or -1 for an object at the root (a child of the world).
@@ -324,6 +512,9 @@ impl Model {
         let sample = sim.current();
         let joint_axis_along_y = DQuat::from_rotation_x(-FRAC_PI_2);
         match part {
+            Part::Base if self.overrides.base.is_some() => {
+                self.overrides.base.unwrap_or(DAffine3::IDENTITY)
+            }
             Part::Base => {
                 let p = sample.gt_world;
                 DAffine3::from_rotation_translation(
@@ -339,8 +530,21 @@ impl Model {
                 joint_axis_along_y,
                 DVec3::new(0.0, -self.half_track, 0.0),
             ),
-            Part::LeftWheel => DAffine3::from_quat(DQuat::from_rotation_z(sample.angle_l)),
-            Part::RightWheel => DAffine3::from_quat(DQuat::from_rotation_z(sample.angle_r)),
+            Part::LeftWheel => {
+                DAffine3::from_quat(DQuat::from_rotation_z(self.joint_position(0, sim)))
+            }
+            Part::RightWheel => {
+                DAffine3::from_quat(DQuat::from_rotation_z(self.joint_position(1, sim)))
+            }
+            // The swivel's axis is the base's z; the link hangs from it; the axle (joint z)
+            // along the base's +y like the motors'; the wheel turns with its joint (held at 0).
+            Part::CasterSwivel => DAffine3::from_translation(DVec3::from_array(CASTER_SWIVEL)),
+            Part::CasterLink => DAffine3::IDENTITY,
+            Part::CasterAxle => DAffine3::from_rotation_translation(
+                joint_axis_along_y,
+                DVec3::from_array(CASTER_AXLE),
+            ),
+            Part::CasterWheel => DAffine3::IDENTITY,
             Part::Sonar(i) => {
                 let (x, y, heading_deg) = sonar::LAYOUT[i];
                 let (s, c) = heading_deg.to_radians().sin_cos();
@@ -361,6 +565,22 @@ impl Model {
                 };
                 DAffine3::from_translation(DVec3::new(c.x, c.y, SOLID_HEIGHT / 2.0))
             }
+        }
+    }
+
+    /// Motor `side`'s position as `sim.getJointPosition` reports it: the simulator's angle, or
+    /// what a client set (see [`Overrides`]), wrapped to (-π, π] like a cyclic joint.
+    pub fn joint_position(&self, side: usize, sim: &BuiltinSim) -> f64 {
+        if let Some(p) = self.overrides.joint[side] {
+            return p;
+        }
+        let s = sim.current();
+        let raw = if side == 0 { s.angle_l } else { s.angle_r };
+        let offset = self.overrides.joint_offset[side];
+        if offset == 0.0 {
+            raw
+        } else {
+            crate::frames::wrap_pi(raw + offset)
         }
     }
 
@@ -401,6 +621,10 @@ impl Model {
                 let d = 2.0 * self.wheel_radius;
                 (6, PRIMITIVESHAPE_CYLINDER, [d, d, WHEEL_WIDTH, 0.0])
             }
+            Part::CasterWheel => {
+                let d = 2.0 * CASTER_RADIUS;
+                (6, PRIMITIVESHAPE_CYLINDER, [d, d, CASTER_WIDTH, 0.0])
+            }
             Part::Floor | Part::Solid(_) => {
                 let (min, max) = self.bbox(part).expect("a shape has a bounding box");
                 let size = [max[0] - min[0], max[1] - min[1], max[2] - min[2]];
@@ -425,6 +649,11 @@ impl Model {
             Part::Base => BASE_BBOX,
             Part::LeftWheel | Part::RightWheel => {
                 ([-r, -r, -WHEEL_WIDTH / 2.0], [r, r, WHEEL_WIDTH / 2.0])
+            }
+            Part::CasterLink => CASTER_LINK_BBOX,
+            Part::CasterWheel => {
+                let (r, w) = (CASTER_RADIUS, CASTER_WIDTH / 2.0);
+                ([-r, -r, -w], [r, r, w])
             }
             Part::Floor => {
                 let (min, max) = self.floor;
@@ -464,25 +693,29 @@ impl Model {
     }
 }
 
-/// How a path segment picks among objects with its alias.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Pick {
-    First,
-    /// `alias[n]`: among siblings.
-    Level(usize),
-    /// `alias{n}`: in the whole (sub)tree.
-    Tree(usize),
-}
-
-fn parse_segment(segment: &str) -> Option<(&str, Pick)> {
-    let index = |s: &str, close: char| s.strip_suffix(close)?.parse::<usize>().ok();
-    if let Some((alias, rest)) = segment.split_once('[') {
-        Some((alias, Pick::Level(index(rest, ']')?)))
-    } else if let Some((alias, rest)) = segment.split_once('{') {
-        Some((alias, Pick::Tree(index(rest, '}')?)))
-    } else {
-        Some((segment, Pick::First))
+/// CoppeliaSim's `utils::doStringMatch_wildcard`: `?` is any one character, `*` any run of
+/// them — with its one quirk kept (a `*` that is not the pattern's last character matches no
+/// empty rest, so `a**` does not match `a`). Table-driven rather than recursive, so a pattern
+/// of many `*` costs len(pattern) × len(alias), not exponential time.
+fn wildcard_match(pattern: &str, text: &str) -> bool {
+    let w: Vec<char> = pattern.chars().collect();
+    let s: Vec<char> = text.chars().collect();
+    // row[j]: whether w[i..] matches s[j..], computed from the pattern's end back.
+    let mut row: Vec<bool> = (0..=s.len()).map(|j| j == s.len()).collect();
+    for i in (0..w.len()).rev() {
+        let mut next = vec![false; s.len() + 1];
+        for j in (0..=s.len()).rev() {
+            next[j] = if j == s.len() {
+                w[i] == '*' && i + 1 == w.len()
+            } else if w[i] == '*' {
+                row[j] || next[j + 1]
+            } else {
+                (w[i] == '?' || w[i] == s[j]) && row[j + 1]
+            };
+        }
+        row = next;
     }
+    row[0]
 }
 
 #[cfg(test)]
@@ -499,6 +732,8 @@ mod tests {
     #[test]
     fn paths_resolve_like_coppeliasim_unique_aliases_and_indices() {
         let (m, _) = model();
+        let found =
+            |path: &str, index: i64, from: Option<Part>| m.find(path, index, from).map(|o| o.part);
         for (path, part) in [
             ("/PioneerP3DX", Part::Base),
             ("/PioneerP3DX/leftMotor", Part::LeftMotor),
@@ -507,36 +742,149 @@ mod tests {
             ("/rightMotor/rightWheel", Part::RightWheel),
             ("/leftMotor/leftWheel", Part::LeftWheel),
             ("/PioneerP3DX/rightMotor/rightWheel", Part::RightWheel),
-            ("PioneerP3DX", Part::Base),
-            ("PioneerP3DX_rightWheel", Part::RightWheel),
+            // A segment matches anywhere below the previous one, not only a child.
+            ("/PioneerP3DX/rightWheel", Part::RightWheel),
+            ("/PioneerP3DX/caster_freeJoint2", Part::CasterAxle),
+            (
+                "/PioneerP3DX/caster_freeJoint1/caster_link/caster_freeJoint2/caster_wheel",
+                Part::CasterWheel,
+            ),
+            ("/caster_wheel", Part::CasterWheel),
             ("/PioneerP3DX/ultrasonicSensor[3]", Part::Sonar(3)),
             ("/PioneerP3DX/ultrasonicSensor", Part::Sonar(0)),
             ("/ultrasonicSensor[15]", Part::Sonar(15)),
             ("/PioneerP3DX/ultrasonicSensor{7}", Part::Sonar(7)),
-            ("PioneerP3DX_ultrasonicSensor4", Part::Sonar(3)),
+            ("/PioneerP3DX{0}/ultrasonicSensor{7}", Part::Sonar(7)),
             ("/Floor", Part::Floor),
             ("/wall[2]", Part::Solid(2)),
             ("/Cylinder[1]", Part::Solid(7)),
+            // Wildcards: the first match, that level first.
+            ("/PioneerP3DX/*Motor", Part::LeftMotor),
+            ("/PioneerP3DX/right*", Part::RightMotor),
+            ("/PioneerP3DX/ultrasonicSens?r", Part::Sonar(0)),
+            ("/Pioneer*", Part::Base),
+            ("/*/leftWheel", Part::LeftWheel),
+            // Relative paths of unassociated code start at the root.
+            ("./leftMotor", Part::LeftMotor),
+            (":/rightWheel", Part::RightWheel),
         ] {
-            assert_eq!(m.find(path, 0).map(|o| o.part), Ok(part), "{path}");
+            assert_eq!(found(path, -1, None), Some(part), "{path}");
         }
         assert_eq!(
-            m.find("/PioneerP3DX/ultrasonicSensor", 5).map(|o| o.part),
-            Ok(Part::Sonar(5))
+            found("/PioneerP3DX/ultrasonicSensor", 5, None),
+            Some(Part::Sonar(5))
         );
+        assert_eq!(found("/ultrasonicSensor*", 15, None), Some(Part::Sonar(15)));
+        assert_eq!(found("/ultrasonicSensor*", 16, None), None);
+        // The n-th match of the whole search: the sensors come after the motors, wheels and
+        // caster in the base's subtree.
+        assert_eq!(found("/PioneerP3DX/*", 0, None), Some(Part::LeftMotor));
+        // Relative to a proxy object.
+        let base = Some(Part::Base);
+        assert_eq!(found("./leftMotor", -1, base), Some(Part::LeftMotor));
+        assert_eq!(found(".", -1, base), Some(Part::Base));
+        assert_eq!(
+            found("./ultrasonicSensor[4]", -1, base),
+            Some(Part::Sonar(4))
+        );
+        assert_eq!(
+            found("..", -1, Some(Part::LeftWheel)),
+            Some(Part::LeftMotor)
+        );
+        assert_eq!(found("../..", -1, Some(Part::LeftWheel)), Some(Part::Base));
+        assert_eq!(found(":", -1, Some(Part::CasterWheel)), Some(Part::Base));
+        assert_eq!(
+            found(":/rightWheel", -1, Some(Part::LeftWheel)),
+            Some(Part::RightWheel)
+        );
+        assert_eq!(
+            found("../rightWheel", -1, Some(Part::RightWheel)),
+            Some(Part::RightWheel)
+        );
+        assert_eq!(found("./rightWheel", -1, Some(Part::LeftMotor)), None);
         for path in [
             "/Pioneer3DX",
-            "/PioneerP3DX/rightWheel",
             "/leftMotor/rightWheel",
             "/PioneerP3DX/ultrasonicSensor[16]",
             "/PioneerP3DX/ultrasonicSensor[x]",
+            "/PioneerP3DX/ultrasonicSensor[-1]",
+            "/Floor/leftMotor",
+            // Old names are for sim.getObjectHandle only.
+            "PioneerP3DX",
+            "PioneerP3DX_rightWheel",
             "",
             "/",
+            "//leftMotor",
+            "/./leftMotor",
+            ".",
+            "..",
+            ":",
+            "/leftMotor**",
         ] {
-            assert_eq!(m.find(path, 0), Err(PathError::NotFound), "{path}");
+            assert_eq!(found(path, -1, None), None, "{path}");
         }
-        assert_eq!(m.find("./leftMotor", 0), Err(PathError::Unsupported));
-        assert_eq!(m.find("/leftMotor*", 0), Err(PathError::Unsupported));
+        assert_eq!(
+            m.find_name("PioneerP3DX_rightWheel", -1).map(|o| o.part),
+            Some(Part::RightWheel)
+        );
+        assert_eq!(
+            m.find_name("PioneerP3DX_ultrasonicSensor4", -1)
+                .map(|o| o.part),
+            Some(Part::Sonar(3))
+        );
+        assert_eq!(
+            m.find_name("PioneerP3DX_caster_wheel", -1).map(|o| o.part),
+            Some(Part::CasterWheel)
+        );
+        // A path of many wildcards is refused quickly.
+        let stars = format!("/{}", "*".repeat(MAX_PATH_BYTES - 2));
+        assert_eq!(found(&stars, -1, None), Some(Part::Floor));
+        assert_eq!(found(&"*".repeat(MAX_PATH_BYTES + 1), -1, None), None);
+    }
+
+    #[test]
+    fn wildcards_match_as_coppeliasims_matcher() {
+        for (w, s, ok) in [
+            ("a", "a", true),
+            ("a", "ab", false),
+            ("*", "", true),
+            ("*", "abc", true),
+            ("a*", "a", true),
+            ("a**", "a", false),
+            ("*c", "abc", true),
+            ("a?c", "abc", true),
+            ("a?c", "ac", false),
+            ("*Motor", "leftMotor", true),
+            ("left*r", "leftMotor", true),
+            ("", "", true),
+            ("", "a", false),
+        ] {
+            assert_eq!(wildcard_match(w, s), ok, "{w} vs {s}");
+        }
+    }
+
+    #[test]
+    fn the_caster_wheel_touches_the_floor_behind_the_axle() {
+        let (m, sim) = model();
+        let wheel = m.world_pose(Part::CasterWheel, &sim);
+        let (min, max) = m.bbox(Part::CasterWheel).unwrap();
+        assert_eq!((max[0] - min[0], max[1] - min[1]), (0.075, 0.075));
+        // The wheel's centre is its radius above the floor (z = 0).
+        assert!(
+            (wheel.translation.z - CASTER_RADIUS).abs() < 1e-12,
+            "{wheel:?}"
+        );
+        let in_base = m
+            .pose_in(Part::CasterWheel, Some(Part::Base), &sim)
+            .translation;
+        assert!(
+            (in_base - DVec3::new(-0.225, 0.0, -0.06)).length() < 1e-12,
+            "{in_base}"
+        );
+        // Its axle is along the base's y, like the motors'.
+        let axle = m.pose_in(Part::CasterAxle, Some(Part::Base), &sim).matrix3 * DVec3::Z;
+        assert!((axle - DVec3::Y).length() < 1e-12);
+        assert!(m.bbox(Part::CasterSwivel).is_none());
     }
 
     #[test]

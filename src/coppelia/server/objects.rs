@@ -10,6 +10,7 @@
 
 use super::args::Args;
 use super::model::Part;
+use super::simulation::RunState;
 use super::state::TwinState;
 use crate::coppelia::codec::{Value, int};
 use crate::coppelia::consts;
@@ -52,6 +53,7 @@ const OBJFLOATPARAM_MODELBBOX_MAX_Z: i64 = 26;
 const JOINTINTPARAM_MOTOR_ENABLED: i64 = 2000;
 const JOINTINTPARAM_CTRL_ENABLED: i64 = 2001;
 const JOINTINTPARAM_DYNCTRLMODE: i64 = 2039;
+const JOINTDYNCTRL_FREE: i64 = 0;
 const JOINTDYNCTRL_VELOCITY: i64 = 4;
 const OBJECT_SHAPE_TYPE: i64 = 0;
 const OBJECT_JOINT_TYPE: i64 = 1;
@@ -217,10 +219,14 @@ fn run(state: &mut TwinState, args: &Args, name: &str) -> Result<Vec<Value>, Str
             args.count(2, 2)?;
             let (part, _) = object(args, 0, state)?;
             let param = args.int(1)?;
+            // The motors: motor enabled, velocity control; the caster's free joints: motor
+            // disabled, free (`sim.jointdynctrl_free`).
+            let motor = part.side().is_some();
             let value = match (part.is_joint(), param) {
-                (true, JOINTINTPARAM_MOTOR_ENABLED) => 1,
+                (true, JOINTINTPARAM_MOTOR_ENABLED) => i64::from(motor),
                 (true, JOINTINTPARAM_CTRL_ENABLED) => 0,
-                (true, JOINTINTPARAM_DYNCTRLMODE) => JOINTDYNCTRL_VELOCITY,
+                (true, JOINTINTPARAM_DYNCTRLMODE) if motor => JOINTDYNCTRL_VELOCITY,
+                (true, JOINTINTPARAM_DYNCTRLMODE) => JOINTDYNCTRL_FREE,
                 _ => return Err(unsimulated_param(args, param)),
             };
             Ok(vec![int(value)])
@@ -261,7 +267,7 @@ fn run(state: &mut TwinState, args: &Args, name: &str) -> Result<Vec<Value>, Str
         }
         "getJointTargetVelocity" => {
             args.count(1, 1)?;
-            let side = args.joint(0, state)?.side().expect("a joint has a side");
+            let side = args.motor(0, state)?;
             Ok(vec![Value::Float(
                 state.wheel_targets()[side].unwrap_or(0.0),
             )])
@@ -285,7 +291,7 @@ fn float_param(state: &TwinState, args: &Args, part: Part, param: i64) -> Result
             let (min, max) = state.model.bbox(part).ok_or_else(|| {
                 args.error(
                     "the odolab twin gives bounding boxes of shapes only (the base, the wheels, \
-                     the floor, the walls and the obstacles).",
+                     the caster's link and wheel, the floor, the walls and the obstacles).",
                 )
             })?;
             let k = if param >= OBJFLOATPARAM_MODELBBOX_MIN_X {
@@ -306,7 +312,7 @@ fn float_param(state: &TwinState, args: &Args, part: Part, param: i64) -> Result
         }
         consts::JOINTFLOATPARAM_VELOCITY if part.is_joint() => {
             let s = sim.current();
-            Ok(if part.side() == Some(0) {
+            Ok(if args.motor(0, state)? == 0 {
                 s.omega_l
             } else {
                 s.omega_r
@@ -317,8 +323,10 @@ fn float_param(state: &TwinState, args: &Args, part: Part, param: i64) -> Result
 }
 
 /// `sim.setObject{Position,Orientation,Quaternion,Pose,Matrix}(handle, value, relativeTo)`:
-/// only the robot base moves (a teleport while running, a new start pose while stopped); the
-/// robot stays on the floor, upright: only x, y and the rotation about the vertical count.
+/// only the robot base moves (a teleport while running, a new start pose while stopped). The
+/// simulator takes x, y and the heading; a height other than the floor's or a tilt is shown as
+/// set until the next step, where the robot is back on the floor, upright — as CoppeliaSim's
+/// dynamics would drop it and let it settle (over a few steps there, within one here).
 ///
 /// The older argument order `(handle, relativeTo, value)` is accepted as CoppeliaSim does
 /// ("old": the second argument is not a table).
@@ -381,18 +389,35 @@ fn set_pose(state: &mut TwinState, args: &Args, name: &str) -> Result<Vec<Value>
         }
     };
     let world = reference * local;
-    // The heading: where the base's x axis points, seen from above.
-    let x_axis = world.matrix3 * DVec3::X;
-    if x_axis.x.hypot(x_axis.y) < 1e-9 {
+    // The heading the robot keeps once upright: the rotation's twist about the vertical (its
+    // swing-twist decomposition), what is left when the tilt is undone by the shortest
+    // rotation that brings the base's z up again — as a robot set down tilted falls back
+    // about a horizontal axis. (The x axis's direction seen from above would differ: a tilt
+    // about x by 10° at a heading of 30° shows x at 29.6°.)
+    // A matrix that is not a rotation is read as the rotation closest to it, as
+    // CoppeliaSim turns it into a quaternion.
+    let q = DQuat::from_mat3(&world.matrix3);
+    let n = q.length();
+    if !(n.is_finite() && n > 1e-9 && q.z.hypot(q.w) > 1e-9 * n) {
         return Err(args.error(
-            "the base's x axis would point straight up or down; the odolab twin keeps the \
-             robot upright on the floor.",
+            "the base would be upside down (turned half a turn about a horizontal axis) or the \
+             rotation is degenerate; the odolab twin keeps the robot upright on the floor.",
         ));
     }
-    let yaw = x_axis.y.atan2(x_axis.x);
+    let world = DAffine3::from_rotation_translation(q / n, world.translation);
+    let yaw = 2.0 * q.z.atan2(q.w);
     let t = world.translation;
     state
         .simulation
         .place_base(Pose2::new(t.x, t.y, crate::frames::wrap_pi(yaw)));
+    state.model.overrides.base = None;
+    let on_floor = state.model.world_pose(Part::Base, state.simulation.sim());
+    let off = (world.translation - on_floor.translation).length() > 1e-9
+        || (world.matrix3 * DVec3::Z).z < 1.0 - 1e-12;
+    state.model.overrides.base = off.then_some(world);
+    if state.simulation.state() == RunState::Stopped {
+        // The scene's own pose: a stop restores it, in the air or tilted as it was set.
+        state.model.overrides.scene_base = state.model.overrides.base;
+    }
     Ok(vec![])
 }

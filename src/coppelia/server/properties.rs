@@ -8,6 +8,7 @@
 //! `'<name>' property is unknown.`, `target does not exist.` as CoppeliaSim's do.
 
 use super::args::Args;
+use super::clients::WaitUntil;
 use super::signals::{
     CUSTOM_DATA_PREFIX, Legacy, PropertyType, SIGNAL_PREFIX, SignalValue, StoreError, Target,
 };
@@ -97,7 +98,12 @@ const PROPERTY_TYPES: &[(&str, PropertyType)] = &[
 
 /// The target at argument 0: the app, the scene or an object of the scene.
 fn target(args: &Args, state: &TwinState) -> Result<Target, String> {
-    match args.int(0)? {
+    target_at(args, 0, state)
+}
+
+/// The target at argument `i`.
+pub(super) fn target_at(args: &Args, i: usize, state: &TwinState) -> Result<Target, String> {
+    match args.int(i)? {
         consts::HANDLE_APP => Ok(Target::App),
         consts::HANDLE_SCENE => Ok(Target::Scene),
         h if state.model.by_handle(h).is_some() => Ok(Target::Object(h)),
@@ -151,6 +157,32 @@ fn infer(args: &Args, i: usize) -> Result<SignalValue, String> {
         }
     };
     value_of(args, i, t)
+}
+
+/// What `sim.waitForSignal` returns once its signal exists (None: not yet): the property's
+/// value, or for a legacy name `getInt32Signal(n) or getFloatSignal(n) or getStringSignal(n)`.
+pub(super) fn awaited_signal(state: &TwinState, until: &WaitUntil) -> Option<Value> {
+    match until {
+        // Lua's `if retVal then break end`: a signal that is `false` is waited past too.
+        WaitUntil::Signal(target, property) => state
+            .signals
+            .get(*target, property)
+            .map(to_wire)
+            .filter(|v| *v != Value::Bool(false)),
+        WaitUntil::LegacySignal(name) => {
+            let s = &state.signals;
+            s.legacy_int32(name)
+                .map(|i| int(i64::from(i)))
+                .or_else(|| s.legacy_float(name).map(Value::Float))
+                .or_else(|| {
+                    s.legacy_string(name).map(|b| match std::str::from_utf8(b) {
+                        Ok(t) => text(t),
+                        Err(_) => Value::Bytes(b.to_vec()),
+                    })
+                })
+        }
+        _ => None,
+    }
 }
 
 fn to_wire(value: &SignalValue) -> Value {

@@ -99,6 +99,15 @@ pub struct TwinState {
     pub(super) signals: Signals,
     /// The last `sim.setJointTargetVelocity` per motor (left, right) in this run.
     targets: [Option<f64>; 2],
+    /// `sim.setJointTargetPosition` per motor: stored, unused in velocity control.
+    target_positions: [f64; 2],
+    /// The scene's target positions (set while stopped): each run starts from them and a stop
+    /// restores them (coppeliaSimLib's `CJoint::simulationEnded`).
+    scene_target_positions: [f64; 2],
+    /// Where the base was when each ultrasonic sensor was last handled (the main script
+    /// handles every sensor after each step; `sim.handleProximitySensor(sim.handle_all)` too):
+    /// what `sim.readProximitySensor` reads. None: not handled in this run.
+    pub(super) sensed: [Option<crate::frames::Pose2>; 16],
     observer: Option<Observer>,
     /// When the twin started (`sim.getSystemTime` counts from it).
     started: Instant,
@@ -128,6 +137,9 @@ impl TwinState {
             info: functions::sim_info(),
             signals: Signals::default(),
             targets: [None, None],
+            target_positions: [0.0; 2],
+            scene_target_positions: [0.0; 2],
+            sensed: [None; 16],
             observer: options.observer.clone(),
             started: Instant::now(),
             window: Window::default(),
@@ -251,6 +263,44 @@ impl TwinState {
     pub(super) fn set_wheel_target(&mut self, side: usize, v: f64) {
         self.simulation.sim_mut().set_wheel_target(side, v);
         self.targets[side] = Some(v);
+    }
+
+    /// `sim.setJointTargetPosition` per motor (left, right) in this run (0 at the start).
+    pub fn target_positions(&self) -> [f64; 2] {
+        self.target_positions
+    }
+
+    /// The motors are cyclic revolute joints: `CJoint::setTargetPosition` and
+    /// `CJoint::setPosition` normalize the angle, as `tt::getNormalizedAngle` does.
+    pub(super) fn set_target_position(&mut self, side: usize, p: f64) {
+        let p = normalized_angle(p);
+        self.target_positions[side] = p;
+        if self.simulation.state() == RunState::Stopped {
+            self.scene_target_positions[side] = p;
+        }
+    }
+
+    /// `sim.setJointPosition` on motor `side`: see [`super::model::Overrides`].
+    pub(super) fn set_joint_position(&mut self, side: usize, p: f64) {
+        let p = normalized_angle(p);
+        let o = &mut self.model.overrides;
+        if self.simulation.state() == RunState::Stopped {
+            let s = self.simulation.current();
+            let raw = if side == 0 { s.angle_l } else { s.angle_r };
+            o.joint_offset[side] = p - raw;
+            o.joint[side] = None;
+        } else {
+            o.joint[side] = Some(p);
+        }
+    }
+
+    /// What a run changed and a stop undoes (the scene's initial state comes back).
+    fn forget_run(&mut self) {
+        self.targets = [None, None];
+        self.target_positions = self.scene_target_positions;
+        self.sensed = [None; 16];
+        self.model.overrides.joint = [None, None];
+        self.model.overrides.base = self.model.overrides.scene_base;
     }
 
     /// A wheel reading served to client `uuid`, for the observer.
@@ -457,8 +507,16 @@ impl TwinState {
             Advance::StoppedByTwin => WindowEnd::Stopped,
         };
         self.end_window(seen, step, end);
+        // The dynamics engine's step: a lifted or tilted base is back on the floor, a motor
+        // position set during the pass is the engine's again.
+        self.model.overrides.base = None;
+        self.model.overrides.joint = [None, None];
+        if advanced == Advance::Stepped {
+            // The main script's sensing: every sensor handled where the step left the robot.
+            self.sensed = [Some(self.simulation.current().gt_world); 16];
+        }
         if advanced == Advance::StoppedByTwin {
-            self.targets = [None, None];
+            self.forget_run();
             // A Stop pressed in the GUI: every client keeps its stepping level.
             self.note("--stop-after reached: the twin pressed Stop (as the GUI's Stop button)");
         }
@@ -510,7 +568,7 @@ impl TwinState {
             let (seen, step) = (self.simulation.current(), self.simulation.steps());
             self.end_window(seen, step, WindowEnd::Stopped);
             // The scene's initial state again: no motor has a target.
-            self.targets = [None, None];
+            self.forget_run();
         }
         if self.simulation.stop() {
             self.note(&format!("simulation stopped {why}"));
@@ -584,7 +642,20 @@ impl TwinState {
             return Outcome::Ret(vec![]);
         };
         c.step_wait = None;
-        let Some(until) = c.wait_until else {
+        let Some(until) = c.wait_until.clone() else {
+            return Outcome::Ret(vec![]);
+        };
+        if matches!(until, WaitUntil::Signal(..) | WaitUntil::LegacySignal(_)) {
+            // `sim.waitForSignal`: another step, until the signal exists.
+            if let Some(value) = super::properties::awaited_signal(self, &until) {
+                if let Some(c) = self.clients.get_mut(uuid) {
+                    c.wait_until = None;
+                }
+                return Outcome::Ret(vec![value]);
+            }
+            return self.signal_wait_round(uuid);
+        }
+        let Some(c) = self.clients.get_mut(uuid) else {
             return Outcome::Ret(vec![]);
         };
         // `sim.wait`: another step, until the time has passed.
@@ -595,6 +666,7 @@ impl TwinState {
                 Instant::now().duration_since(start).as_secs_f64() >= dt,
                 0.0,
             ),
+            WaitUntil::Signal(..) | WaitUntil::LegacySignal(_) => (false, 0.0),
         };
         if done {
             c.wait_until = None;
@@ -611,6 +683,30 @@ impl TwinState {
             );
         }
         self.begin_step(uuid)
+    }
+
+    /// `sim.waitForSignal`: the signal's value at once if it exists, else one `sim.step` after
+    /// another (each with its wait rounds; while stopped each is one round, so other clients
+    /// are served meanwhile) until it does.
+    pub(super) fn begin_signal_wait(&mut self, uuid: &str, until: WaitUntil) -> Outcome {
+        if let Some(value) = super::properties::awaited_signal(self, &until) {
+            return Outcome::Ret(vec![value]);
+        }
+        if let Some(c) = self.clients.get_mut(uuid) {
+            c.wait_until = Some(until);
+        }
+        self.signal_wait_round(uuid)
+    }
+
+    /// The next `sim.step` of a `sim.waitForSignal`; while the simulation does not run, each is
+    /// one wait round, held back a little so a waiting client does not spin.
+    fn signal_wait_round(&mut self, uuid: &str) -> Outcome {
+        match self.begin_step(uuid) {
+            Outcome::Wait { hold: None } if !self.simulation.is_running() => Outcome::Wait {
+                hold: Some(MAX_HOLD),
+            },
+            other => other,
+        }
     }
 
     /// `sim.wait(dt, simulationTime)`: steps until `dt` seconds of simulation (or system) time
@@ -682,4 +778,9 @@ fn arguments(map: &[(Value, Value)]) -> Result<Vec<Value>, String> {
 
 fn short(uuid: &str) -> &str {
     uuid.get(..8).unwrap_or(uuid)
+}
+
+/// coppeliaSimLib's `tt::getNormalizedAngle`: `atan2(sin a, cos a)`, in [-π, π].
+fn normalized_angle(a: f64) -> f64 {
+    a.sin().atan2(a.cos())
 }
