@@ -268,12 +268,14 @@ fn any_func(rng: &mut ChaCha8Rng) -> Value {
 fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
     let functions = functions();
     let name = functions[rng.random_range(0..functions.len())];
-    // The twin's objects: 10 (floor), 15 (base), 50–53 (motors, wheels), 60–75 (sonars),
-    // 100–107 (walls, obstacles); some misses too, and handles with flags.
+    // The twin's objects: 10 (floor), 15 (base), 50–53 (motors, wheels), 54–57 (the caster's
+    // joints and shapes), 60–75 (sonars), 100–107 (walls, obstacles); some misses too, and
+    // handles with flags.
     let handle = |rng: &mut ChaCha8Rng| {
         let h = [
-            15, 50, 51, 52, 53, 60, 63, 75, 10, 100, 104, 107, -1, -2, -11, -12, -13, -14, 16, 9999,
-        ][rng.random_range(0..20)];
+            15, 50, 51, 52, 53, 60, 63, 75, 10, 100, 104, 107, -1, -2, -11, -12, -13, -14, 16,
+            9999, 54, 55, 56, 57, -3,
+        ][rng.random_range(0..25)];
         let flag = [0, 0, 0, 0x0100_0000, 0x0040_0000, 0x0fc0_0000][rng.random_range(0..6)];
         int(if h >= 0 { h | flag } else { h })
     };
@@ -292,10 +294,18 @@ fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
             ][rng.random_range(0..6)],
         )
     };
-    let options = |rng: &mut ChaCha8Rng| match rng.random_range(0..4) {
+    let options = |rng: &mut ChaCha8Rng| match rng.random_range(0..6) {
         0 => Value::Map(vec![(text("noError"), Value::Bool(true))]),
         1 => Value::Map(vec![(text("index"), any_integer(rng))]),
         2 => any_value(rng, 1),
+        3 => Value::Map(vec![(
+            text("proxy"),
+            int([15, 50, 57, -1, 9999][rng.random_range(0..5)]),
+        )]),
+        4 => Value::Map(vec![
+            (text("index"), int(rng.random_range(-2..20))),
+            (text("noError"), Value::Bool(rng.random())),
+        ]),
         _ => Value::Null,
     };
     let param = |rng: &mut ChaCha8Rng| {
@@ -304,9 +314,12 @@ fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
         ][rng.random_range(0..19)])
     };
     let mut args = match name {
-        "getObject" => vec![
-            text(
-                [
+        "getObject" | "getObjectHandle" => {
+            let path = match rng.random_range(0..20) {
+                // Many wildcards: resolved in bounded time.
+                0 => format!("/{}", "*?".repeat(rng.random_range(1..600))),
+                1 => "/a/".repeat(rng.random_range(1..400)),
+                _ => [
                     "/PioneerP3DX",
                     "/PioneerP3DX/ultrasonicSensor[3]",
                     "/ultrasonicSensor{15}",
@@ -315,10 +328,32 @@ fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
                     "/Cylinder",
                     "/x[",
                     "/a{b}",
-                ][rng.random_range(0..8)],
-            ),
-            options(rng),
-        ],
+                    "./leftMotor",
+                    ":/caster_wheel",
+                    "../..",
+                    "::/x",
+                    ".",
+                    "/PioneerP3DX/*",
+                    "/Pioneer*{2}/ultra*[1]",
+                    "{}{{}}[[]]",
+                    "PioneerP3DX_caster_link",
+                    "/PioneerP3DX/caster_freeJoint1/caster_link/caster_freeJoint2/caster_wheel",
+                ][rng.random_range(0..18)]
+                .to_owned(),
+            };
+            vec![text(&path), options(rng)]
+        }
+        "waitForSignal" => match rng.random_range(0..3) {
+            0 => vec![text(["x", "odolab.x", ""][rng.random_range(0..3)])],
+            1 => vec![
+                handle(rng),
+                text(["x", "odolab.pose"][rng.random_range(0..2)]),
+            ],
+            _ => vec![any_value(rng, 1), any_value(rng, 1)],
+        },
+        "setJointPosition" | "setJointTargetPosition" => {
+            vec![handle(rng), Value::Float(any_float(rng))]
+        }
         "getObjectPosition"
         | "getObjectOrientation"
         | "getObjectQuaternion"
@@ -332,7 +367,17 @@ fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
         "setObjectMatrix" => vec![handle(rng), floats(rng, 12), handle(rng)],
         "getObjectFloatParam" | "getObjectInt32Param" => vec![handle(rng), param(rng)],
         "getInt32Param" | "getBoolParam" | "getFloatParam" => vec![param(rng)],
-        "checkProximitySensor" => vec![handle(rng), handle(rng)],
+        "checkProximitySensor" => {
+            let mut a = vec![handle(rng), handle(rng)];
+            if rng.random_bool(0.3) {
+                a.extend([
+                    any_integer(rng),
+                    Value::Float(any_float(rng)),
+                    Value::Float(any_float(rng)),
+                ]);
+            }
+            a
+        }
         n if n.starts_with("set") && n.ends_with("Property") => {
             let value = match n {
                 "setFloatArrayProperty" => {
@@ -364,11 +409,18 @@ fn well_typed_call(rng: &mut ChaCha8Rng) -> (String, Vec<Value>) {
         | "readProximitySensor"
         | "handleProximitySensor"
         | "getObjectType"
-        | "getJointTargetVelocity" => {
+        | "getJointTargetVelocity"
+        | "getJointTargetPosition"
+        | "resetProximitySensor"
+        | "getJointType" => {
             vec![handle(rng)]
         }
         "setJointTargetVelocity" => vec![handle(rng), Value::Float(any_float(rng))],
         "setStepping" => vec![Value::Bool(rng.random())],
+        "setThreadSwitchTiming" => vec![Value::Float(any_float(rng))],
+        // Older clients send `step(wait)`.
+        "step" if rng.random_bool(0.3) => vec![Value::Bool(rng.random())],
+        "getObjectChild" => vec![handle(rng), int(rng.random_range(-1..25))],
         "addLog" => vec![
             int([450, 200, 300, 0xf000 | 300, 12345][rng.random_range(0..5)]),
             text(&any_text(rng)),
