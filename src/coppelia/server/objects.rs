@@ -394,8 +394,9 @@ fn set_pose(state: &mut TwinState, args: &Args, name: &str) -> Result<Vec<Value>
     // rotation that brings the base's z up again — as a robot set down tilted falls back
     // about a horizontal axis. (The x axis's direction seen from above would differ: a tilt
     // about x by 10° at a heading of 30° shows x at 29.6°.)
-    // A matrix that is not a rotation is read as the rotation closest to it, as
-    // CoppeliaSim turns it into a quaternion.
+    // A matrix that is not a rotation is read through its quaternion (glam's `from_mat3`,
+    // normalized), as CoppeliaSim turns a matrix into a quaternion; not the nearest rotation in
+    // the least-squares sense.
     let q = DQuat::from_mat3(&world.matrix3);
     let n = q.length();
     if !(n.is_finite() && n > 1e-9 && q.z.hypot(q.w) > 1e-9 * n) {
