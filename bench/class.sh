@@ -40,7 +40,10 @@ web=$(port); grpc=$(port)
 "$bin" run --web --no-linger --speed 1 --duration "$seconds" --save "$work/lesson.rrd" \
     --web-port "$web" --grpc-port "$grpc" > "$work/lesson.log" 2>&1 &
 lesson=$!; pids+=("$lesson")
-until grep -q '^running ' "$work/lesson.log"; do sleep 0.2; done
+until grep -q '^running ' "$work/lesson.log"; do
+    kill -0 "$lesson" 2> /dev/null || { echo "class.sh: the lesson did not start:"; cat "$work/lesson.log"; exit 1; }
+    sleep 0.2
+done
 t0=$(date +%s.%N)
 url="rerun+http://127.0.0.1:$grpc/proxy"
 page=$(sed -n 's/^web viewer: open //p' "$work/lesson.log")
@@ -50,10 +53,11 @@ reader() { # index, join delay (s)
     sleep "$2"
     exec "$rerun_bin" --bind 127.0.0.1 --port "$(port)" "$url" --save "$work/r$1.rrd" > "$work/r$1.log" 2>&1
 }
+readers=()
 for i in $(seq 1 "$n"); do
     delay=$(( 5 + RANDOM % (seconds - 60) ))
     reader "$i" "$delay" &
-    pids+=("$!")
+    pids+=("$!"); readers+=("$!")
 done
 # The stalled one joins at once and is stopped a minute in; the one that disconnects leaves
 # halfway; the one that reloads leaves a third in and joins again.
@@ -94,7 +98,15 @@ while kill -0 "$lesson" 2> /dev/null; do
 done
 wait "$lesson" || true
 t1=$(date +%s.%N)
-sleep 8 # readers finish their files (the server gives them 5 s)
+# Readers finish their files once their stream ends (the server lets lagging readers take what
+# is queued for them for up to 60 s after the run).
+for _ in $(seq 1 120); do
+    alive=0
+    for p in "${readers[@]}"; do kill -0 "$p" 2> /dev/null && alive=$(( alive + 1 )); done
+    [ "$alive" -eq 0 ] && break
+    sleep 1
+done
+echo "readers still running 120 s after the lesson: $alive of $n; odolab exited $(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.0f", b - a }') s after it started running"
 echo "odolab CPU %/RSS/load every 30 s:$samples"
 grep -E '^the web stream keeps|disconnected' "$work/lesson.log" || true
 "$venv/bin/python" - "$work" "$n" <<'PY'

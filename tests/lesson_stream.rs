@@ -128,8 +128,17 @@ fn a_student_who_reloads_gets_the_lesson_from_its_start_while_a_stalled_one_hold
     let wall = started.elapsed();
     let reloaded = steps(reloaded.read(Duration::from_secs(30)));
     let whole = steps(whole);
+    // The readers that read have everything; the one that reads nothing must not keep
+    // `--no-linger` waiting for it (the server stops once nobody takes anything for 3 s; it
+    // used to wait the whole 60 s farewell for that reader).
+    let ending = Instant::now();
     assert!(child.wait().unwrap().success());
+    let exit = ending.elapsed();
     drop(stalled);
+    assert!(
+        exit < Duration::from_secs(40),
+        "--no-linger exited {exit:?} after the readers had the lesson"
+    );
     let all: Vec<i64> = (0..=1200).collect();
     assert_eq!(whole, all, "the reader that stayed got every step once");
     assert_eq!(reloaded, all, "after the reload: from step 0, none missing");

@@ -34,6 +34,7 @@ use rerun::{EntityPath, MemoryLimit};
 use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::pin::Pin;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tokio_stream::StreamExt as _;
@@ -52,6 +53,10 @@ pub const READER_QUEUE: usize = 20_000;
 /// stops sooner once every reader has its queue: their streams end and they hang up). 40
 /// readers on a loaded 2-core machine were still ~100 s of lesson behind at the end.
 const GOODBYE_GRACE: Duration = Duration::from_secs(60);
+
+/// …but once no reader has taken a message for this long, nobody is taking what is left (a
+/// reader that stopped reading): the server stops then, not after the whole grace.
+const GOODBYE_IDLE: Duration = Duration::from_secs(3);
 
 /// rerun's own server pings idle connections this often and drops those that do not answer
 /// (a student's laptop that went to sleep).
@@ -370,10 +375,14 @@ impl LessonServer {
         listener.set_nonblocking(true)?;
         let shared: Shared = Arc::new(Mutex::new(State::new(limit, READER_QUEUE)));
         let (stop, stopped) = tokio::sync::watch::channel(false);
-        let service = Service(shared.clone());
+        let taken = Arc::new(AtomicU64::new(0));
+        let service = Service {
+            shared: shared.clone(),
+            taken: taken.clone(),
+        };
         let thread = std::thread::Builder::new()
             .name("odolab_lesson_server".into())
-            .spawn(move || serve(listener, service, origins, stopped))?;
+            .spawn(move || serve(listener, service, origins, stopped, taken))?;
         let (work, todo) = crossbeam_channel::unbounded();
         let state = shared.clone();
         let worker = std::thread::Builder::new()
@@ -415,6 +424,7 @@ fn serve(
     service: Service,
     origins: Vec<String>,
     stopped: tokio::sync::watch::Receiver<bool>,
+    taken: Arc<AtomicU64>,
 ) {
     let runtime = match tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -452,11 +462,30 @@ fn serve(
                     .max_decoding_message_size(re_grpc_server::MAX_DECODING_MESSAGE_SIZE),
             )
             .serve_with_incoming_shutdown(incoming, wait_stop(stopped.clone()));
-        let server = tokio::spawn(server);
+        let mut server = tokio::spawn(server);
         wait_stop(stopped).await;
-        // Served to the end, or readers still busy after the grace: stop anyway.
-        if let Ok(Ok(Err(e))) = tokio::time::timeout(GOODBYE_GRACE, server).await {
-            crate::terminal::say(&format!("odolab: the lesson stream stopped: {e}"));
+        // Served to the end, or readers still busy after the grace, or nobody taking anything
+        // for GOODBYE_IDLE: stop anyway.
+        let deadline = tokio::time::Instant::now() + GOODBYE_GRACE;
+        let (mut seen, mut since) = (taken.load(Ordering::Relaxed), tokio::time::Instant::now());
+        loop {
+            match tokio::time::timeout(Duration::from_millis(250), &mut server).await {
+                Ok(Ok(Err(e))) => {
+                    crate::terminal::say(&format!("odolab: the lesson stream stopped: {e}"));
+                    break;
+                }
+                Ok(_) => break,
+                Err(_) => {}
+            }
+            let now = tokio::time::Instant::now();
+            let count = taken.load(Ordering::Relaxed);
+            if count != seen {
+                (seen, since) = (count, now);
+            }
+            if now >= deadline || now.duration_since(since) >= GOODBYE_IDLE {
+                server.abort();
+                break;
+            }
         }
     });
 }
@@ -502,7 +531,11 @@ impl Drop for LessonServer {
 }
 
 #[derive(Clone)]
-struct Service(Shared);
+struct Service {
+    shared: Shared,
+    /// Messages the readers have taken so far (how the farewell knows anyone still reads).
+    taken: Arc<AtomicU64>,
+}
 
 type Stream<T> = Pin<Box<dyn tokio_stream::Stream<Item = Result<T, tonic::Status>> + Send>>;
 
@@ -525,8 +558,12 @@ impl MessageProxyService for Service {
         &self,
         _: tonic::Request<ReadMessagesRequest>,
     ) -> Result<tonic::Response<Self::ReadMessagesStream>, tonic::Status> {
-        let (history, queue) = lock(&self.0).join();
-        let response = |m| Ok(ReadMessagesResponse { log_msg: Some(m) });
+        let (history, queue) = lock(&self.shared).join();
+        let taken = self.taken.clone();
+        let response = move |m| {
+            taken.fetch_add(1, Ordering::Relaxed);
+            Ok(ReadMessagesResponse { log_msg: Some(m) })
+        };
         let stream = tokio_stream::iter(history)
             .chain(tokio_stream::wrappers::ReceiverStream::new(queue))
             .map(response);

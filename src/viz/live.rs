@@ -1,6 +1,6 @@
 //! Row-by-row logging for live viewers: each step is logged as it happens.
 
-use super::frame::{Frame, Rigid};
+use super::frame::{Frame, Labels, Rigid};
 use super::paths::{
     APE_NOW, BASE_FRAMES, CHAIN_ENDS, FRAMES_PATH_GT, FRAMES_PATH_ODO, OFFSET, OFFSET_ARROW,
     PerTrack, RAW_RUN, RAW_SAMPLE, RPE_RUNNING, Series, TIMELINE_SIM_TIME, TIMELINE_STEP,
@@ -24,6 +24,26 @@ pub struct RowWriter {
     bases: [EntityPath; 2],
     chain_ends: [EntityPath; 2],
     floor_paths: [EntityPath; 2],
+    /// Each track's path since its last live path row (see [`LIVE_PATH_SECONDS`]).
+    pending: PerTrack<PendingPath>,
+    /// The labels' latest places, logged again with every step's markers (see `write`).
+    labels: Option<Labels>,
+}
+
+/// A live viewer draws every row of a path each frame (the paths show their whole history): one
+/// row per step made that work grow by 20 rows a second per track, most of what a browser on
+/// software rendering spent its frames on half an hour into a lesson. Live viewers get a path
+/// row (a strip of the points since the previous one) every this many seconds of sim time; the
+/// part since then rides on the marker's entity (`world/<track>/pose`, latest at the cursor) as
+/// its "tail", so the drawn path still reaches the marker at every step. Files keep a segment
+/// per step.
+pub const LIVE_PATH_SECONDS: f64 = 1.0;
+
+/// A track's points not yet in a live path row, and when the strip started.
+#[derive(Debug, Clone, Default)]
+struct PendingPath {
+    points: Vec<[f32; 2]>,
+    since: f64,
 }
 
 impl Default for RowWriter {
@@ -42,12 +62,14 @@ impl Default for RowWriter {
             bases: BASE_FRAMES.map(EntityPath::from),
             chain_ends: CHAIN_ENDS.map(EntityPath::from),
             floor_paths: [FRAMES_PATH_GT, FRAMES_PATH_ODO].map(EntityPath::from),
+            pending: PerTrack::default(),
+            labels: None,
         }
     }
 }
 
 impl RowWriter {
-    pub fn write(&self, rec: &RecordingStream, f: &Frame) -> rerun::RecordingStreamResult<()> {
+    pub fn write(&mut self, rec: &RecordingStream, f: &Frame) -> rerun::RecordingStreamResult<()> {
         rec.set_duration_secs(TIMELINE_SIM_TIME, f.t);
         rec.set_time_sequence(TIMELINE_STEP, f.step);
         for (path, v) in self.series.iter().zip(f.series) {
@@ -62,24 +84,35 @@ impl RowWriter {
         if let Some(state) = f.run {
             rec.log(run.clone(), &Scalars::new(state))?;
         }
+        if let Some(labels) = &f.labels {
+            self.labels = Some(labels.clone());
+        }
+        // Every step's marker row holds the marker, the path's tail and the label (placed every
+        // few steps, repeated in between): one chunk per entity and flush for the live viewers,
+        // not one for the markers and another for the labels.
         for (track, path) in self.paths.iter() {
-            rec.log(path.clone(), &LineStrips2D::new([f.segments[track]]))?;
+            let tail = self.pending[track].add(f.segments[track], f.t, |strip| {
+                rec.log(path.clone(), &LineStrips2D::new([strip]))
+            })?;
             let (origin, vector) = f.arrows[track];
-            rec.log(
-                self.poses[track].clone(),
-                &Arrows2D::from_vectors([vector]).with_origins([origin]),
-            )?;
+            let arrow = Arrows2D::from_vectors([vector]).with_origins([origin]);
+            let tail = LineStrips2D::new([tail]);
+            match &self.labels {
+                Some(labels) => {
+                    let label = Points2D::new([labels.tracks[track]]);
+                    rec.log(self.poses[track].clone(), &[&arrow as &dyn rerun::AsComponents, &tail, &label])?
+                }
+                None => rec.log(self.poses[track].clone(), &[&arrow as &dyn rerun::AsComponents, &tail])?,
+            }
         }
         let (origin, vector) = f.offset_arrow;
-        rec.log(
-            self.offset_arrow.clone(),
-            &Arrows2D::from_vectors([vector]).with_origins([origin]),
-        )?;
-        if let Some(labels) = &f.labels {
-            for (track, path) in self.poses.iter() {
-                rec.log(path.clone(), &Points2D::new([labels.tracks[track]]))?;
-            }
-            rec.log(self.offset_arrow.clone(), &Points2D::new([labels.offset]))?;
+        let arrow = Arrows2D::from_vectors([vector]).with_origins([origin]);
+        match &self.labels {
+            Some(labels) => rec.log(
+                self.offset_arrow.clone(),
+                &[&arrow as &dyn rerun::AsComponents, &Points2D::new([labels.offset])],
+            )?,
+            None => rec.log(self.offset_arrow.clone(), &arrow)?,
         }
         if f.yaw_limits {
             log_yaw_limits(rec)?;
@@ -103,6 +136,48 @@ impl RowWriter {
             }
         }
         Ok(())
+    }
+
+    /// The paths' last points into path rows, at the stream's current time (the end of the run:
+    /// a reader that saves the stream gets whole paths without the tails).
+    pub fn finish(&mut self, rec: &RecordingStream) -> rerun::RecordingStreamResult<()> {
+        for (track, path) in self.paths.iter() {
+            let pending = &mut self.pending[track];
+            if pending.points.len() >= 2 {
+                let last = *pending.points.last().expect("two points");
+                rec.log(
+                    path.clone(),
+                    &LineStrips2D::new([std::mem::replace(&mut pending.points, vec![last])]),
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl PendingPath {
+    /// Takes this step's segment; hands `log` a strip for a path row when one is due (and what
+    /// was left of the previous segment when the path starts afresh); returns the tail.
+    fn add(
+        &mut self,
+        [from, to]: [[f32; 2]; 2],
+        t: f64,
+        mut log: impl FnMut(Vec<[f32; 2]>) -> rerun::RecordingStreamResult<()>,
+    ) -> rerun::RecordingStreamResult<Vec<[f32; 2]>> {
+        if self.points.last() != Some(&from) {
+            // The first step, or a restart (its segment starts at its own point).
+            if self.points.len() >= 2 {
+                log(std::mem::take(&mut self.points))?;
+            }
+            self.points = vec![from];
+            self.since = t;
+        }
+        self.points.push(to);
+        if t - self.since >= LIVE_PATH_SECONDS - 1e-9 {
+            log(std::mem::replace(&mut self.points, vec![to]))?;
+            self.since = t;
+        }
+        Ok(self.points.clone())
     }
 }
 
@@ -173,7 +248,7 @@ mod tests {
         records.extend((1..=40).map(|k| estimator.update(&sample(k))));
         let (live, live_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
         let (file, file_storage) = rerun::RecordingStreamBuilder::new("test").memory().unwrap();
-        let (mut framer, writer, mut buffer) = (
+        let (mut framer, mut writer, mut buffer) = (
             Framer::new(params),
             RowWriter::default(),
             ColumnBuffer::new(),
@@ -217,5 +292,59 @@ mod tests {
             assert_eq!(live.get(&format!("/{entity}")), Some(&want), "{entity}");
             assert_eq!(file.get(&format!("/{entity}")), Some(&want), "{entity}");
         }
+    }
+
+    #[test]
+    fn live_paths_come_in_one_row_a_second_and_the_tail_reaches_the_marker_at_every_step() {
+        // A track on a straight line, a point every 50 ms: 45 steps, then a restart elsewhere
+        // and 10 more steps.
+        let point = |k: u32| [0.1 * k as f32, 0.0];
+        let mut pending = PendingPath::default();
+        let mut rows: Vec<(f64, Vec<[f32; 2]>)> = Vec::new();
+        let mut previous = None;
+        let mut seen = Vec::new();
+        for k in 0..45u32 {
+            let t = f64::from(k) * 0.05;
+            let p = point(k);
+            let segment = [previous.unwrap_or(p), p];
+            previous = Some(p);
+            seen.push(p);
+            let tail = pending
+                .add(segment, t, |strip| {
+                    rows.push((t, strip));
+                    Ok(())
+                })
+                .unwrap();
+            // What is drawn: every path row, then the tail; it ends at the marker.
+            assert_eq!(tail.last(), Some(&p), "step {k}");
+            let mut drawn: Vec<[f32; 2]> = Vec::new();
+            for (_, strip) in rows.iter().map(|(t, s)| (t, s.as_slice())).chain([(&t, &tail[..])]) {
+                // Each strip starts where the one before it ended.
+                if let Some(last) = drawn.last() {
+                    assert_eq!(strip.first(), Some(last), "step {k}: a gap in the path");
+                    drawn.extend(&strip[1..]);
+                } else {
+                    drawn.extend(strip);
+                }
+            }
+            drawn.dedup();
+            assert_eq!(drawn, seen, "step {k}: the path drawn is every point so far");
+        }
+        // A row at 1.0 s and 2.0 s (steps 20 and 40), 21 points each.
+        let times: Vec<f64> = rows.iter().map(|(t, _)| *t).collect();
+        assert_eq!(times.len(), 2, "{times:?}");
+        assert!((times[0] - 1.0).abs() < 1e-9 && (times[1] - 2.0).abs() < 1e-9, "{times:?}");
+        assert!(rows.iter().all(|(_, s)| s.len() == 21));
+        // A restart: what was left (steps 40..44) becomes a row, the new strip starts afresh.
+        let restart = [5.0, 5.0];
+        let tail = pending
+            .add([restart, restart], 2.25, |strip| {
+                rows.push((2.25, strip));
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows[2].1, (40..45).map(point).collect::<Vec<_>>());
+        assert_eq!(tail, vec![restart, restart]);
     }
 }

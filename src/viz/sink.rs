@@ -195,6 +195,9 @@ impl RerunSink {
             )?;
             style::log_styling(rec)?;
             uncertainty::log_styling(rec)?;
+            if outputs.live.as_ref().is_some_and(|live| std::ptr::eq(live, rec)) {
+                style::log_live_tail_styling(rec)?;
+            }
             if let Some(scenery) = scenery {
                 style::log_arena(rec, &scenery.outlines)?;
             }
@@ -475,6 +478,11 @@ impl Sink for RerunSink {
         // The summary has a view of its own in tab 4, next to the experiment's text.
         let table = TextDocument::from_markdown(summary.to_markdown());
         if let Some(live) = &self.live {
+            if let Some((t, step)) = self.last {
+                live.set_duration_secs(TIMELINE_SIM_TIME, t);
+                live.set_time_sequence(TIMELINE_STEP, step as i64);
+                self.rows.finish(live)?;
+            }
             live.log_static(EXPERIMENT_SUMMARY, &table)?;
             // A viewer that went away must not hold the run: bounded wait.
             let _ = live.flush_with_timeout(Duration::from_secs(5));

@@ -315,6 +315,20 @@ pub fn log_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult
     Ok(())
 }
 
+/// Live streams only: the path's tail on each marker's entity (`live::LIVE_PATH_SECONDS`)
+/// drawn exactly like the path it continues.
+pub fn log_live_tail_styling(rec: &rerun::RecordingStream) -> rerun::RecordingStreamResult<()> {
+    for t in Track::ALL {
+        rec.log_static(
+            t.pose(),
+            &rerun::LineStrips2D::update_fields()
+                .with_colors([rerun::Color::from_rgb(t.color()[0], t.color()[1], t.color()[2])])
+                .with_radii([Radius::new_ui_points(PATH_RADIUS_UI)]),
+        )?;
+    }
+    Ok(())
+}
+
 /// The settings a replay needs besides the raw samples (see `paths::RAW_GEOMETRY`,
 /// `paths::RAW_SETTINGS`), static.
 pub fn log_raw_settings(
