@@ -100,9 +100,15 @@ impl RowWriter {
             match &self.labels {
                 Some(labels) => {
                     let label = Points2D::new([labels.tracks[track]]);
-                    rec.log(self.poses[track].clone(), &[&arrow as &dyn rerun::AsComponents, &tail, &label])?
+                    rec.log(
+                        self.poses[track].clone(),
+                        &[&arrow as &dyn rerun::AsComponents, &tail, &label],
+                    )?
                 }
-                None => rec.log(self.poses[track].clone(), &[&arrow as &dyn rerun::AsComponents, &tail])?,
+                None => rec.log(
+                    self.poses[track].clone(),
+                    &[&arrow as &dyn rerun::AsComponents, &tail],
+                )?,
             }
         }
         let (origin, vector) = f.offset_arrow;
@@ -110,7 +116,10 @@ impl RowWriter {
         match &self.labels {
             Some(labels) => rec.log(
                 self.offset_arrow.clone(),
-                &[&arrow as &dyn rerun::AsComponents, &Points2D::new([labels.offset])],
+                &[
+                    &arrow as &dyn rerun::AsComponents,
+                    &Points2D::new([labels.offset]),
+                ],
             )?,
             None => rec.log(self.offset_arrow.clone(), &arrow)?,
         }
@@ -172,9 +181,14 @@ impl PendingPath {
             self.points = vec![from];
             self.since = t;
         }
-        self.points.push(to);
+        // A first step's segment is its point twice; a robot standing still repeats its point.
+        if self.points.last() != Some(&to) {
+            self.points.push(to);
+        }
         if t - self.since >= LIVE_PATH_SECONDS - 1e-9 {
-            log(std::mem::replace(&mut self.points, vec![to]))?;
+            if self.points.len() >= 2 {
+                log(std::mem::replace(&mut self.points, vec![to]))?;
+            }
             self.since = t;
         }
         Ok(self.points.clone())
@@ -318,7 +332,11 @@ mod tests {
             // What is drawn: every path row, then the tail; it ends at the marker.
             assert_eq!(tail.last(), Some(&p), "step {k}");
             let mut drawn: Vec<[f32; 2]> = Vec::new();
-            for (_, strip) in rows.iter().map(|(t, s)| (t, s.as_slice())).chain([(&t, &tail[..])]) {
+            for (_, strip) in rows
+                .iter()
+                .map(|(t, s)| (t, s.as_slice()))
+                .chain([(&t, &tail[..])])
+            {
                 // Each strip starts where the one before it ended.
                 if let Some(last) = drawn.last() {
                     assert_eq!(strip.first(), Some(last), "step {k}: a gap in the path");
@@ -328,12 +346,18 @@ mod tests {
                 }
             }
             drawn.dedup();
-            assert_eq!(drawn, seen, "step {k}: the path drawn is every point so far");
+            assert_eq!(
+                drawn, seen,
+                "step {k}: the path drawn is every point so far"
+            );
         }
         // A row at 1.0 s and 2.0 s (steps 20 and 40), 21 points each.
         let times: Vec<f64> = rows.iter().map(|(t, _)| *t).collect();
         assert_eq!(times.len(), 2, "{times:?}");
-        assert!((times[0] - 1.0).abs() < 1e-9 && (times[1] - 2.0).abs() < 1e-9, "{times:?}");
+        assert!(
+            (times[0] - 1.0).abs() < 1e-9 && (times[1] - 2.0).abs() < 1e-9,
+            "{times:?}"
+        );
         assert!(rows.iter().all(|(_, s)| s.len() == 21));
         // A restart: what was left (steps 40..44) becomes a row, the new strip starts afresh.
         let restart = [5.0, 5.0];
@@ -345,6 +369,6 @@ mod tests {
             .unwrap();
         assert_eq!(rows.len(), 3);
         assert_eq!(rows[2].1, (40..45).map(point).collect::<Vec<_>>());
-        assert_eq!(tail, vec![restart, restart]);
+        assert_eq!(tail, vec![restart]);
     }
 }

@@ -195,7 +195,11 @@ impl RerunSink {
             )?;
             style::log_styling(rec)?;
             uncertainty::log_styling(rec)?;
-            if outputs.live.as_ref().is_some_and(|live| std::ptr::eq(live, rec)) {
+            if outputs
+                .live
+                .as_ref()
+                .is_some_and(|live| std::ptr::eq(live, rec))
+            {
                 style::log_live_tail_styling(rec)?;
             }
             if let Some(scenery) = scenery {

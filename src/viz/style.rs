@@ -322,7 +322,11 @@ pub fn log_live_tail_styling(rec: &rerun::RecordingStream) -> rerun::RecordingSt
         rec.log_static(
             t.pose(),
             &rerun::LineStrips2D::update_fields()
-                .with_colors([rerun::Color::from_rgb(t.color()[0], t.color()[1], t.color()[2])])
+                .with_colors([rerun::Color::from_rgb(
+                    t.color()[0],
+                    t.color()[1],
+                    t.color()[2],
+                )])
                 .with_radii([Radius::new_ui_points(PATH_RADIUS_UI)]),
         )?;
     }
