@@ -68,7 +68,7 @@ STATE = """(() => {
     requestAnimationFrame(tick);
   }
   const out = {frames: window.__frames, shown: null, newest: null};
-  const h = window._handle; if (!h) return JSON.stringify(out);
+  const h = window.__odolab_handle || window._handle; if (!h) return JSON.stringify(out);
   const r = h.get_active_recording_id(); if (!r) return JSON.stringify(out);
   const t = h.get_time_for_timeline(r, "sim_time");
   if (t !== undefined && t !== null) out.shown = t;
@@ -77,6 +77,24 @@ STATE = """(() => {
     if (range && range.max !== undefined) out.newest = range.max;
   } catch (e) {}
   return JSON.stringify(out);
+})()"""
+
+
+# Wraps the page's on_wasm_loaded (called by its global name once the wasm is in) so that the
+# WebHandle it constructs is kept as window.__odolab_handle; "caught" once installed.
+CATCH_HANDLE = """(() => {
+  if (window.__odolab_caught) return "caught";
+  if (typeof window.on_wasm_loaded !== "function") return "not yet";
+  const loaded = window.on_wasm_loaded;
+  window.on_wasm_loaded = function () {
+    const Handle = wasm_bindgen.WebHandle;
+    wasm_bindgen.WebHandle = new Proxy(Handle, {
+      construct(target, args) { const h = new target(...args); window.__odolab_handle = h; return h; }
+    });
+    return loaded.apply(this, arguments);
+  };
+  window.__odolab_caught = true;
+  return "caught";
 })()"""
 
 
@@ -95,11 +113,21 @@ class Page:
         self.browser.call("Performance.enable")
         self.browser.open(url)
         self.opened = time.monotonic()
+        # rerun 0.36's index.html sets `window._handle` from the value `handle.start()` resolves
+        # with, which is undefined: the page's own handle is caught as the page creates it.
+        deadline = time.monotonic() + 60
+        while self.evaluate(CATCH_HANDLE) != "caught":
+            if time.monotonic() > deadline:
+                raise RuntimeError("browser.py: the viewer page never defined on_wasm_loaded")
+            time.sleep(0.05)
         self.last = None  # (wall, frames, busy)
 
+    def evaluate(self, expression):
+        reply = self.browser.call("Runtime.evaluate", expression=expression, returnByValue=True)
+        return reply.get("result", {}).get("result", {}).get("value")
+
     def state(self):
-        reply = self.browser.call("Runtime.evaluate", expression=STATE, returnByValue=True)
-        value = reply.get("result", {}).get("result", {}).get("value")
+        value = self.evaluate(STATE)
         s = json.loads(value) if value else {}
         metrics = self.browser.call("Performance.getMetrics").get("result", {}).get("metrics", [])
         busy = next((m["value"] for m in metrics if m["name"] == "TaskDuration"), None)
