@@ -6,13 +6,12 @@
 //! defined once, in `config::flags`, and flattened here into every command that takes them.
 
 use crate::config::SimKind;
-use crate::config::flags::{DEFAULT_CONNECT_URL, GeometryArgs, RerunArgs, RunArgs, SimulatorArgs};
+use crate::config::flags::{GeometryArgs, OutputArgs, RerunArgs, RunArgs, SimulatorArgs};
 use crate::config::values::{
     Checked, Finite, Metres, Seconds, Seed, SimUrl, Tab, Timeout, WheelSpeed,
 };
 use crate::odometry::{InputMode, Integrator};
 use clap::{Args, Parser, Subcommand};
-use std::net::IpAddr;
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
@@ -72,10 +71,12 @@ pub enum Command {
     /// Check your own odometry program: run it against the twin (where it expects CoppeliaSim)
     /// and show its published estimate against ground truth and odolab's reference odometry
     /// from the same wheel readings, with a diagnosis and a pass/fail verdict.
+    #[command(mut_args(|a| said_of_check(a, "check")))]
     Check(Box<CheckArgs>),
     /// Observe a CoppeliaSim simulation that another client (your program, the scene's script)
     /// steps: odolab only reads — GT, the wheels, the published estimate — and shows the same
     /// views as `check`.
+    #[command(mut_args(|a| said_of_check(a, "watch")))]
     Watch(Box<WatchArgs>),
 }
 
@@ -101,6 +102,27 @@ fn said_of_calibrate(arg: clap::Arg) -> clap::Arg {
         _ => return arg,
     };
     arg.help(help)
+}
+
+/// The output flags `check` and `watch` share with `run` ([`OutputArgs`]), said of a check
+/// (`command` is "check" or "watch"); the web viewer's address is `--web-bind` there, as
+/// `check`'s `--bind` is where the twin listens.
+fn said_of_check(arg: clap::Arg, command: &str) -> clap::Arg {
+    match arg.get_id().as_str() {
+        "save" => arg.help(format!(
+            "Save the recording to this .rrd file; `rerun FILE.rrd` opens it on the Check tab \
+             [default when no other output is chosen: {command}.rrd]"
+        )),
+        "web_bind" => arg.long("web-bind"),
+        "tab" => arg.help(
+            "The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, \
+             5 Frames, 6 Check) [default: 6, Check]",
+        ),
+        "no_linger" => arg.help(format!(
+            "With --web: exit when the {command} ends instead of serving the viewer until Ctrl-C"
+        )),
+        _ => arg,
+    }
 }
 
 #[derive(Debug, Clone, Args)]
@@ -246,75 +268,6 @@ pub struct ServeSimArgs {
     pub quiet: bool,
 }
 
-/// Rerun outputs of `check` and `watch`: as `run`'s, with the web viewer's address under
-/// `--web-bind` (`check`'s `--bind` is where the twin listens).
-#[derive(Debug, Clone, Default, Args)]
-pub struct ViewerArgs {
-    /// Save the recording to this .rrd file [default when no other output is chosen:
-    /// check.rrd (watch.rrd for `watch`)]
-    #[arg(
-        long,
-        value_name = "FILE.rrd",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub save: Option<PathBuf>,
-
-    /// Start the native Rerun viewer (`rerun` on PATH) and stream to it live
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub spawn: bool,
-
-    /// Stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy]
-    #[arg(
-        long,
-        value_name = "URL",
-        num_args = 0..=1,
-        default_missing_value = DEFAULT_CONNECT_URL,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub connect: Option<String>,
-
-    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub web: bool,
-
-    /// Address --web listens on [default: 127.0.0.1]
-    #[arg(
-        long,
-        value_name = "ADDR",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub web_bind: Option<IpAddr>,
-
-    /// HTTP port of the --web viewer page [default: 9090]
-    #[arg(
-        long,
-        value_name = "PORT",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub web_port: Option<u16>,
-
-    /// gRPC port of the --web live stream [default: 9877]
-    #[arg(
-        long,
-        value_name = "PORT",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub grpc_port: Option<u16>,
-
-    /// The tab the viewer opens on (1 ODO vs GT, … 5 Frames, 6 Check) [default: 6, Check]
-    #[arg(
-        long,
-        value_name = "N",
-        value_parser = Tab::parse,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub tab: Option<Tab>,
-
-    /// With --web: exit when the check ends instead of serving the viewer until Ctrl-C
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub no_linger: bool,
-}
-
 /// What the reference odometry integrates and the experiments' parameters (`check`, `watch`).
 #[derive(Debug, Clone, Default, Args)]
 pub struct ReferenceArgs {
@@ -400,7 +353,7 @@ pub struct CheckArgs {
     pub summary: Option<PathBuf>,
 
     #[command(flatten)]
-    pub viewer: ViewerArgs,
+    pub output: OutputArgs,
 
     #[command(flatten)]
     pub grading: GradingArgs,
@@ -448,7 +401,7 @@ pub struct WatchArgs {
     pub summary: Option<PathBuf>,
 
     #[command(flatten)]
-    pub viewer: ViewerArgs,
+    pub output: OutputArgs,
 }
 
 /// A ZeroMQ endpoint to bind: `tcp://HOST:PORT` or `tcp://HOST:*`.

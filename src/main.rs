@@ -32,7 +32,7 @@ fn main() -> ExitCode {
             odolab::check::grade::CheckInputs {
                 command: &args.command,
                 summary: args.summary.as_deref(),
-                save: args.viewer.save.as_deref(),
+                save: args.output.rerun.save.as_deref(),
                 timeout: args
                     .timeout
                     .map(|t| std::time::Duration::from_secs_f64(t.0)),

@@ -22,7 +22,8 @@ pub mod rubric;
 pub mod trace;
 pub mod verdict;
 
-use crate::cli::{CheckArgs, ReferenceArgs, ThresholdArgs, ViewerArgs};
+use crate::cli::{CheckArgs, ReferenceArgs, ThresholdArgs};
+use crate::config::flags::OutputArgs;
 use crate::coppelia::server::{self, TwinOptions};
 use crate::error::{EXIT_INTERRUPTED, bad_input};
 use crate::estimator::EstimatorConfig;
@@ -38,7 +39,6 @@ use crate::viz::scenery::Scenery;
 use crate::viz::sink::RerunSink;
 use observe::{EndCause, Observed, ObservedSetup, PressStop};
 use program::{Clock, Program};
-use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -85,27 +85,8 @@ pub fn thresholds(args: &ThresholdArgs) -> Thresholds {
 
 /// The outputs: as `run`'s, saving to `default_save` when nothing else is chosen, opening on
 /// the Check tab unless `--tab` says otherwise.
-pub fn output_options(args: &ViewerArgs, default_save: &str) -> OutputOptions {
-    let defaults = OutputOptions::default();
-    let mut o = OutputOptions {
-        save: args.save.clone(),
-        spawn: args.spawn,
-        connect: args.connect.clone(),
-        web: args.web,
-        bind: args.web_bind.unwrap_or(defaults.bind),
-        web_port: args.web_port.unwrap_or(defaults.web_port),
-        grpc_port: args.grpc_port.unwrap_or(defaults.grpc_port),
-        viewer_port: defaults.viewer_port,
-        file_chunk_steps: defaults.file_chunk_steps,
-        web_history: defaults.web_history,
-        tab: args
-            .tab
-            .map_or(crate::viz::blueprint::TAB_NAMES.len(), |t| t.0),
-    };
-    if !o.has_live_sink() && o.save.is_none() {
-        o.save = Some(PathBuf::from(default_save));
-    }
-    o
+pub fn output_options(args: &OutputArgs, default_save: &str) -> OutputOptions {
+    args.options(crate::viz::blueprint::TAB_NAMES.len(), default_save)
 }
 
 /// Runs one check; returns the exit code (0 pass, 1 fail, 130 interrupted).
@@ -125,7 +106,7 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
         .unwrap_or_else(|| crate::coppelia::DEFAULT_URL.to_owned());
     let (integrator, input, params) = reference_settings(&args.reference);
     let thresholds = thresholds(&args.thresholds);
-    let outputs_options = output_options(&args.viewer, DEFAULT_CHECK_SAVE);
+    let outputs_options = output_options(&args.output, DEFAULT_CHECK_SAVE);
     let stop = crate::run::install_ctrl_c()?;
 
     // The twin, where the program expects CoppeliaSim.
@@ -372,7 +353,7 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
     if let Some(line) = conclusion.failure_line() {
         eprintln!("odolab check: {line}");
     }
-    if args.viewer.web && !args.viewer.no_linger {
+    if args.output.lingers() {
         crate::outln!("the check is over; still serving the web viewer — Ctrl-C to stop");
         while !stop.load(Ordering::SeqCst) {
             std::thread::sleep(Duration::from_millis(200));

@@ -437,7 +437,7 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         check: true,
     };
     let outputs = crate::viz::outputs::open(
-        &super::output_options(&args.viewer, DEFAULT_WATCH_SAVE),
+        &super::output_options(&args.output, DEFAULT_WATCH_SAVE),
         crate::viz::paths::APP_ID,
         "odolab · watch",
     )?;
@@ -567,7 +567,7 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
         eprintln!("odolab watch: {line}");
     }
     let code = conclusion.exit_code();
-    if args.viewer.web && !args.viewer.no_linger {
+    if args.output.lingers() {
         crate::outln!("watching is over; still serving the web viewer — Ctrl-C to stop");
         while !stop.load(Ordering::SeqCst) {
             std::thread::sleep(Duration::from_millis(200));

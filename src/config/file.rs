@@ -197,5 +197,17 @@ mod tests {
         assert_eq!(s.outputs.grpc_port, 9999);
         assert!(!s.linger);
         assert_eq!(s.outputs.file_chunk_steps, 7);
+        // The output keys (one group of flags, `OutputArgs`, holding `RerunArgs`) are as flat
+        // in the file as on the command line.
+        let s = resolve(
+            "save = \"lesson.rrd\"\nweb = true\nbind = \"0.0.0.0\"\n\
+             web_history = \"1MB\"\ntab = 3\n",
+        )
+        .unwrap();
+        assert_eq!(s.outputs.save, Some(std::path::PathBuf::from("lesson.rrd")));
+        assert!(s.outputs.web);
+        assert_eq!(s.outputs.bind.to_string(), "0.0.0.0");
+        assert_eq!(s.outputs.web_history.as_bytes(), 1_000_000);
+        assert_eq!(s.outputs.tab, 2);
     }
 }

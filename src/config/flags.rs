@@ -88,60 +88,7 @@ pub struct RunArgs {
 
     #[command(flatten)]
     #[serde(flatten)]
-    pub rerun: RerunArgs,
-
-    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub web: bool,
-
-    /// Address --web listens on; a LAN address (or 0.0.0.0) lets a whole class connect
-    /// [default: 127.0.0.1]
-    #[arg(
-        long,
-        value_name = "ADDR",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub bind: Option<IpAddr>,
-
-    /// HTTP port of the --web viewer page [default: 9090]
-    #[arg(
-        long,
-        value_name = "PORT",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub web_port: Option<u16>,
-
-    /// gRPC port of the --web live stream [default: 9877]
-    #[arg(
-        long,
-        value_name = "PORT",
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub grpc_port: Option<u16>,
-
-    /// History --web keeps for students who join late (or reload): e.g. 512MB, 2GB, unlimited
-    /// [default: 512MB, about 5 h of lesson]
-    #[arg(
-        long,
-        value_name = "SIZE",
-        value_parser = HistorySize::parse,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub web_history: Option<HistorySize>,
-
-    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames;
-    /// 6 Compare with --compare) [default: 1]
-    #[arg(
-        long,
-        value_name = "N",
-        value_parser = Tab::parse,
-        help_heading = "Rerun outputs (any combination)"
-    )]
-    pub tab: Option<Tab>,
-
-    /// With --web: exit when the run ends instead of serving the viewer until Ctrl-C
-    #[arg(long, help_heading = "Rerun outputs (any combination)")]
-    pub no_linger: bool,
+    pub output: OutputArgs,
 
     /// Pace: simulated seconds per wall-clock second with a live viewer (2 = twice real time)
     /// [default: 1]
@@ -240,6 +187,148 @@ impl RerunArgs {
             outputs.save = Some(PathBuf::from(default_save));
         }
         outputs
+    }
+}
+
+/// A command's Rerun outputs, the live web viewer with them: `run`, `replay`, `check` and
+/// `watch` take the same flags (`check` and `watch` say some of them of what they record, and
+/// name the address `--web-bind` there, their `--bind` being the twin's endpoint).
+// In a `--config` file the keys are flat (`save`, `web`, …) and `RunArgs` flattens this struct:
+// serde loses the keys of a flatten within a flatten (`deny_unknown_fields` of `RunArgs` then
+// refuses `save`), so the file's form is the one-level [`OutputKeys`].
+#[derive(Debug, Clone, Default, PartialEq, Args, Serialize, Deserialize)]
+#[serde(from = "OutputKeys", into = "OutputKeys")]
+pub struct OutputArgs {
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+
+    /// Serve the bundled web viewer and the live stream; open the printed URL in a browser
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub web: bool,
+
+    /// Address --web listens on; a LAN address (or 0.0.0.0) lets a whole class connect
+    /// [default: 127.0.0.1]
+    #[arg(
+        id = "web_bind",
+        long = "bind",
+        value_name = "ADDR",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_bind: Option<IpAddr>,
+
+    /// HTTP port of the --web viewer page [default: 9090]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_port: Option<u16>,
+
+    /// gRPC port of the --web live stream [default: 9877]
+    #[arg(
+        long,
+        value_name = "PORT",
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub grpc_port: Option<u16>,
+
+    /// History --web keeps for students who join late (or reload): e.g. 512MB, 2GB, unlimited
+    /// [default: 512MB, about 5 h of lesson]
+    #[arg(
+        long,
+        value_name = "SIZE",
+        value_parser = HistorySize::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub web_history: Option<HistorySize>,
+
+    /// The tab the viewer opens on (1 ODO vs GT, 2 Error, 3 Experiments, 4 Overlay, 5 Frames;
+    /// 6 Compare with --compare) [default: 1]
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = Tab::parse,
+        help_heading = "Rerun outputs (any combination)"
+    )]
+    pub tab: Option<Tab>,
+
+    /// With --web: exit when the run ends instead of serving the viewer until Ctrl-C
+    #[arg(long, help_heading = "Rerun outputs (any combination)")]
+    pub no_linger: bool,
+}
+
+/// [`OutputArgs`] as a `--config` file gives them: one level of keys.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(default, rename_all = "kebab-case")]
+struct OutputKeys {
+    save: Option<PathBuf>,
+    spawn: bool,
+    connect: Option<String>,
+    web: bool,
+    bind: Option<IpAddr>,
+    web_port: Option<u16>,
+    grpc_port: Option<u16>,
+    web_history: Option<HistorySize>,
+    tab: Option<Tab>,
+    no_linger: bool,
+}
+
+impl From<OutputKeys> for OutputArgs {
+    fn from(k: OutputKeys) -> Self {
+        Self {
+            rerun: RerunArgs {
+                save: k.save,
+                spawn: k.spawn,
+                connect: k.connect,
+            },
+            web: k.web,
+            web_bind: k.bind,
+            web_port: k.web_port,
+            grpc_port: k.grpc_port,
+            web_history: k.web_history,
+            tab: k.tab,
+            no_linger: k.no_linger,
+        }
+    }
+}
+
+impl From<OutputArgs> for OutputKeys {
+    fn from(a: OutputArgs) -> Self {
+        Self {
+            save: a.rerun.save,
+            spawn: a.rerun.spawn,
+            connect: a.rerun.connect,
+            web: a.web,
+            bind: a.web_bind,
+            web_port: a.web_port,
+            grpc_port: a.grpc_port,
+            web_history: a.web_history,
+            tab: a.tab,
+            no_linger: a.no_linger,
+        }
+    }
+}
+
+impl OutputArgs {
+    /// The outputs these flags choose, opening on `default_tab` (0-based) unless `--tab` says
+    /// otherwise and saving to `default_save` when no output at all is chosen.
+    pub fn options(&self, default_tab: usize, default_save: &str) -> OutputOptions {
+        let defaults = OutputOptions::default();
+        let others = OutputOptions {
+            web: self.web,
+            bind: self.web_bind.unwrap_or(defaults.bind),
+            web_port: self.web_port.unwrap_or(defaults.web_port),
+            grpc_port: self.grpc_port.unwrap_or(defaults.grpc_port),
+            tab: self.tab.map_or(default_tab, |t| t.0),
+            web_history: self.web_history.map_or(defaults.web_history, |h| h.limit()),
+            ..defaults
+        };
+        self.rerun.outputs(others, default_save)
+    }
+
+    /// Whether the command serves the web viewer on after its end (until Ctrl-C).
+    pub fn lingers(&self) -> bool {
+        self.web && !self.no_linger
     }
 }
 

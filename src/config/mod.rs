@@ -121,27 +121,17 @@ impl RunSettings {
             summary: args.summary,
             export: args.export,
             compare: args.compare,
-            linger: !args.no_linger,
+            linger: !args.output.no_linger,
         })
     }
 }
 
 fn outputs(args: &RunArgs) -> OutputOptions {
-    let defaults = OutputOptions::default();
-    let others = OutputOptions {
-        web: args.web,
-        bind: args.bind.unwrap_or(defaults.bind),
-        web_port: args.web_port.unwrap_or(defaults.web_port),
-        grpc_port: args.grpc_port.unwrap_or(defaults.grpc_port),
-        viewer_port: defaults.viewer_port,
-        file_chunk_steps: args
-            .file_chunk_steps
-            .map_or(defaults.file_chunk_steps, |n| n as usize),
-        tab: args.tab.map_or(defaults.tab, |t| t.0),
-        web_history: args.web_history.map_or(defaults.web_history, |h| h.limit()),
-        ..defaults
-    };
-    args.rerun.outputs(others, DEFAULT_SAVE)
+    let mut outputs = args.output.options(0, DEFAULT_SAVE);
+    if let Some(n) = args.file_chunk_steps {
+        outputs.file_chunk_steps = n as usize;
+    }
+    outputs
 }
 
 /// The source, with only the settings that concern it; a setting of the other one is an error
@@ -348,7 +338,10 @@ mod tests {
             Pacing::RealTime { speed: 4.0 }
         );
         let args = RunArgs {
-            web: true,
+            output: crate::config::flags::OutputArgs {
+                web: true,
+                ..Default::default()
+            },
             fast: true,
             ..Default::default()
         };
@@ -385,7 +378,7 @@ mod tests {
             "sim = \"coppelia\"\nsim_url = \"tcp://127.0.0.1:5\"\nsim-timeout = 2.5\n\
              save = \"from-file.rrd\"\nconnect = \"rerun+http://127.0.0.1:1/proxy\"\n",
         );
-        args.rerun.save = Some(PathBuf::from("flag.rrd"));
+        args.output.rerun.save = Some(PathBuf::from("flag.rrd"));
         let s = RunSettings::resolve(&args).unwrap();
         let Source::Coppelia(opts) = &s.source else {
             panic!("coppelia")
