@@ -201,10 +201,10 @@ pub fn check(args: &CheckArgs) -> anyhow::Result<u8> {
     )?
     .arena()
     .and_then(|arena| Scenery::of(&arena, &estimator.experiments));
-    let run_sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
+    let mut run_sink = RerunSink::new(outputs, &description, scenery.as_ref())?;
     let (live, file) = run_sink.stream_handles();
     let view = if live.is_some() || file.is_some() {
-        Some(CheckView::new(live, file)?)
+        Some(CheckView::new(live, file, run_sink.gt_label())?)
     } else {
         None
     };

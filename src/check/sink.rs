@@ -36,6 +36,11 @@ pub struct CheckSink {
     lines_seen: u64,
 }
 
+/// How far back (steps) an estimate's t is looked for, and how near a step's sim time it must
+/// be (the diagnosis pairs the same way).
+const PAIRING_STEPS_BACK: usize = 3;
+const PAIRING_TOLERANCE_S: f64 = 1e-6;
+
 /// How long a record waits for its step's publication (sent before the record, so at once
 /// unless something is badly wrong).
 const PUBLICATION_PATIENCE: Duration = Duration::from_secs(5);
@@ -95,6 +100,23 @@ impl CheckSink {
         }
     }
 
+    /// The reference and GT an estimate published with time `t` is compared with: those of the
+    /// step whose sim time `t` names (the publishing contract; evo pairs by time too), this one
+    /// or up to [`PAIRING_STEPS_BACK`] before — a program that does not step publishes after the
+    /// twin moved on. None when no step is at `t` (a clock of the program's own: the step seen
+    /// is used, and the diagnosis aligns the whole track at the end).
+    fn at_time(&self, t: f64, rec: &StepRecord) -> Option<(Pose2, Pose2)> {
+        if (rec.t - t).abs() <= PAIRING_TOLERANCE_S {
+            return Some((rec.odo, rec.gt));
+        }
+        self.steps
+            .iter()
+            .rev()
+            .take(PAIRING_STEPS_BACK)
+            .find(|s| (s.sim_time - t).abs() <= PAIRING_TOLERANCE_S)
+            .map(|s| (s.reference, s.gt))
+    }
+
     fn log_lines(&mut self) -> anyhow::Result<()> {
         let lines: Vec<Line> = self.lines.try_iter().collect();
         self.lines_seen += lines.len() as u64;
@@ -126,14 +148,24 @@ impl Sink for CheckSink {
             yaw_deviation_deg: None,
             experiments: None,
             previous_experiments: self.previous_experiments,
+            label: None,
         };
-        if let Some(p) = pose {
-            let deviation = (p.position() - rec.odo.position()).length();
+        if let Some((t, p)) = estimate {
+            let (reference, gt) = self.at_time(t, rec).unwrap_or((rec.odo, rec.gt));
+            let deviation = (p.position() - reference.position()).length();
             frame.deviation = Some(deviation);
-            frame.ape = Some((p.position() - rec.gt.position()).length());
-            frame.yaw_deviation_deg = Some(wrap_pi(p.yaw - rec.odo.yaw).abs().to_degrees());
+            frame.ape = Some((p.position() - gt.position()).length());
+            frame.yaw_deviation_deg = Some(wrap_pi(p.yaw - reference.yaw).abs().to_degrees());
+            frame.label = self.view.as_mut().and_then(|v| {
+                v.place_label(
+                    rec.step,
+                    p.position(),
+                    rec.gt.position(),
+                    rec.odo.position(),
+                )
+            });
             self.max_deviation = Some(self.max_deviation.map_or(deviation, |m| m.max(deviation)));
-            self.metrics.add(&StepRecord { odo: p, ..*rec });
+            self.metrics.add(&StepRecord { odo: p, gt, ..*rec });
             self.poses += 1;
             if let Some(e) = points {
                 let correct = self.experiments.apply(p.position());
@@ -165,6 +197,9 @@ impl Sink for CheckSink {
     }
 
     fn segment_break(&mut self) -> anyhow::Result<()> {
+        if let Some(view) = &mut self.view {
+            view.break_paths();
+        }
         self.previous = None;
         self.previous_experiments = None;
         self.metrics.restart();
@@ -214,5 +249,87 @@ impl Sink for CheckSinks {
         let check = self.check.finish(summary);
         let recording = self.recording.finish(summary);
         check.and(recording)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::observe::{Publication, Reads};
+    use crate::frames::PoseError;
+
+    fn record(step: u64, t: f64, gt: Pose2) -> StepRecord {
+        StepRecord {
+            step,
+            t,
+            elapsed: t,
+            dt: 0.05,
+            odo: gt,
+            gt,
+            initial_world: Pose2::ORIGIN,
+            error: PoseError::between(gt, gt),
+            sample: crate::sim::Sample::default(),
+            experiments: crate::frames::ExperimentPoints::default(),
+            covariance: Default::default(),
+        }
+    }
+
+    #[test]
+    fn an_estimate_is_compared_with_the_step_its_published_t_names() {
+        let (students_tx, students) = crossbeam_channel::unbounded();
+        let (_lines_tx, lines) = crossbeam_channel::unbounded();
+        let experiments = crate::frames::ExperimentParams {
+            rot_deg: 90.0,
+            tx: 2.0,
+            ty: 3.0,
+        }
+        .transforms();
+        let mut sink = CheckSink::new(
+            students,
+            lines,
+            None,
+            experiments,
+            Box::new(|_| String::new()),
+        );
+        let publish = |step: u64, sim_time: f64, pose: [f64; 4]| StudentStep {
+            step,
+            sim_time,
+            published: Publication {
+                pose: Some(pose),
+                ..Publication::default()
+            },
+            reads: Reads::default(),
+        };
+        // GT (= the reference) at x = 0, 1, 2 m at t = 0, 0.05, 0.1 s. An unstepped program
+        // publishes each step's pose one step late: at step 1 the pose of t = 0, at step 2
+        // that of t = 0.05 — exactly right for the t it names.
+        let at = |x: f64| Pose2::new(x, 0.0, 0.0);
+        students_tx
+            .send(publish(0, 0.0, [0.0, 0.0, 0.0, 0.0]))
+            .unwrap();
+        sink.record(&record(0, 0.0, at(0.0))).unwrap();
+        students_tx
+            .send(publish(1, 0.05, [0.0, 0.0, 0.0, 0.0]))
+            .unwrap();
+        sink.record(&record(1, 0.05, at(1.0))).unwrap();
+        students_tx
+            .send(publish(2, 0.1, [0.05, 1.0, 0.0, 0.0]))
+            .unwrap();
+        sink.record(&record(2, 0.1, at(2.0))).unwrap();
+        // Paired by the step seen, the APE would be 1 m at steps 1 and 2; paired by t, 0.
+        let m = sink.metrics();
+        assert_eq!(sink.poses(), 3);
+        assert_eq!(m.ape_trans.map(|s| s.max), Some(0.0), "{m:?}");
+        // The difference from the reference (here GT's) is paired the same way.
+        assert_eq!(sink.max_deviation, Some(0.0));
+        // A t that names no step (a clock of the program's own, here 7 s) is compared at the
+        // step seen: (3, 4) against step 3's (3, 0), 4 m.
+        students_tx
+            .send(publish(3, 0.15, [7.0, 3.0, 4.0, 0.0]))
+            .unwrap();
+        sink.record(&record(3, 0.15, at(3.0))).unwrap();
+        let m = sink.metrics();
+        assert_eq!(m.ape_trans.map(|s| s.max), Some(4.0), "{m:?}");
+        assert_eq!(sink.max_deviation, Some(4.0));
     }
 }

@@ -449,10 +449,10 @@ pub fn watch(args: &WatchArgs) -> anyhow::Result<u8> {
     for notice in &outputs.notices {
         crate::outln!("{notice}");
     }
-    let run_sink = RerunSink::new(outputs, &description, None)?;
+    let mut run_sink = RerunSink::new(outputs, &description, None)?;
     let (live, file) = run_sink.stream_handles();
     let view = if live.is_some() || file.is_some() {
-        Some(CheckView::new(live, file)?)
+        Some(CheckView::new(live, file, run_sink.gt_label())?)
     } else {
         None
     };

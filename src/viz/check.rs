@@ -3,23 +3,30 @@
 //! reference over time, E1–E3 as published beside the correct ones computed from the student's
 //! own path, the diagnosis in words, and the program's output as a text log on the timeline.
 //!
-//! Entities (stable, like `paths`): `world/yours/{path,pose}`, `plots/{x,y,yaw}/yours` (so tab
+//! Entities (stable, like `paths`): `world/yours/{path,pose,label}`, `plots/{x,y,yaw}/yours` (so tab
 //! 1's plots show yours beside ODO and GT), `plots/yours/{ape,deviation,yaw_deviation}`,
 //! `world/yours_experiments/e{1,2,3}/{published,correct}`, `check/diagnosis`, `check/program`.
 
-use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP};
+use super::compare::SharedGtLabel;
+use super::labels;
+use super::paths::{TIMELINE_SIM_TIME, TIMELINE_STEP, Track};
 use super::style::{self, PATH_RADIUS_UI, POSE_ARROW_LENGTH, POSE_RADIUS_UI, SERIES_WIDTH};
 use crate::frames::Pose2;
+use glam::DVec2;
 use rerun::components::Radius;
 use rerun::{
-    Arrows2D, Color, LineStrips2D, RecordingStream, Scalars, SeriesLines, TextDocument, TextLog,
-    TextLogLevel,
+    Arrows2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TextDocument,
+    TextLog, TextLogLevel,
 };
 
 /// The student's track.
 pub const YOURS_ROOT: &str = "world/yours";
 pub const YOURS_PATH: &str = "world/yours/path";
 pub const YOURS_POSE: &str = "world/yours/pose";
+/// "yours" beside the student's marker: an invisible point placed apart from the other labels.
+pub const YOURS_LABEL: &str = "world/yours/label";
+/// The student's track's name, in the 2D views.
+pub const YOURS_LABEL_TEXT: &str = "yours";
 /// x, y (m) and yaw (deg) of the student's estimate, in tab 1's plots beside ODO and GT.
 pub const X_YOURS: &str = "plots/x/yours";
 pub const Y_YOURS: &str = "plots/y/yours";
@@ -78,18 +85,82 @@ pub struct YoursFrame {
     /// E1–E3 published, and the correct ones from the student's path: (published, correct).
     pub experiments: Option<[([f64; 2], [f64; 2]); 3]>,
     pub previous_experiments: Option<[([f64; 2], [f64; 2]); 3]>,
+    /// Where "yours" goes, when it moves at this step ([`YoursLabel`]).
+    pub label: Option<[f32; 2]>,
+}
+
+/// Places "yours" beside the student's marker, clear of every marker (GT's, ODO's, its own) and
+/// of GT's and ODO's labels as the run's viewer sink placed them at this step (and where they
+/// were before: a viewer may show them there a moment longer), and of the views' static labels.
+/// The run's sink records a step before the check's, so this step's places are known.
+pub struct YoursLabel {
+    others: SharedGtLabel,
+    /// GT's and ODO's labels at the last placement.
+    before: Option<[DVec2; 2]>,
+}
+
+impl YoursLabel {
+    pub fn new(others: SharedGtLabel) -> Self {
+        Self {
+            others,
+            before: None,
+        }
+    }
+
+    /// Where "yours" goes at `step` (None at the steps the other labels do not move at), for
+    /// the student's estimate at `yours` and GT and the reference at `gt`, `odo`.
+    pub fn place(&mut self, step: u64, yours: DVec2, gt: DVec2, odo: DVec2) -> Option<[f32; 2]> {
+        let others = self
+            .others
+            .lock()
+            .ok()?
+            .clone()
+            .filter(|l| l.step == step)?;
+        let scale = others.scale;
+        let f64x2 = |p: [f32; 2]| DVec2::new(f64::from(p[0]), f64::from(p[1]));
+        let placed = [f64x2(others.place), f64x2(others.odo_place)];
+        let sizes = [
+            labels::label_size(Track::Gt.label(), scale),
+            labels::label_size(Track::Odo.label(), scale),
+        ];
+        let mut obstacles: Vec<(DVec2, DVec2)> = [gt, odo, yours]
+            .into_iter()
+            .map(|p| labels::marker_box(p, POSE_ARROW_LENGTH, scale))
+            .collect();
+        for now_or_before in std::iter::once(placed).chain(self.before) {
+            obstacles.extend(now_or_before.into_iter().zip(sizes));
+        }
+        obstacles.extend(
+            others
+                .statics
+                .iter()
+                .map(|(p, text)| (*p, labels::label_size(text, scale))),
+        );
+        self.before = Some(placed);
+        let size = labels::label_size(YOURS_LABEL_TEXT, scale);
+        let centre = labels::place(&[yours], &[size], &obstacles)[0];
+        Some([centre.x as f32, centre.y as f32])
+    }
+
+    /// The next placement starts afresh (after a restart).
+    pub fn break_paths(&mut self) {
+        self.before = None;
+    }
 }
 
 /// Logs the check's entities to the run's streams (the live one and the file's).
 pub struct CheckView {
     streams: Vec<RecordingStream>,
+    label: YoursLabel,
 }
 
 impl CheckView {
-    /// Sends the styling and the pending diagnosis to each stream.
+    /// Sends the styling and the pending diagnosis to each stream; `others`: GT's and ODO's
+    /// labels as the run's viewer sink places them ([`crate::viz::sink::RerunSink::gt_label`]).
     pub fn new(
         live: Option<RecordingStream>,
         file: Option<RecordingStream>,
+        others: SharedGtLabel,
     ) -> anyhow::Result<Self> {
         let streams: Vec<RecordingStream> = live.into_iter().chain(file).collect();
         for rec in &streams {
@@ -105,9 +176,11 @@ impl CheckView {
                 &Arrows2D::update_fields()
                     .with_colors([rgb(YOURS_COLOR)])
                     .with_radii([Radius::new_ui_points(POSE_RADIUS_UI)])
-                    .with_labels(["yours"])
-                    .with_show_labels(true)
                     .with_draw_order(6.0),
+            )?;
+            rec.log_static(
+                YOURS_LABEL,
+                &style::label_style(YOURS_LABEL_TEXT, YOURS_COLOR),
             )?;
             for (path, name, color) in [
                 (X_YOURS, "x yours [m]", YOURS_COLOR),
@@ -156,7 +229,26 @@ impl CheckView {
             }
             rec.log_static(DIAGNOSIS, &TextDocument::from_markdown(DIAGNOSIS_PENDING))?;
         }
-        Ok(Self { streams })
+        Ok(Self {
+            streams,
+            label: YoursLabel::new(others),
+        })
+    }
+
+    /// Where "yours" goes at this step, if it moves now ([`YoursLabel::place`]).
+    pub fn place_label(
+        &mut self,
+        step: u64,
+        yours: DVec2,
+        gt: DVec2,
+        odo: DVec2,
+    ) -> Option<[f32; 2]> {
+        self.label.place(step, yours, gt, odo)
+    }
+
+    /// The next step starts afresh (after a restart).
+    pub fn break_paths(&mut self) {
+        self.label.break_paths();
     }
 
     /// One step of the student's track and series.
@@ -180,6 +272,9 @@ impl CheckView {
                     &Arrows2D::from_vectors([[l * c as f32, l * s as f32]])
                         .with_origins([[p.x as f32, p.y as f32]]),
                 )?;
+                if let Some(place) = f.label {
+                    rec.log(YOURS_LABEL, &Points2D::new([place]))?;
+                }
                 rec.log(X_YOURS, &Scalars::single(p.x))?;
                 rec.log(Y_YOURS, &Scalars::single(p.y))?;
                 rec.log(YAW_YOURS, &Scalars::single(p.yaw.to_degrees()))?;

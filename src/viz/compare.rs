@@ -22,6 +22,8 @@ use std::sync::{Arc, Mutex};
 pub struct GtLabel {
     pub step: u64,
     pub place: [f32; 2],
+    /// ODO's label then (`check`'s "yours" keeps clear of both).
+    pub odo_place: [f32; 2],
     pub scale: f64,
     /// The views' static labels (the axes', "start"): where and what.
     pub statics: Vec<(DVec2, String)>,

@@ -355,6 +355,7 @@ impl Sink for RerunSink {
             *shared = Some(super::compare::GtLabel {
                 step: rec.step,
                 place: l.tracks[Track::Gt],
+                odo_place: l.tracks[Track::Odo],
                 scale: labels::gt_odo_scale(bounds.as_ref()),
                 statics: self.framer.static_labels().to_vec(),
             });
