@@ -3,6 +3,7 @@
 # tools/compare_recordings.py (rerun-sdk 0.36.3's own reader).
 #
 # Usage: tools/proof-recordings.sh BEFORE_BIN AFTER_BIN [OUT_DIR]
+# (tools/proof-recordings.out: its output for b187ea1 against issue 19's consolidation, annotated)
 #
 # The runs (each binary serves its own twin for the third):
 #   default    odolab run
