@@ -80,24 +80,6 @@ STATE = """(() => {
 })()"""
 
 
-# Wraps the page's on_wasm_loaded (called by its global name once the wasm is in) so that the
-# WebHandle it constructs is kept as window.__odolab_handle; "caught" once installed.
-CATCH_HANDLE = """(() => {
-  if (window.__odolab_caught) return "caught";
-  if (typeof window.on_wasm_loaded !== "function") return "not yet";
-  const loaded = window.on_wasm_loaded;
-  window.on_wasm_loaded = function () {
-    const Handle = wasm_bindgen.WebHandle;
-    wasm_bindgen.WebHandle = new Proxy(Handle, {
-      construct(target, args) { const h = new target(...args); window.__odolab_handle = h; return h; }
-    });
-    return loaded.apply(this, arguments);
-  };
-  window.__odolab_caught = true;
-  return "caught";
-})()"""
-
-
 def seconds(v):
     if v is None:
         return None
@@ -113,21 +95,11 @@ class Page:
         self.browser.call("Performance.enable")
         self.browser.open(url)
         self.opened = time.monotonic()
-        # rerun 0.36's index.html sets `window._handle` from the value `handle.start()` resolves
-        # with, which is undefined: the page's own handle is caught as the page creates it.
-        deadline = time.monotonic() + 60
-        while self.evaluate(CATCH_HANDLE) != "caught":
-            if time.monotonic() > deadline:
-                raise RuntimeError("browser.py: the viewer page never defined on_wasm_loaded")
-            time.sleep(0.05)
+        self.browser.catch_rerun_handle()
         self.last = None  # (wall, frames, busy)
 
-    def evaluate(self, expression):
-        reply = self.browser.call("Runtime.evaluate", expression=expression, returnByValue=True)
-        return reply.get("result", {}).get("result", {}).get("value")
-
     def state(self):
-        value = self.evaluate(STATE)
+        value = self.browser.evaluate(STATE)
         s = json.loads(value) if value else {}
         metrics = self.browser.call("Performance.getMetrics").get("result", {}).get("metrics", [])
         busy = next((m["value"] for m in metrics if m["name"] == "TaskDuration"), None)
@@ -222,6 +194,11 @@ def rates(tab, minutes, odolab, sample, only, flags):
             time.sleep(sample)
             for name, (page, start) in pages.items():
                 now, shown, newest, fps, busy = page.state()
+                # The baseline sends no blueprint, so its viewer has no cursor on sim_time: the
+                # newest sim_time it has taken in is what a live viewer shows (for odolab's
+                # stream the two are equal).
+                if shown is None:
+                    shown = newest
                 if shown is not None:
                     samples[name].append((now - opened, shown, now - start, fps, busy, newest))
         cpu = cpu_seconds(lesson.pid)

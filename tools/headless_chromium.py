@@ -16,6 +16,34 @@ import urllib.request
 import websocket
 
 
+# rerun 0.36's index.html sets `window._handle` from what `handle.start()` resolves with, which is
+# undefined. This wraps the page's on_wasm_loaded (called by its global name once the wasm is in) so that the
+# WebHandle it constructs is kept as window.__odolab_handle; "caught" once installed.
+CATCH_HANDLE = """(() => {
+  if (window.__odolab_caught) return "caught";
+  if (typeof window.on_wasm_loaded !== "function") return "not yet";
+  const loaded = window.on_wasm_loaded;
+  window.on_wasm_loaded = function () {
+    const Handle = wasm_bindgen.WebHandle;
+    wasm_bindgen.WebHandle = new Proxy(Handle, {
+      construct(target, args) { const h = new target(...args); window.__odolab_handle = h; return h; }
+    });
+    return loaded.apply(this, arguments);
+  };
+  window.__odolab_caught = true;
+  return "caught";
+})()"""
+
+# The time cursor of the active recording on a timeline (seconds; duration timelines come back in
+# nanoseconds), or null before the viewer has a recording.
+RERUN_TIME = """((timeline) => {
+  const h = window.__odolab_handle; if (!h) return null;
+  const r = h.get_active_recording_id(); if (!r) return null;
+  const t = h.get_time_for_timeline(r, timeline);
+  return (t === undefined || t === null) ? null : t;
+})"""
+
+
 class Chromium:
     def __init__(self, width=1600, height=1000):
         with socket.socket() as s:
@@ -58,6 +86,28 @@ class Chromium:
         if "renderer=" not in url:
             url += ("&" if "?" in url else "?") + "renderer=webgl"
         self.call("Page.navigate", url=url)
+
+    def evaluate(self, expression):
+        """The value of a JavaScript expression in the page (None if it failed)."""
+        reply = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
+        return reply.get("result", {}).get("result", {}).get("value")
+
+    def catch_rerun_handle(self):
+        """Right after `open` of rerun's web viewer: keeps the WebHandle the page creates as
+        `window.__odolab_handle` (rerun's own `window._handle` stays undefined in 0.36)."""
+        deadline = time.monotonic() + 60
+        while self.evaluate(CATCH_HANDLE) != "caught":
+            if time.monotonic() > deadline:
+                raise RuntimeError("the viewer page never defined on_wasm_loaded")
+            time.sleep(0.05)
+
+    def rerun_time(self, timeline):
+        """The viewer's time cursor on `timeline`, in seconds (None until it has one)."""
+        value = self.evaluate(f"{RERUN_TIME}({json.dumps(timeline)})")
+        if value is None:
+            return None
+        value = float(value)
+        return value / 1e9 if abs(value) > 1e5 else value
 
     def click(self, x, y):
         for kind in ("mousePressed", "mouseReleased"):

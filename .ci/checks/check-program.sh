@@ -7,6 +7,10 @@
 #     check: its own checks pass, and the check says it published nothing (verdict fail);
 #  3. watch observes serve-sim (the add-on's request window) while the guide's program steps
 #     it, and says how many steps it saw of how many;
+#  4. the live view of `check --web`, watched in headless Chromium (software WebGL) while the
+#     guide's program runs (paced to one step per 50 ms, as a program that plots does): the page
+#     shows the check's sim time moving on while it runs and reaches its last step
+#     (tests/python/live_check_view.py; installs chromium and Mesa with apt-get when missing);
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source .ci/lib/serve-sim.bash
@@ -16,6 +20,11 @@ cargo build --quiet --bin odolab
 odolab="${CARGO_TARGET_DIR:-target}/debug/odolab"
 venv=target/venv-check
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+if ! dpkg -s chromium mesa-vulkan-drivers libvulkan1 > /dev/null 2>&1; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq > /dev/null
+    apt-get install -y -qq chromium mesa-vulkan-drivers libvulkan1 > /dev/null
+fi
 if ! "$venv/bin/python" -c 'import coppeliasim_zmqremoteapi_client, cbor2, websocket, scipy, PIL' 2> /dev/null; then
     "$venv/bin/pip" install --quiet coppeliasim-zmqremoteapi-client==2.0.4 cbor2 websocket-client scipy pillow numpy
 fi
@@ -25,8 +34,9 @@ rm -rf "$work"
 mkdir -p "$work"
 serve_sim_pid=""
 watch_pid=""
+live_pid=""
 cleanup() {
-    for pid in "$serve_sim_pid" "$watch_pid"; do
+    for pid in "$serve_sim_pid" "$watch_pid" "$live_pid"; do
         if [ -n "$pid" ]; then kill "$pid" 2> /dev/null || true; fi
     done
 }
@@ -94,5 +104,31 @@ echo "pass: watch saw $seen of the $total steps (exit $code: $(json "$work/watch
 kill "$serve_sim_pid"
 wait "$serve_sim_pid" 2> /dev/null || true
 serve_sim_pid=""
+
+echo "--- 4. the live view of check --web, in headless Chromium while the check runs"
+port() { "$py" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+web=$(port)
+grpc=$(port)
+"$odolab" check --bind 'tcp://127.0.0.1:*' --stop-after 30 --summary "$work/live.json" \
+    --web --web-port "$web" --grpc-port "$grpc" --save "$work/live.rrd" \
+    -- "$py" tests/python/paced_student.py "$work/my_odometry.py" > "$work/live.log" 2>&1 &
+live_pid=$!
+url=""
+for _ in $(seq 600); do
+    url=$(sed -n 's/^web viewer: open //p' "$work/live.log" | head -1)
+    [ -n "$url" ] && break
+    kill -0 "$live_pid" 2> /dev/null || break
+    sleep 0.1
+done
+[ -n "$url" ] || { cat "$work/live.log"; echo "FAIL: check --web printed no viewer URL" >&2; exit 1; }
+# 30 s at the scene's 50 ms: the last step is at 30 s (within a step).
+"$py" tests/python/live_check_view.py "$url" 29.95 "$work/live-check.png" "$work/live.log" \
+    || { cat "$work/live.log"; echo "FAIL: the live view of check --web (above)" >&2; exit 1; }
+kill -INT "$live_pid"
+wait "$live_pid" 2> /dev/null || true
+live_pid=""
+[ "$(json "$work/live.json" 'j["verdict"]')" = pass ] \
+    || { cat "$work/live.log"; echo "FAIL: the paced check did not pass" >&2; exit 1; }
+echo "pass: the live view followed the check (screenshot $work/live-check.png)"
 
 echo "check-program: all passed"
