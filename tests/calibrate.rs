@@ -382,27 +382,31 @@ fn calibrate_drives_coppeliasim_too() {
     ]);
 }
 
+/// `odolab calibrate --sim coppelia --runs 1` against `endpoint`, writing `out` and saving `rrd`,
+/// its output piped.
+fn spawn_one_lap_calibration(
+    endpoint: &str,
+    out: &std::path::Path,
+    rrd: &std::path::Path,
+) -> std::process::Child {
+    std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
+        .args(["calibrate", "--sim", "coppelia", "--sim-url", endpoint])
+        .args(["--runs", "1", "--out"])
+        .arg(out)
+        .args(["--save"])
+        .arg(rrd)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn ctrl_c_during_a_coppeliasim_lap_stops_the_simulation_and_exits_130() {
     let twin = ServeSim::start(&["--scene", "square-cw", "--realtime"]);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("g.toml");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args([
-            "calibrate",
-            "--sim",
-            "coppelia",
-            "--sim-url",
-            &twin.endpoint,
-        ])
-        .args(["--runs", "1", "--out"])
-        .arg(&out)
-        .args(["--save"])
-        .arg(dir.path().join("c.rrd"))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_one_lap_calibration(&twin.endpoint, &out, &dir.path().join("c.rrd"));
     // A real-time twin: the first lap is under way after a second of simulation.
     common::wait_for_sim_time(&twin.endpoint, 1.0);
     common::interrupt(&run);
@@ -435,30 +439,11 @@ fn ctrl_c_while_a_held_lap_steps_reply_is_held_back_stops_the_simulation_and_exi
     ]);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("g.toml");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_odolab"))
-        .args([
-            "calibrate",
-            "--sim",
-            "coppelia",
-            "--sim-url",
-            &twin.endpoint,
-        ])
-        .args(["--runs", "1", "--out"])
-        .arg(&out)
-        .args(["--save"])
-        .arg(dir.path().join("c.rrd"))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let run = spawn_one_lap_calibration(&twin.endpoint, &out, &dir.path().join("c.rrd"));
     common::wait_for_sim_time(&twin.endpoint, 1.0);
     let mut other = odolab::coppelia::api::SimApi::new(common::client(&twin.endpoint));
     other.set_stepping(true).unwrap();
-    common::wait_until("the held step's reply to be held back", || {
-        twin.events()
-            .iter()
-            .any(|l| l.contains("holding back the reply to the held sim.step of "))
-    });
+    twin.wait_for_held_back_reply();
     common::interrupt(&run);
     let o = run.wait_with_output().unwrap();
     let err = stderr(&o);

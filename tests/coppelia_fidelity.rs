@@ -258,9 +258,6 @@ fn ctrl_c_during_a_held_step_stops_the_simulation_and_exits_130_keeping_every_st
     common::rrd::assert_every_step_kept(&rrd, steps);
 }
 
-/// The event line `serve-sim --delay-held-step-reply` prints when its hold begins.
-const HOLDING_BACK: &str = "holding back the reply to the held sim.step of ";
-
 #[test]
 fn ctrl_c_while_the_held_steps_reply_is_held_back_stops_the_simulation_every_time() {
     // The test above made deterministic: its Ctrl-C lands anywhere in the held step's rapid
@@ -282,11 +279,7 @@ fn ctrl_c_while_the_held_steps_reply_is_held_back_stops_the_simulation_every_tim
         time_of(&mut other) > 0.5
     });
     other.set_stepping(true).unwrap();
-    wait_for(
-        "the held step's reply to be held back",
-        common::PATIENCE,
-        || server.events().iter().any(|l| l.contains(HOLDING_BACK)),
-    );
+    server.wait_for_held_back_reply();
     interrupt_expecting_stopped(run, &mut other, "");
     // The stop was a client's: it reset the other client's stepping too.
     assert_eq!(other.set_stepping(false).unwrap(), 0);

@@ -192,6 +192,16 @@ impl ServeSim {
             .map_or_else(Vec::new, |lines| lines.lock().unwrap().clone())
     }
 
+    /// Waits until `serve-sim --delay-held-step-reply` has said its hold of a held step's reply
+    /// has begun (the event line it prints first).
+    pub fn wait_for_held_back_reply(&self) {
+        wait_until("the held step's reply to be held back", || {
+            self.events()
+                .iter()
+                .any(|l| l.contains("holding back the reply to the held sim.step of "))
+        });
+    }
+
     pub fn kill(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
