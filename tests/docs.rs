@@ -407,22 +407,11 @@ fn every_odolab_command_in_the_docs_parses_and_every_flag_exists() {
             if !matches!(block.lang.as_str(), "console" | "sh" | "bash" | "") {
                 continue;
             }
-            let mut k = 0;
-            while k < block.lines.len() {
-                // Join `\` continuations.
-                let first = k;
-                let mut line = block.lines[k].clone();
-                while line.trim_end().ends_with('\\') && k + 1 < block.lines.len() {
-                    line = line.trim_end().trim_end_matches('\\').to_string();
-                    k += 1;
-                    line.push(' ');
-                    line.push_str(block.lines[k].trim());
-                }
-                k += 1;
-                // Console blocks are run (below): a flag there that does not exist fails by its
-                // output, and one may show a refused command on purpose.
-                if block.lang != "console" {
-                    check_line(&doc, block.line + 1 + first, &line, &mut problems);
+            // Console blocks are run (below): a flag there that does not exist fails by its
+            // output, and one may show a refused command on purpose.
+            if block.lang != "console" {
+                for (number, line) in joined_lines(&block) {
+                    check_line(&doc, number, &line, &mut problems);
                 }
             }
         }
@@ -487,9 +476,9 @@ fn a_shell_block_that_is_not_run_here_names_what_runs_it() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
-/// The odolab command lines of a block (`\` continuations joined), with their line numbers.
-fn commands_of(block: &Block) -> Vec<(usize, Vec<String>)> {
-    let mut found = Vec::new();
+/// The lines of a block with `\` continuations joined, each with its line number in the file.
+fn joined_lines(block: &Block) -> Vec<(usize, String)> {
+    let mut joined = Vec::new();
     let mut k = 0;
     while k < block.lines.len() {
         let first = k;
@@ -500,12 +489,18 @@ fn commands_of(block: &Block) -> Vec<(usize, Vec<String>)> {
             line.push(' ');
             line.push_str(block.lines[k].trim());
         }
-        if let Some(argv) = odolab_command(&line) {
-            found.push((block.line + 1 + first, argv));
-        }
+        joined.push((block.line + 1 + first, line));
         k += 1;
     }
-    found
+    joined
+}
+
+/// The odolab command lines of a block (`\` continuations joined), with their line numbers.
+fn commands_of(block: &Block) -> Vec<(usize, Vec<String>)> {
+    joined_lines(block)
+        .into_iter()
+        .filter_map(|(number, line)| odolab_command(&line).map(|argv| (number, argv)))
+        .collect()
 }
 
 /// What a script must use to run a documented command: its subcommand and each of its flags.
