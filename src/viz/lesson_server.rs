@@ -5,9 +5,10 @@
 //! - **History for late joiners.** rerun's server keeps every message as the SDK batched it: one
 //!   chunk per entity per flush tick, each carrying its own Arrow schema (~1 KB), which at a live
 //!   tick is most of the bytes. Here the live chunks are merged, entity by entity, into one chunk
-//!   each once they are [`COMPACT_AFTER`] old (as a file is written): the same rows, a fraction
-//!   of the bytes, and a few hundred chunks instead of a hundred thousand for a late joiner's
-//!   viewer to ingest. The history is bounded by `--web-history`; once the oldest steps are
+//!   each once they are [`COMPACT_AFTER`] old or span that much of the lesson (as a file is
+//!   written), and those into each other up to the viewer's own chunk size: the same rows, a
+//!   fraction of the bytes, and a few chunks per entity instead of a hundred thousand chunks for
+//!   a late joiner's viewer to ingest. The history is bounded by `--web-history`; once the oldest steps are
 //!   dropped the teacher is told, once.
 //! - **A reader that stalls.** rerun's server makes every reader (and every new joiner) wait once
 //!   one reader is 1024 messages behind. Here each reader has a queue of its own; a reader that
@@ -30,8 +31,8 @@ use rerun::external::re_log_encoding::rrd::Compression;
 use rerun::external::re_log_types::{LogMsg, StoreId, StoreKind};
 use rerun::log::Chunk;
 use rerun::sink::{LogSink, SinkFlushError};
-use rerun::{EntityPath, MemoryLimit};
-use std::collections::VecDeque;
+use rerun::{EntityPath, MemoryLimit, TimelineName};
+use std::collections::{HashMap, VecDeque};
 use std::net::SocketAddr;
 use std::pin::Pin;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -39,10 +40,19 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use tokio_stream::StreamExt as _;
 
-/// Live chunks are merged into the history's big chunks once the oldest is this old: long enough
-/// that a merged chunk holds a few hundred rows per entity, short enough that the small chunks
-/// waiting to be merged stay a few hundred KB.
+/// Live chunks are merged into the history's big chunks once the oldest is this old (wall
+/// time), or once they span this much simulated time: long enough that a merged chunk holds a
+/// few hundred rows per entity, short enough that the small chunks waiting to be merged stay a
+/// few hundred KB — and, by lesson time, that a late joiner of a lesson run at `--speed 16` is
+/// sent at most this much of it as small chunks (by wall time alone it was 320 s of lesson, which
+/// a slow viewer took minutes to take in).
 pub const COMPACT_AFTER: Duration = Duration::from_secs(20);
+
+/// The chunk size the viewer's store keeps (rerun 0.36's `ChunkStoreConfig::DEFAULT`: it splits
+/// bigger chunks as it takes them in and compacts smaller ones up to this): merged chunks grow to
+/// this and no further.
+const VIEWER_CHUNK_MAX_ROWS: usize = 4096;
+const VIEWER_CHUNK_MAX_BYTES: u64 = 12 * 8 * 4096;
 
 /// Messages a reader may be behind before it is disconnected: at ~100 live chunks per second
 /// about three minutes of lesson, so a late joiner on a slow machine has that long to ingest the
@@ -72,8 +82,15 @@ struct State {
     statics: Vec<LogMsgProto>,
     /// Merged temporal chunks, oldest first, with their sizes.
     merged: VecDeque<(LogMsgProto, u64)>,
+    /// The number of `merged`'s front in the sequence of every merged chunk kept so far
+    /// (the oldest are dropped for the limit).
+    merged_front_seq: u64,
+    /// Each entity's newest merged chunk, decoded, with its number, while it may still grow.
+    growing: HashMap<(StoreId, EntityPath), (u64, Chunk)>,
     /// Live temporal chunks since the last merge, as sent and decoded.
     recent: Vec<Recent>,
+    /// The simulated time `recent` spans (earliest, latest), when its chunks have some.
+    recent_sim_time: Option<(i64, i64)>,
     /// Bytes of `merged` and `recent`.
     temporal_bytes: u64,
     statics_bytes: u64,
@@ -115,7 +132,10 @@ impl State {
             persistent: Vec::new(),
             statics: Vec::new(),
             merged: VecDeque::new(),
+            merged_front_seq: 0,
+            growing: HashMap::new(),
             recent: Vec::new(),
+            recent_sim_time: None,
             temporal_bytes: 0,
             statics_bytes: 0,
             limit,
@@ -143,6 +163,7 @@ impl State {
                     self.statics.push(proto);
                 } else {
                     self.temporal_bytes += bytes;
+                    self.widen_recent_sim_time(&chunk);
                     self.recent.push(Recent {
                         store,
                         chunk,
@@ -155,11 +176,14 @@ impl State {
             // Store infos, blueprint chunks, activation commands.
             _ => self.persistent.push(proto),
         }
-        if self
+        let old_enough = self
             .recent
             .first()
-            .is_some_and(|r| now.duration_since(r.at) >= COMPACT_AFTER)
-        {
+            .is_some_and(|r| now.duration_since(r.at) >= COMPACT_AFTER);
+        let long_enough = self.recent_sim_time.is_some_and(|(first, last)| {
+            Duration::from_nanos(last.saturating_sub(first).max(0) as u64) >= COMPACT_AFTER
+        });
+        if old_enough || long_enough {
             self.merge_recent()?;
         }
         self.keep_within_limit();
@@ -190,9 +214,25 @@ impl State {
         }
     }
 
+    fn widen_recent_sim_time(&mut self, chunk: &Chunk) {
+        let Some(times) = chunk
+            .timelines()
+            .get(&TimelineName::from(crate::viz::paths::TIMELINE_SIM_TIME))
+        else {
+            return;
+        };
+        let range = times.time_range();
+        let (min, max) = (range.min().as_i64(), range.max().as_i64());
+        self.recent_sim_time = Some(match self.recent_sim_time {
+            Some((first, last)) => (first.min(min), last.max(max)),
+            None => (min, max),
+        });
+    }
+
     /// Merges the recent live chunks into one chunk per entity (in the order the entities
     /// first appeared), as a file is written.
     fn merge_recent(&mut self) -> Result<(), String> {
+        self.recent_sim_time = None;
         let recent = std::mem::take(&mut self.recent);
         let mut groups: Vec<(StoreId, EntityPath, Vec<Chunk>)> = Vec::new();
         for r in recent {
@@ -208,16 +248,39 @@ impl State {
         }
         for (store, _, chunks) in groups {
             for chunk in concatenate(chunks) {
-                let arrow = chunk.to_arrow_msg().map_err(|e| e.to_string())?;
-                let proto: LogMsgProto = LogMsg::ArrowMsg(store.clone(), arrow)
-                    .to_transport(Compression::LZ4)
-                    .map_err(|e| e.to_string())?
-                    .into();
-                let proto = right_sized(proto);
-                let bytes = proto.total_size_bytes();
-                self.temporal_bytes += bytes;
-                self.merged.push_back((proto, bytes));
+                self.keep_merged(store.clone(), chunk)?;
             }
+        }
+        Ok(())
+    }
+
+    /// Adds a merged chunk to the history: into its entity's newest merged chunk while that one
+    /// stays within the viewer's own chunk size (a 30-minute lesson is then a few chunks per
+    /// entity, not one per [`COMPACT_AFTER`]: the viewer's cost of taking in a history is mostly
+    /// per chunk), else as a chunk of its own.
+    fn keep_merged(&mut self, store: StoreId, chunk: Chunk) -> Result<(), String> {
+        let key = (store.clone(), chunk.entity_path().clone());
+        if let Some((seq, newest)) = self.growing.remove(&key) {
+            let grown = (newest.num_rows() + chunk.num_rows() <= VIEWER_CHUNK_MAX_ROWS
+                && newest.concatenable(&chunk))
+            .then(|| Chunk::concat_and_sort(&newest, &chunk).ok())
+            .flatten()
+            .filter(|grown| grown.heap_size_bytes() <= VIEWER_CHUNK_MAX_BYTES);
+            if let Some(grown) = grown {
+                let (proto, bytes) = encode(&store, &grown)?;
+                let slot = &mut self.merged[(seq - self.merged_front_seq) as usize];
+                self.temporal_bytes = self.temporal_bytes - slot.1 + bytes;
+                *slot = (proto, bytes);
+                self.growing.insert(key, (seq, grown));
+                return Ok(());
+            }
+        }
+        let (proto, bytes) = encode(&store, &chunk)?;
+        self.temporal_bytes += bytes;
+        let seq = self.merged_front_seq + self.merged.len() as u64;
+        self.merged.push_back((proto, bytes));
+        if chunk.num_rows() < VIEWER_CHUNK_MAX_ROWS {
+            self.growing.insert(key, (seq, chunk));
         }
         Ok(())
     }
@@ -228,7 +291,12 @@ impl State {
         let limit = self.limit.as_bytes();
         while self.statics_bytes + self.temporal_bytes > limit {
             let bytes = match self.merged.pop_front() {
-                Some((_, bytes)) => bytes,
+                Some((_, bytes)) => {
+                    self.merged_front_seq += 1;
+                    let front = self.merged_front_seq;
+                    self.growing.retain(|_, (seq, _)| *seq >= front);
+                    bytes
+                }
                 // A limit smaller than the chunks waiting to be merged: those go too.
                 None if !self.recent.is_empty() => self.recent.remove(0).bytes,
                 None => break,
@@ -316,6 +384,18 @@ fn concatenate(chunks: Vec<Chunk>) -> Vec<Chunk> {
         }
         level = next;
     }
+}
+
+/// A chunk as a message for the history, in a buffer of its own size.
+fn encode(store: &StoreId, chunk: &Chunk) -> Result<(LogMsgProto, u64), String> {
+    let arrow = chunk.to_arrow_msg().map_err(|e| e.to_string())?;
+    let proto: LogMsgProto = LogMsg::ArrowMsg(store.clone(), arrow)
+        .to_transport(Compression::LZ4)
+        .map_err(|e| e.to_string())?
+        .into();
+    let proto = right_sized(proto);
+    let bytes = proto.total_size_bytes();
+    Ok((proto, bytes))
 }
 
 /// "512 MB" / "1.5 GB".
@@ -599,6 +679,9 @@ mod tests {
         StoreId::random(StoreKind::Recording, "odolab-test")
     }
 
+    /// Simulated time per step in these tests: four steps per 100 ms tick is a lesson at 1×.
+    const STEP_NANOS: i64 = 25_000_000;
+
     /// One live chunk of `entity` with the rows of `steps`, as the batcher sends one.
     fn rows(store: &StoreId, entity: &str, steps: std::ops::Range<i64>) -> (LogMsg, Vec<RowId>) {
         let mut builder = Chunk::builder(entity);
@@ -606,7 +689,10 @@ mod tests {
         for k in steps {
             let id = RowId::new();
             ids.push(id);
-            let when = TimePoint::from([(Timeline::new_sequence("step"), k)]);
+            let when = TimePoint::from([
+                (Timeline::new_sequence("step"), k),
+                (Timeline::new_duration("sim_time"), k * STEP_NANOS),
+            ]);
             builder = builder.with_archetype(id, when, &Scalars::single(k as f64 * 0.5));
         }
         let chunk = builder.build().unwrap();
@@ -684,6 +770,77 @@ mod tests {
             "merged {merged_bytes} B against {small_bytes} B as sent"
         );
         assert_eq!(state.stats().chunks, 2);
+    }
+
+    #[test]
+    fn at_speed_16_live_chunks_are_merged_once_they_span_20_s_of_lesson_not_20_s_of_wall() {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        state.add(store_info(&store), t0).unwrap();
+        let mut sent = Vec::new();
+        // 64 rows per 100 ms tick: 1.6 s of lesson per tick, 16× real time.
+        let mut merged_at_tick = None;
+        for tick in 0..20 {
+            let (msg, ids) = rows(&store, "plots/a", tick * 64..tick * 64 + 64);
+            sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
+            state
+                .add(msg, t0 + Duration::from_millis(100 * tick as u64))
+                .unwrap();
+            if merged_at_tick.is_none() && !state.merged.is_empty() {
+                merged_at_tick = Some(tick);
+            }
+        }
+        // Ticks 0..=12 end at step 831: sim time 0 to 20.775 s, the first span of 20 s or more
+        // (12 ticks end at 19.175 s), reached 1.2 s of wall time in.
+        assert_eq!(merged_at_tick, Some(12));
+        assert_eq!(
+            state.recent.len(),
+            7,
+            "ticks 13..20 wait for the next merge"
+        );
+        let (history, _queue) = state.join();
+        sent.sort_by_key(|(_, id)| *id);
+        let (got, chunks) = decode(&history);
+        assert_eq!(got, sent, "every row, once");
+        assert_eq!(chunks, 1 + 7);
+    }
+
+    #[test]
+    fn merged_chunks_grow_into_each_other_up_to_the_viewers_chunk_size() {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        let mut sent = Vec::new();
+        // A 1× lesson of 400 s: 4000 ticks of 4 rows, 100 ms apart.
+        for tick in 0..4000 {
+            let (msg, ids) = rows(&store, "plots/a", tick * 4..tick * 4 + 4);
+            sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
+            state
+                .add(msg, t0 + Duration::from_millis(100 * tick as u64))
+                .unwrap();
+        }
+        // Each merge takes 201 ticks (804 rows: the tick that makes them span 20 s comes along),
+        // at ticks 200, 401, … 3818: 19 merges. Five make 4020 rows; a sixth would be 4824,
+        // more than the viewer's 4096.
+        assert_eq!(state.recent.len(), 3999 - 3818);
+        let sizes: Vec<usize> = state
+            .merged
+            .iter()
+            .map(|(m, _)| decode(std::slice::from_ref(m)).0.len())
+            .collect();
+        assert_eq!(sizes, [4020, 4020, 4020, 3216], "rows per merged chunk");
+        let (history, _queue) = state.join();
+        sent.sort_by_key(|(_, id)| *id);
+        let (got, chunks) = decode(&history);
+        assert_eq!(got, sent, "every row, once");
+        assert_eq!(chunks, 4 + 181);
+        let bytes: u64 = state.merged.iter().map(|(_, b)| b).sum::<u64>()
+            + state.recent.iter().map(|r| r.bytes).sum::<u64>();
+        assert_eq!(
+            state.temporal_bytes, bytes,
+            "the count of bytes follows the growth"
+        );
     }
 
     #[test]
