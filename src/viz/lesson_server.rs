@@ -702,6 +702,26 @@ mod tests {
         )
     }
 
+    /// Ticks of `per_tick` rows of `plots/a`, one every 100 ms from `t0`, as the batcher sends
+    /// them; notes every row in `sent` and hands `after` the state after each tick.
+    fn ticks(
+        state: &mut State,
+        store: &StoreId,
+        ticks: std::ops::Range<i64>,
+        per_tick: i64,
+        t0: Instant,
+        sent: &mut Vec<(String, RowId)>,
+        mut after: impl FnMut(i64, &State),
+    ) {
+        for tick in ticks {
+            let (msg, ids) = rows(store, "plots/a", tick * per_tick..(tick + 1) * per_tick);
+            sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
+            let at = t0 + Duration::from_millis(100 * tick as u64);
+            state.add(msg, at).unwrap();
+            after(tick, state);
+        }
+    }
+
     fn store_info(store: &StoreId) -> LogMsg {
         LogMsg::SetStoreInfo(SetStoreInfo {
             row_id: *RowId::new(),
@@ -781,16 +801,19 @@ mod tests {
         let mut sent = Vec::new();
         // 64 rows per 100 ms tick: 1.6 s of lesson per tick, 16× real time.
         let mut merged_at_tick = None;
-        for tick in 0..20 {
-            let (msg, ids) = rows(&store, "plots/a", tick * 64..tick * 64 + 64);
-            sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
-            state
-                .add(msg, t0 + Duration::from_millis(100 * tick as u64))
-                .unwrap();
-            if merged_at_tick.is_none() && !state.merged.is_empty() {
-                merged_at_tick = Some(tick);
-            }
-        }
+        ticks(
+            &mut state,
+            &store,
+            0..20,
+            64,
+            t0,
+            &mut sent,
+            |tick, state| {
+                if merged_at_tick.is_none() && !state.merged.is_empty() {
+                    merged_at_tick = Some(tick);
+                }
+            },
+        );
         // Ticks 0..=12 end at step 831: sim time 0 to 20.775 s, the first span of 20 s or more
         // (12 ticks end at 19.175 s), reached 1.2 s of wall time in.
         assert_eq!(merged_at_tick, Some(12));
@@ -813,13 +836,7 @@ mod tests {
         let t0 = Instant::now();
         let mut sent = Vec::new();
         // A 1× lesson of 400 s: 4000 ticks of 4 rows, 100 ms apart.
-        for tick in 0..4000 {
-            let (msg, ids) = rows(&store, "plots/a", tick * 4..tick * 4 + 4);
-            sent.extend(ids.into_iter().map(|id| ("/plots/a".to_owned(), id)));
-            state
-                .add(msg, t0 + Duration::from_millis(100 * tick as u64))
-                .unwrap();
-        }
+        ticks(&mut state, &store, 0..4000, 4, t0, &mut sent, |_, _| {});
         // Each merge takes 201 ticks (804 rows: the tick that makes them span 20 s comes along),
         // at ticks 200, 401, … 3818: 19 merges. Five make 4020 rows; a sixth would be 4824,
         // more than the viewer's 4096.
