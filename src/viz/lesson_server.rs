@@ -8,14 +8,15 @@
 //!   each once they are [`COMPACT_AFTER`] old or span that much of the lesson (as a file is
 //!   written), and those into each other up to the viewer's own chunk size: the same rows, a
 //!   fraction of the bytes, and a few chunks per entity instead of a hundred thousand chunks for
-//!   a late joiner's viewer to ingest. The history is bounded by `--web-history`; once the oldest steps are
-//!   dropped the teacher is told, once.
+//!   a late joiner's viewer to ingest. The history is bounded by `--web-history`; once the
+//!   oldest steps are dropped the teacher is told, once.
 //! - **A reader that stalls.** rerun's server makes every reader (and every new joiner) wait once
 //!   one reader is 1024 messages behind. Here each reader has a queue of its own; a reader that
 //!   falls [`READER_QUEUE`] messages behind is disconnected (a reload gets the lesson back from its
 //!   start) and nobody else notices.
 //! - **It only sends.** Nobody who reaches the port can write into the lesson.
 
+use super::paths::TIMELINE_SIM_TIME;
 use re_protos::log_msg::v1alpha1::LogMsg as LogMsgProto;
 use re_protos::sdk_comms::v1alpha1::message_proxy_service_server::{
     MessageProxyService, MessageProxyServiceServer,
@@ -217,7 +218,7 @@ impl State {
     fn widen_recent_sim_time(&mut self, chunk: &Chunk) {
         let Some(times) = chunk
             .timelines()
-            .get(&TimelineName::from(crate::viz::paths::TIMELINE_SIM_TIME))
+            .get(&TimelineName::from(TIMELINE_SIM_TIME))
         else {
             return;
         };
