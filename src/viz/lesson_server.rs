@@ -235,24 +235,32 @@ impl State {
     fn merge_recent(&mut self) -> Result<(), String> {
         self.recent_sim_time = None;
         let recent = std::mem::take(&mut self.recent);
-        let mut groups: Vec<(StoreId, EntityPath, Vec<Chunk>)> = Vec::new();
-        for r in recent {
-            self.temporal_bytes -= r.bytes;
-            let entity = r.chunk.entity_path().clone();
-            match groups
-                .iter_mut()
-                .find(|(store, path, _)| *store == r.store && *path == entity)
-            {
-                Some((_, _, chunks)) => chunks.push(r.chunk),
-                None => groups.push((r.store, entity, vec![r.chunk])),
-            }
-        }
-        for (store, _, chunks) in groups {
+        self.temporal_bytes -= recent.iter().map(|r| r.bytes).sum::<u64>();
+        for (store, chunks) in by_entity(recent.into_iter().map(|r| (r.store, r.chunk))) {
             for chunk in concatenate(chunks) {
                 self.keep_merged(store.clone(), chunk)?;
             }
         }
         Ok(())
+    }
+
+    /// The live chunks not merged yet, merged for one joiner (the history keeps them as they
+    /// are until their merge): at 1× that is up to [`COMPACT_AFTER`] of lesson, over a thousand
+    /// small chunks a slow viewer would take a minute or more to take in, against a few dozen.
+    /// Should a merge fail, the chunks as they were sent.
+    fn recent_for_joiner(&self) -> Vec<LogMsgProto> {
+        let as_sent = || self.recent.iter().map(|r| r.proto.clone()).collect();
+        let groups = by_entity(self.recent.iter().map(|r| (r.store.clone(), r.chunk.clone())));
+        let mut merged = Vec::new();
+        for (store, chunks) in groups {
+            for chunk in concatenate(chunks) {
+                match encode(&store, &chunk) {
+                    Ok((proto, _)) => merged.push(proto),
+                    Err(_) => return as_sent(),
+                }
+            }
+        }
+        merged
     }
 
     /// Adds a merged chunk to the history: into its entity's newest merged chunk while that one
@@ -323,8 +331,8 @@ impl State {
             .iter()
             .chain(&self.statics)
             .chain(self.merged.iter().map(|(m, _)| m))
-            .chain(self.recent.iter().map(|r| &r.proto))
             .cloned()
+            .chain(self.recent_for_joiner())
             .collect();
         let (tx, rx) = tokio::sync::mpsc::channel(self.queue);
         self.readers.push(tx);
@@ -356,6 +364,25 @@ fn right_sized(mut proto: LogMsgProto) -> LogMsgProto {
         arrow.payload = bytes::Bytes::copy_from_slice(&arrow.payload);
     }
     proto
+}
+
+/// Chunks grouped by store and entity, in the order the entities first appear.
+fn by_entity(chunks: impl IntoIterator<Item = (StoreId, Chunk)>) -> Vec<(StoreId, Vec<Chunk>)> {
+    let mut groups: Vec<(StoreId, EntityPath, Vec<Chunk>)> = Vec::new();
+    for (store, chunk) in chunks {
+        let entity = chunk.entity_path().clone();
+        match groups
+            .iter_mut()
+            .find(|(s, path, _)| *s == store && *path == entity)
+        {
+            Some((_, _, group)) => group.push(chunk),
+            None => groups.push((store, entity, vec![chunk])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(store, _, chunks)| (store, chunks))
+        .collect()
 }
 
 /// Chunks of one entity, merged where rerun can (same timelines and datatypes), in order:
@@ -794,6 +821,33 @@ mod tests {
     }
 
     #[test]
+    fn a_joiner_gets_the_live_chunks_not_merged_yet_as_one_chunk_per_entity() {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        state.add(store_info(&store), t0).unwrap();
+        let mut sent = Vec::new();
+        // 100 ticks of 4 rows for two entities: 10 s of lesson, not merged yet.
+        for tick in 0..100 {
+            for entity in ["plots/a", "world/b"] {
+                let (msg, ids) = rows(&store, entity, tick * 4..tick * 4 + 4);
+                sent.extend(ids.into_iter().map(|id| (format!("/{entity}"), id)));
+                state
+                    .add(msg, t0 + Duration::from_millis(100 * tick as u64))
+                    .unwrap();
+            }
+        }
+        assert_eq!((state.merged.len(), state.recent.len()), (0, 200));
+        let (history, _queue) = state.join();
+        sent.sort_by_key(|(_, id)| *id);
+        let (got, chunks) = decode(&history);
+        assert_eq!(got, sent, "every row, once, on its own entity");
+        assert_eq!(chunks, 2, "one chunk per entity for the joiner");
+        // The history itself is unchanged: the chunks are merged when their time comes.
+        assert_eq!((state.merged.len(), state.recent.len()), (0, 200));
+    }
+
+    #[test]
     fn at_speed_16_live_chunks_are_merged_once_they_span_20_s_of_lesson_not_20_s_of_wall() {
         let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
         let store = store();
@@ -827,7 +881,7 @@ mod tests {
         sent.sort_by_key(|(_, id)| *id);
         let (got, chunks) = decode(&history);
         assert_eq!(got, sent, "every row, once");
-        assert_eq!(chunks, 1 + 7);
+        assert_eq!(chunks, 1 + 1, "the merged chunk, and the 7 waiting ticks as one");
     }
 
     #[test]
@@ -852,7 +906,7 @@ mod tests {
         sent.sort_by_key(|(_, id)| *id);
         let (got, chunks) = decode(&history);
         assert_eq!(got, sent, "every row, once");
-        assert_eq!(chunks, 4 + 181);
+        assert_eq!(chunks, 4 + 1, "the merged chunks, and the 181 waiting ticks as one");
         let bytes: u64 = state.merged.iter().map(|(_, b)| b).sum::<u64>()
             + state.recent.iter().map(|r| r.bytes).sum::<u64>();
         assert_eq!(
