@@ -271,12 +271,12 @@ def late_join(odolab, minutes, tab, flags):
             latest = sim["t"] + (now - sim["at"])  # 1x since the last status line
             waited = now - page.opened
             if shown is not None:
-                trace.append((waited, shown, latest, newest))
+                trace.append((waited, shown, latest, newest, fps))
             if caught is None and shown is not None and shown >= latest - 0.5:
                 caught = waited
             if caught is not None and waited > caught + 60:
                 break
-        after = [latest - shown for w, shown, latest, _ in trace if caught and w >= caught]
+        after = [latest - shown for w, shown, latest, _, _ in trace if caught and w >= caught]
         print(f"tab {tab}: joined a {history / 60:g}-minute-old lesson: shows the latest step "
               f"{caught:.1f} s after opening the page" if caught is not None else
               f"tab {tab}: joined a {history / 60:g}-minute-old lesson: did not show the latest "
@@ -285,9 +285,10 @@ def late_join(odolab, minutes, tab, flags):
             print(f"  then lag {min(after):.1f}–{max(after):.1f} s over "
                   f"{trace[-1][0] - caught:.0f} s; load {load()}", flush=True)
         # newest: the newest sim_time the page has taken in (its cursor may be behind it).
-        print("  (s after opening: shown/newest/latest sim s) "
-              + " ".join(f"{w:.1f}:{s:.1f}/{'-' if n is None else f'{n:.1f}'}/{lt:.1f}"
-                         for w, s, lt, n in trace[:: max(1, len(trace) // 16)]),
+        print("  (s after opening: shown/newest/latest sim s, frames/s) "
+              + " ".join(f"{w:.1f}:{s:.1f}/{'-' if n is None else f'{n:.1f}'}/{lt:.1f},"
+                         f"{'-' if f is None else f'{f:.1f}'}"
+                         for w, s, lt, n, f in trace[:: max(1, len(trace) // 16)]),
               flush=True)
     finally:
         if page:

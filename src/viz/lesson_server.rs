@@ -55,8 +55,8 @@ pub const COMPACT_AFTER: Duration = Duration::from_secs(20);
 const VIEWER_CHUNK_MAX_ROWS: usize = 4096;
 const VIEWER_CHUNK_MAX_BYTES: u64 = 12 * 8 * 4096;
 
-/// Messages a reader may be behind before it is disconnected: at ~100 live chunks per second
-/// about three minutes of lesson, so a late joiner on a slow machine has that long to ingest the
+/// Messages a reader may be behind before it is disconnected: at ~80 live chunks per second
+/// about four minutes of lesson, so a late joiner on a slow machine has that long to ingest the
 /// history before it must keep up.
 pub const READER_QUEUE: usize = 20_000;
 
@@ -250,7 +250,11 @@ impl State {
     /// Should a merge fail, the chunks as they were sent.
     fn recent_for_joiner(&self) -> Vec<LogMsgProto> {
         let as_sent = || self.recent.iter().map(|r| r.proto.clone()).collect();
-        let groups = by_entity(self.recent.iter().map(|r| (r.store.clone(), r.chunk.clone())));
+        let groups = by_entity(
+            self.recent
+                .iter()
+                .map(|r| (r.store.clone(), r.chunk.clone())),
+        );
         let mut merged = Vec::new();
         for (store, chunks) in groups {
             for chunk in concatenate(chunks) {
@@ -881,7 +885,11 @@ mod tests {
         sent.sort_by_key(|(_, id)| *id);
         let (got, chunks) = decode(&history);
         assert_eq!(got, sent, "every row, once");
-        assert_eq!(chunks, 1 + 1, "the merged chunk, and the 7 waiting ticks as one");
+        assert_eq!(
+            chunks,
+            1 + 1,
+            "the merged chunk, and the 7 waiting ticks as one"
+        );
     }
 
     #[test]
@@ -906,7 +914,11 @@ mod tests {
         sent.sort_by_key(|(_, id)| *id);
         let (got, chunks) = decode(&history);
         assert_eq!(got, sent, "every row, once");
-        assert_eq!(chunks, 4 + 1, "the merged chunks, and the 181 waiting ticks as one");
+        assert_eq!(
+            chunks,
+            4 + 1,
+            "the merged chunks, and the 181 waiting ticks as one"
+        );
         let bytes: u64 = state.merged.iter().map(|(_, b)| b).sum::<u64>()
             + state.recent.iter().map(|r| r.bytes).sum::<u64>();
         assert_eq!(
