@@ -754,6 +754,30 @@ mod tests {
         }
     }
 
+    /// Ticks of 4 rows for each of `plots/a` and `world/b`, one every 100 ms from `t0`, as the
+    /// batcher sends them; notes every row in `sent`; the bytes of the chunks as sent.
+    fn two_entity_ticks(
+        state: &mut State,
+        store: &StoreId,
+        ticks: std::ops::Range<i64>,
+        t0: Instant,
+        sent: &mut Vec<(String, RowId)>,
+    ) -> u64 {
+        let mut bytes = 0;
+        for tick in ticks {
+            for entity in ["plots/a", "world/b"] {
+                let (msg, ids) = rows(store, entity, tick * 4..tick * 4 + 4);
+                let proto: LogMsgProto = msg.to_transport(Compression::LZ4).unwrap().into();
+                bytes += proto.total_size_bytes();
+                sent.extend(ids.into_iter().map(|id| (format!("/{entity}"), id)));
+                state
+                    .add(msg, t0 + Duration::from_millis(100 * tick as u64))
+                    .unwrap();
+            }
+        }
+        bytes
+    }
+
     fn store_info(store: &StoreId) -> LogMsg {
         LogMsg::SetStoreInfo(SetStoreInfo {
             row_id: *RowId::new(),
@@ -791,19 +815,8 @@ mod tests {
         let t0 = Instant::now();
         state.add(store_info(&store), t0).unwrap();
         let mut sent = Vec::new();
-        let mut small_bytes = 0;
-        // 200 ticks of 4 rows for two entities, one tick every 100 ms (20 s of lesson).
-        for tick in 0..200 {
-            for entity in ["plots/a", "world/b"] {
-                let (msg, ids) = rows(&store, entity, tick * 4..tick * 4 + 4);
-                let proto: LogMsgProto = msg.to_transport(Compression::LZ4).unwrap().into();
-                small_bytes += proto.total_size_bytes();
-                sent.extend(ids.into_iter().map(|id| (format!("/{entity}"), id)));
-                state
-                    .add(msg, t0 + Duration::from_millis(100 * tick as u64))
-                    .unwrap();
-            }
-        }
+        // 200 ticks: 20 s of lesson.
+        let small_bytes = two_entity_ticks(&mut state, &store, 0..200, t0, &mut sent);
         // The first tick is 19.9 s old: not merged yet; one tick later it is.
         assert_eq!(state.merged.len(), 0);
         let (msg, ids) = rows(&store, "plots/a", 800..804);
@@ -831,16 +844,8 @@ mod tests {
         let t0 = Instant::now();
         state.add(store_info(&store), t0).unwrap();
         let mut sent = Vec::new();
-        // 100 ticks of 4 rows for two entities: 10 s of lesson, not merged yet.
-        for tick in 0..100 {
-            for entity in ["plots/a", "world/b"] {
-                let (msg, ids) = rows(&store, entity, tick * 4..tick * 4 + 4);
-                sent.extend(ids.into_iter().map(|id| (format!("/{entity}"), id)));
-                state
-                    .add(msg, t0 + Duration::from_millis(100 * tick as u64))
-                    .unwrap();
-            }
-        }
+        // 100 ticks: 10 s of lesson, not merged yet.
+        two_entity_ticks(&mut state, &store, 0..100, t0, &mut sent);
         assert_eq!((state.merged.len(), state.recent.len()), (0, 200));
         let (history, _queue) = state.join();
         sent.sort_by_key(|(_, id)| *id);
