@@ -19,7 +19,10 @@ until MINUTES of sim time are recorded, slowed to 1x with four presses of `-`, a
 Chromium opens it then: the time from opening the page until it shows the lesson's latest step
 (the shown time within 0.5 s of the sim time odolab's status line reports), and the lag for a
 minute after.
-    python bench/browser.py ODOLAB_BIN --late-join 30 [--tabs 1]"""
+    python bench/browser.py ODOLAB_BIN --late-join 30 [--tabs 1]
+The late-join trace prints, every sample, the page's shown / newest / latest sim time, its frames
+per second and its main thread's busy share (what the page spends on taking in and laying out,
+against the GPU process's drawing)."""
 import argparse
 import json
 import os
@@ -267,16 +270,16 @@ def late_join(odolab, minutes, tab, flags):
         trace = []
         while time.monotonic() - page.opened < 120:
             time.sleep(0.5)
-            now, shown, newest, fps, _ = page.state()
+            now, shown, newest, fps, busy = page.state()
             latest = sim["t"] + (now - sim["at"])  # 1x since the last status line
             waited = now - page.opened
             if shown is not None:
-                trace.append((waited, shown, latest, newest, fps))
+                trace.append((waited, shown, latest, newest, fps, busy))
             if caught is None and shown is not None and shown >= latest - 0.5:
                 caught = waited
             if caught is not None and waited > caught + 60:
                 break
-        after = [latest - shown for w, shown, latest, _, _ in trace if caught and w >= caught]
+        after = [t[2] - t[1] for t in trace if caught and t[0] >= caught]
         print(f"tab {tab}: joined a {history / 60:g}-minute-old lesson: shows the latest step "
               f"{caught:.1f} s after opening the page" if caught is not None else
               f"tab {tab}: joined a {history / 60:g}-minute-old lesson: did not show the latest "
@@ -285,10 +288,12 @@ def late_join(odolab, minutes, tab, flags):
             print(f"  then lag {min(after):.1f}–{max(after):.1f} s over "
                   f"{trace[-1][0] - caught:.0f} s; load {load()}", flush=True)
         # newest: the newest sim_time the page has taken in (its cursor may be behind it).
-        print("  (s after opening: shown/newest/latest sim s, frames/s) "
-              + " ".join(f"{w:.1f}:{s:.1f}/{'-' if n is None else f'{n:.1f}'}/{lt:.1f},"
-                         f"{'-' if f is None else f'{f:.1f}'}"
-                         for w, s, lt, n, f in trace[:: max(1, len(trace) // 16)]),
+        def opt(v, fmt):
+            return "-" if v is None else format(v, fmt)
+
+        print("  (s after opening: shown/newest/latest sim s, frames/s, main thread % busy) "
+              + " ".join(f"{w:.1f}:{s:.1f}/{opt(n, '.1f')}/{lt:.1f},{opt(f, '.1f')},{opt(b, '.0f')}"
+                         for w, s, lt, n, f, b in trace[:: max(1, len(trace) // 16)]),
               flush=True)
     finally:
         if page:
