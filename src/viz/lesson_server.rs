@@ -236,10 +236,8 @@ impl State {
         self.recent_sim_time = None;
         let recent = std::mem::take(&mut self.recent);
         self.temporal_bytes -= recent.iter().map(|r| r.bytes).sum::<u64>();
-        for (store, chunks) in by_entity(recent.into_iter().map(|r| (r.store, r.chunk))) {
-            for chunk in concatenate(chunks) {
-                self.keep_merged(store.clone(), chunk)?;
-            }
+        for (store, chunk) in merged_by_entity(recent.into_iter().map(|r| (r.store, r.chunk))) {
+            self.keep_merged(store, chunk)?;
         }
         Ok(())
     }
@@ -249,22 +247,15 @@ impl State {
     /// small chunks a slow viewer would take a minute or more to take in, against a few dozen.
     /// Should a merge fail, the chunks as they were sent.
     fn recent_for_joiner(&self) -> Vec<LogMsgProto> {
-        let as_sent = || self.recent.iter().map(|r| r.proto.clone()).collect();
-        let groups = by_entity(
-            self.recent
-                .iter()
-                .map(|r| (r.store.clone(), r.chunk.clone())),
-        );
-        let mut merged = Vec::new();
-        for (store, chunks) in groups {
-            for chunk in concatenate(chunks) {
-                match encode(&store, &chunk) {
-                    Ok((proto, _)) => merged.push(proto),
-                    Err(_) => return as_sent(),
-                }
-            }
-        }
-        merged
+        let recent = self
+            .recent
+            .iter()
+            .map(|r| (r.store.clone(), r.chunk.clone()));
+        merged_by_entity(recent)
+            .iter()
+            .map(|(store, chunk)| encode(store, chunk).map(|(proto, _)| proto))
+            .collect::<Result<_, _>>()
+            .unwrap_or_else(|_| self.recent.iter().map(|r| r.proto.clone()).collect())
     }
 
     /// Adds a merged chunk to the history: into its entity's newest merged chunk while that one
@@ -370,8 +361,8 @@ fn right_sized(mut proto: LogMsgProto) -> LogMsgProto {
     proto
 }
 
-/// Chunks grouped by store and entity, in the order the entities first appear.
-fn by_entity(chunks: impl IntoIterator<Item = (StoreId, Chunk)>) -> Vec<(StoreId, Vec<Chunk>)> {
+/// Chunks merged entity by entity (see [`concatenate`]), in the order the entities first appear.
+fn merged_by_entity(chunks: impl IntoIterator<Item = (StoreId, Chunk)>) -> Vec<(StoreId, Chunk)> {
     let mut groups: Vec<(StoreId, EntityPath, Vec<Chunk>)> = Vec::new();
     for (store, chunk) in chunks {
         let entity = chunk.entity_path().clone();
@@ -385,7 +376,11 @@ fn by_entity(chunks: impl IntoIterator<Item = (StoreId, Chunk)>) -> Vec<(StoreId
     }
     groups
         .into_iter()
-        .map(|(store, _, chunks)| (store, chunks))
+        .flat_map(|(store, _, chunks)| {
+            concatenate(chunks)
+                .into_iter()
+                .map(move |chunk| (store.clone(), chunk))
+        })
         .collect()
 }
 
