@@ -22,10 +22,10 @@ pub const VIEWER_INSTALL: &str = "pip install rerun-sdk==0.36.3";
 /// Live rows are grouped into chunks this often: a step reaches the viewers within this (plus
 /// the network), and the viewers get a chunk per entity this often. Why 400 ms and not less: a
 /// web viewer takes in messages for at most 10 ms a frame, so a browser without a GPU (a frame a
-/// second) keeps up only if each entity sends few chunks; at 200 ms odolab's stream came in at
-/// half the rate of a minimal stream, at 400 ms at the same rate, and a step still arrives within
-/// the 0.5 s delivery budget (docs/src/reference/benchmarks.md). The history kept for late
-/// joiners does not depend on it (`lesson_server` merges the chunks).
+/// second) takes in more of the lesson the fewer chunks each entity sends; at 200 ms odolab's
+/// stream came in at 0.37–0.53 of a minimal stream's rate, at 400 ms at 0.69–0.88, and a step
+/// still arrives within the 0.5 s delivery budget (docs/src/reference/benchmarks.md). The history
+/// kept for late joiners does not depend on it (`lesson_server` merges the chunks).
 pub const LIVE_FLUSH_TICK: Duration = Duration::from_millis(400);
 
 /// The history `--web` keeps for students who join late, by default: a three-hour lesson at the
