@@ -773,6 +773,15 @@ mod tests {
         bytes
     }
 
+    /// An unlimited history whose store has announced itself at `t0`: (state, store, t0).
+    fn started() -> (State, StoreId, Instant) {
+        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
+        let store = store();
+        let t0 = Instant::now();
+        state.add(store_info(&store), t0).unwrap();
+        (state, store, t0)
+    }
+
     fn store_info(store: &StoreId) -> LogMsg {
         LogMsg::SetStoreInfo(SetStoreInfo {
             row_id: *RowId::new(),
@@ -805,10 +814,7 @@ mod tests {
 
     #[test]
     fn late_joiners_get_every_row_once_in_a_few_merged_chunks_of_far_fewer_bytes() {
-        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
-        let store = store();
-        let t0 = Instant::now();
-        state.add(store_info(&store), t0).unwrap();
+        let (mut state, store, t0) = started();
         let mut sent = Vec::new();
         // 200 ticks: 20 s of lesson.
         let small_bytes = two_entity_ticks(&mut state, &store, 0..200, t0, &mut sent);
@@ -834,10 +840,7 @@ mod tests {
 
     #[test]
     fn a_joiner_gets_the_live_chunks_not_merged_yet_as_one_chunk_per_entity() {
-        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
-        let store = store();
-        let t0 = Instant::now();
-        state.add(store_info(&store), t0).unwrap();
+        let (mut state, store, t0) = started();
         let mut sent = Vec::new();
         // 100 ticks: 10 s of lesson, not merged yet.
         two_entity_ticks(&mut state, &store, 0..100, t0, &mut sent);
@@ -853,10 +856,7 @@ mod tests {
 
     #[test]
     fn at_speed_16_live_chunks_are_merged_once_they_span_20_s_of_lesson_not_20_s_of_wall() {
-        let mut state = State::new(MemoryLimit::UNLIMITED, 100_000);
-        let store = store();
-        let t0 = Instant::now();
-        state.add(store_info(&store), t0).unwrap();
+        let (mut state, store, t0) = started();
         let mut sent = Vec::new();
         // 64 rows per 100 ms tick: 1.6 s of lesson per tick, 16× real time.
         let mut merged_at_tick = None;
